@@ -1,0 +1,66 @@
+"""Capsule approximations of robot links, fitted to the links' collision meshes.
+
+Used for the MJX-ready robot (mesh links cost minutes of MJX compile) and for the reach map's
+kinematic collision model. Each capsule is given in its body's frame: two end points (m) and a
+radius (m); it contains every vertex of the link's collision meshes.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import mujoco
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Capsule:
+    body: str
+    p0: np.ndarray  # (3,) body frame
+    p1: np.ndarray  # (3,) body frame
+    radius: float
+
+
+def fit_capsule(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Smallest-radius capsule along the points' principal axis that contains all points."""
+    points = np.asarray(points, dtype=np.float64)
+    centre = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - centre, full_matrices=False)
+    axis = vt[0]
+    t = (points - centre) @ axis
+    radial = np.linalg.norm((points - centre) - np.outer(t, axis), axis=1)
+    radius = float(radial.max())
+    # Shrink the segment as far as the end caps still cover every point.
+    lo_need = t - np.sqrt(np.maximum(radius**2 - radial**2, 0.0))
+    hi_need = t + np.sqrt(np.maximum(radius**2 - radial**2, 0.0))
+    t0, t1 = float(hi_need.min()), float(lo_need.max())
+    if t0 > t1:
+        t0 = t1 = 0.5 * (t0 + t1)
+    return centre + t0 * axis, centre + t1 * axis, radius
+
+
+def geom_vertices_in_body(model: mujoco.MjModel, geom_id: int) -> np.ndarray:
+    """Vertices of a mesh geom expressed in its body's frame."""
+    mesh_id = model.geom_dataid[geom_id]
+    start, count = model.mesh_vertadr[mesh_id], model.mesh_vertnum[mesh_id]
+    verts = model.mesh_vert[start : start + count]
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, model.geom_quat[geom_id])
+    return verts @ rot.reshape(3, 3).T + model.geom_pos[geom_id]
+
+
+@lru_cache(maxsize=8)
+def link_capsules(robot_name: str) -> tuple[Capsule, ...]:
+    """One capsule per robot body that has mesh collision geoms (robot model, body frames)."""
+    from .robots import robot_model
+
+    model = robot_model(robot_name)
+    by_body: dict[int, list[np.ndarray]] = {}
+    for g in range(model.ngeom):
+        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and model.geom_contype[g]:
+            by_body.setdefault(int(model.geom_bodyid[g]), []).append(geom_vertices_in_body(model, g))
+    out = []
+    for body_id, chunks in sorted(by_body.items()):
+        p0, p1, r = fit_capsule(np.vstack(chunks))
+        out.append(Capsule(model.body(body_id).name, p0, p1, r))
+    return tuple(out)
