@@ -253,7 +253,7 @@ def compose_world(
 
 def put_mjx(world: World):
     """``mjx.put_model`` with a clear error when the world is not MJX-ready."""
-    from mujoco import mjx
+    from ._mjx import mjx
 
     try:
         return mjx.put_model(world.model)

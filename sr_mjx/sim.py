@@ -1,0 +1,118 @@
+"""Batched stepping of one world, two backends behind one interface.
+
+- ``"native"``: MuJoCo C with ``mujoco.rollout`` over a thread pool (the CPU default: one to two
+  orders of magnitude faster than MJX on this CPU, see ``shared/docs/MEASUREMENTS.md`` and
+  ``benchmarks/results/world_step.json``).
+- ``"mjx"``: ``jax.jit(jax.vmap(mjx.step))``, unchanged on a GPU.
+
+Both take a batch of initial states (qpos, qvel; ``(B, nq)``, ``(B, nv)``) and a constant control
+``(B, nu)``, step ``nstep`` times and return the final qpos/qvel as numpy arrays. A non-finite
+state raises ``SimulationError`` naming the batch rows.
+"""
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+
+import mujoco
+import numpy as np
+
+from .errors import SimulationError, SrMjxError
+from .world import World
+
+BACKENDS = ("native", "mjx")
+DEFAULT_BACKEND = "native"
+
+
+def check_finite(qpos: np.ndarray, what: str = "state") -> None:
+    bad = ~np.all(np.isfinite(np.asarray(qpos)), axis=-1)
+    if np.any(bad):
+        rows = np.flatnonzero(bad)
+        raise SimulationError(f"non-finite {what} in batch rows {rows[:10].tolist()} ({bad.sum()} of {bad.size})")
+
+
+def rollout_native(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray, nstep: int, threads: int | None = None):
+    """Step every batch row ``nstep`` times with ``mujoco.rollout`` on ``threads`` threads."""
+    from mujoco import rollout
+
+    qpos, qvel, ctrl = map(np.atleast_2d, (qpos, qvel, ctrl))
+    batch = len(qpos)
+    threads = threads or os.cpu_count() or 1
+    state = np.zeros((batch, mujoco.mj_stateSize(world.model, mujoco.mjtState.mjSTATE_FULLPHYSICS)))
+    data = mujoco.MjData(world.model)
+    for i in range(batch):
+        data.qpos[:], data.qvel[:] = qpos[i], qvel[i]
+        data.time = 0.0
+        mujoco.mj_getState(world.model, data, state[i], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    controls = np.repeat(ctrl[:, None, :], nstep, axis=1)
+    datas = [mujoco.MjData(world.model) for _ in range(threads)]
+    states, _ = rollout.rollout(world.model, datas, state, controls, persistent_pool=True)
+    final = states[:, -1, 1:]  # drop time
+    nq, nv = world.model.nq, world.model.nv
+    out_qpos, out_qvel = final[:, :nq], final[:, nq : nq + nv]
+    check_finite(out_qpos, "qpos after native rollout")
+    return out_qpos, out_qvel
+
+
+@lru_cache(maxsize=8)
+def _mjx_stepper(nstep: int):
+    import jax
+    from ._mjx import mjx
+
+    from .cache import enable_jax_compilation_cache
+
+    enable_jax_compilation_cache()
+
+    def run(mx, dx):
+        def body(d, _):
+            return mjx.step(mx, d), None
+
+        d, _ = jax.lax.scan(body, dx, None, length=nstep)
+        return d
+
+    return jax.jit(jax.vmap(run, in_axes=(None, 0)))
+
+
+def mjx_batch(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray):
+    """(mjx.Model, batched mjx.Data) for the given batch of states."""
+    import jax
+    import jax.numpy as jnp
+    from ._mjx import mjx
+
+    from .world import put_mjx
+
+    mx = put_mjx(world)
+    dx = mjx.make_data(world.model)
+    batch = len(qpos)
+    dxb = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (batch,) + x.shape), dx)
+    dxb = dxb.replace(qpos=jnp.asarray(qpos, jnp.float32), qvel=jnp.asarray(qvel, jnp.float32), ctrl=jnp.asarray(ctrl, jnp.float32))
+    return mx, dxb
+
+
+def rollout_mjx(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray, nstep: int):
+    """Step every batch row ``nstep`` times with ``jit(vmap(scan(mjx.step)))``."""
+    import jax
+
+    qpos, qvel, ctrl = map(np.atleast_2d, (qpos, qvel, ctrl))
+    mx, dxb = mjx_batch(world, qpos, qvel, ctrl)
+    out = _mjx_stepper(int(nstep))(mx, dxb)
+    jax.block_until_ready(out)
+    out_qpos, out_qvel = np.asarray(out.qpos, np.float64), np.asarray(out.qvel, np.float64)
+    check_finite(out_qpos, "qpos after MJX rollout")
+    return out_qpos, out_qvel
+
+
+def rollout(world: World, qpos, qvel, ctrl, nstep: int, backend: str = DEFAULT_BACKEND):
+    """Batched rollout on ``backend`` ("native" or "mjx"); returns final (qpos, qvel).
+
+    Non-finite input states are rejected up front (MuJoCo would silently reset such a row).
+    """
+    check_finite(np.atleast_2d(qpos), "initial qpos")
+    check_finite(np.atleast_2d(qvel), "initial qvel")
+    if backend == "native":
+        return rollout_native(world, qpos, qvel, ctrl, nstep)
+    if backend == "mjx":
+        if world.variant != "mjx":
+            raise SrMjxError("the MJX backend needs a world composed with variant='mjx'")
+        return rollout_mjx(world, qpos, qvel, ctrl, nstep)
+    raise SrMjxError(f"unknown backend {backend!r}; expected one of {BACKENDS}")

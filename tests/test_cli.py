@@ -1,0 +1,26 @@
+import json
+
+from sr_mjx.cli import main
+
+
+def test_info_lists_objects_and_robots(capsys):
+    """`sr-mjx info --json` lists 16 objects with source, extents, mass, poses, hulls, and 2 robots."""
+    assert main(["info", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert len(info["objects"]) == 16
+    o = info["objects"][0]
+    assert {"source", "extents_m", "mass_kg", "stable_poses", "hull_vertices"} <= set(o)
+    assert [r["name"] for r in info["robots"]] == ["fetch", "panda"]
+
+
+def test_world_command_steps_natively(capsys):
+    """`sr-mjx world` composes Fetch + objects and steps a batch, reporting a finite state."""
+    assert main(["world", "--batch", "2", "--steps", "50", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["finite"] and out["backend"] == "native" and len(out["objects"]) == 5
+
+
+def test_bad_ycb_root_exits_with_message(capsys, tmp_path):
+    """A missing YCB root makes the CLI exit 2 with a one-line error naming the path."""
+    assert main(["info", "--ycb-root", str(tmp_path / "nope")]) == 2
+    assert "nope" in capsys.readouterr().err
