@@ -46,18 +46,18 @@ def mjx_compile_and_step(batch: int, steps: int) -> dict:
     t0 = time.perf_counter()
     mx, dxb = mjx_batch(world, qpos, np.zeros((batch, world.model.nv)), np.repeat(d.ctrl[None], batch, 0))
     t_put = time.perf_counter() - t0
-    fn = _mjx_stepper(steps)
+    fn = _mjx_stepper()
     t0 = time.perf_counter()
     compiled = fn.lower(mx, dxb).compile()
     t_compile = time.perf_counter() - t0
     out = compiled(mx, dxb)
     jax.block_until_ready(out)
-    reps = 3
+    reps = 3 * steps
     t0 = time.perf_counter()
     for _ in range(reps):
         out = compiled(mx, out)
     jax.block_until_ready(out)
-    dt = (time.perf_counter() - t0) / reps
+    dt = (time.perf_counter() - t0) / reps * steps
     finite = bool(np.all(np.isfinite(np.asarray(out.qpos))))
     return {"batch": batch, "steps_per_call": steps, "put_model_s": round(t_put, 2), "compile_s": round(t_compile, 2),
             "call_s": round(dt, 4), "env_steps_per_s": round(batch * steps / dt, 1), "finite": finite,

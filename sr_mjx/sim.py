@@ -3,7 +3,7 @@
 - ``"native"``: MuJoCo C with ``mujoco.rollout`` over a thread pool (the CPU default: one to two
   orders of magnitude faster than MJX on this CPU, see ``shared/docs/MEASUREMENTS.md`` and
   ``benchmarks/results/world_step.json``).
-- ``"mjx"``: ``jax.jit(jax.vmap(mjx.step))``, unchanged on a GPU.
+- ``"mjx"``: ``jax.jit(jax.vmap(mjx.step))`` called once per step, unchanged on a GPU.
 
 Both take a batch of initial states (qpos, qvel; ``(B, nq)``, ``(B, nv)``) and a constant control
 ``(B, nu)``, step ``nstep`` times and return the final qpos/qvel as numpy arrays. A non-finite
@@ -54,23 +54,20 @@ def rollout_native(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.nd
     return out_qpos, out_qvel
 
 
-@lru_cache(maxsize=8)
-def _mjx_stepper(nstep: int):
-    import jax
-    from ._mjx import mjx
+@lru_cache(maxsize=1)
+def _mjx_stepper():
+    """jit(vmap(mjx.step)) over the batch axis, compiled once per model shape and batch size.
 
+    Steps are looped in Python: a ``lax.scan`` of 10 steps used 18 GB of host memory while
+    compiling the 5-object Fetch world at batch 16 on this CPU (benchmarks/bench_world.py).
+    """
+    import jax
+
+    from ._mjx import mjx
     from .cache import enable_jax_compilation_cache
 
     enable_jax_compilation_cache()
-
-    def run(mx, dx):
-        def body(d, _):
-            return mjx.step(mx, d), None
-
-        d, _ = jax.lax.scan(body, dx, None, length=nstep)
-        return d
-
-    return jax.jit(jax.vmap(run, in_axes=(None, 0)))
+    return jax.jit(jax.vmap(mjx.step, in_axes=(None, 0)))
 
 
 def mjx_batch(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray):
@@ -90,12 +87,15 @@ def mjx_batch(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray
 
 
 def rollout_mjx(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray, nstep: int):
-    """Step every batch row ``nstep`` times with ``jit(vmap(scan(mjx.step)))``."""
+    """Step every batch row ``nstep`` times with ``jit(vmap(mjx.step))``."""
     import jax
 
     qpos, qvel, ctrl = map(np.atleast_2d, (qpos, qvel, ctrl))
     mx, dxb = mjx_batch(world, qpos, qvel, ctrl)
-    out = _mjx_stepper(int(nstep))(mx, dxb)
+    step = _mjx_stepper()
+    out = dxb
+    for _ in range(int(nstep)):
+        out = step(mx, out)
     jax.block_until_ready(out)
     out_qpos, out_qvel = np.asarray(out.qpos, np.float64), np.asarray(out.qvel, np.float64)
     check_finite(out_qpos, "qpos after MJX rollout")
