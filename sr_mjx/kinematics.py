@@ -13,6 +13,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import jax.scipy.linalg
 import mujoco
 import numpy as np
 
@@ -166,7 +167,8 @@ def solve_ik(chain: Chain, target_pos, target_rot, q_init, iterations: int = 60,
             fk = forward_kinematics(chain, q)
             e = pose_error(fk.ee_pos, fk.ee_rot, target_pos, target_rot)
             J = jacobian(chain, q, fk)
-            dq = J.T @ jnp.linalg.solve(J @ J.T + damping**2 * jnp.eye(6), e)
+            A = J @ J.T + damping**2 * jnp.eye(6)
+            dq = J.T @ jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(A), e)
             dq = dq * jnp.minimum(1.0, max_step / (jnp.max(jnp.abs(dq)) + 1e-12))
             return jnp.clip(q + dq, lower, upper)
 
@@ -187,3 +189,14 @@ def top_down_rotation(yaw):
     x = jnp.array([0.0, 0.0, -1.0])
     y = jnp.array([c, s, 0.0])
     return jnp.stack([x, y, jnp.cross(x, y)], axis=1)
+
+
+def reach_sphere(chain: Chain, samples: int = 20000, seed: int = 0) -> tuple[np.ndarray, float]:
+    """(centre, radius): the first arm joint's world position and the largest distance from it to
+    the end effector over random configurations (+1 cm). Targets outside cannot be reached."""
+    first = min(k for k in range(len(chain.names)) if chain.arm_index[k] >= 0)
+    qs = np.random.default_rng(seed).uniform(chain.lower, chain.upper, size=(samples, len(chain.lower)))
+    fk = jax.jit(jax.vmap(lambda q: forward_kinematics(chain, q)))(jnp.asarray(qs, jnp.float32))
+    centre = np.asarray(fk.body_pos[0, first])
+    radius = float(np.max(np.linalg.norm(np.asarray(fk.ee_pos) - centre, axis=1))) + 0.01
+    return centre, radius

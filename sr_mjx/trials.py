@@ -1,0 +1,368 @@
+"""Batched grasp trials: a free gripper grasps an object resting on the table, lifts it 25 cm and
+holds it; two backends (native MuJoCo rollout threads, MJX jit(vmap)) on the same model, control
+and steps.
+
+Trial world (one per object and stable pose, shared by all grasps): table top box, the object in
+its stable pose at the world origin's XY (``OBJECT_XY``), and a floating gripper
+(``gripper.GripperSpec`` boxes) on three world-axis slides and a z-y-x hinge chain, every joint
+held by a stiff position actuator, fingers driven by force-limited position actuators. Grasp pose,
+pre-grasp and lift are all joint targets, so one compiled model serves every grasp.
+
+Timeline (2 ms steps): open at the pre-grasp pose ``PREGRASP_BACK`` m back along the approach ->
+approach in ``APPROACH_S`` -> close for ``CLOSE_S`` -> lift ``LIFT_M`` m in ``LIFT_S`` -> hold
+``HOLD_S`` (optionally shaking +-2 cm along y at 2 Hz).
+
+Outcomes (``OUTCOMES``): success (object lifted >= 80 % of the lift and between the fingers),
+slipped (touched when closed, not held at the end), missed (no finger-object contact when
+closed), table_collision (the open gripper at the commanded grasp pose reaches more than 1 mm
+below the table top, a geometric test independent of the backend),
+unstable (non-finite state or object speed > 5 m/s).
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from . import mjcf
+from .errors import SrMjxError
+from .gripper import GripperSpec
+from .objects import ObjectModel
+from .world import TableSpec, resting_pose
+
+OUTCOMES = ("success", "slipped", "missed", "table_collision", "unstable")
+OBJECT_XY = (0.0, 0.0)
+PREGRASP_BACK = 0.10
+APPROACH_S, CLOSE_S, LIFT_S, HOLD_S = 0.3, 0.2, 0.5, 0.2
+LIFT_M = 0.25
+TIMESTEP = 0.002
+BACKENDS = ("native", "mjx")
+DEFAULT_BACKEND = "native"
+TRIAL_TABLE = TableSpec(centre_x=0.0, centre_y=0.0, size_x=0.8, size_y=0.8)
+
+
+@dataclass
+class TrialWorld:
+    model: mujoco.MjModel
+    gripper: GripperSpec
+    object_model: ObjectModel
+    stable_pose: int
+    object_pose: tuple  # [x y z qx qy qz qw] of the object at rest
+    hand_qadr: np.ndarray  # qpos addresses of x, y, z, yaw, pitch, roll
+    finger_qadr: np.ndarray
+    object_qadr: int  # start of the object's free joint (7)
+    finger_geoms: np.ndarray
+    gripper_geoms: np.ndarray
+    object_geoms: np.ndarray
+    table_geom: int
+
+
+def build_trial_world(gripper: GripperSpec, obj: ObjectModel, stable_pose: int = 0, geometry: str = "parts", table: TableSpec = TRIAL_TABLE) -> TrialWorld:
+    """Compile the gripper + object + table model. ``geometry="parts"`` keeps the object's convex
+    decomposition (native default); ``"hull"`` uses one 32-vertex hull, the cheap MJX form. Both
+    backends run on whichever model is given, so outcomes compare on the same model."""
+    if geometry not in ("parts", "hull"):
+        raise SrMjxError(f"trial geometry must be 'parts' or 'hull', got {geometry!r}")
+    spec = mujoco.MjSpec()
+    spec.modelname = f"trial_{gripper.name}_{obj.object_id}"
+    spec.option.timestep = TIMESTEP
+    spec.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST  # stiff, damped actuators
+    top = spec.worldbody.add_geom()
+    top.name = "table:top"
+    top.type = mujoco.mjtGeom.mjGEOM_BOX
+    top.size = np.array([table.size_x / 2, table.size_y / 2, table.thickness / 2])
+    top.pos = np.array([table.centre_x, table.centre_y, table.height - table.thickness / 2])
+    top.friction = np.array(mjcf.OBJECT_FRICTION)
+    mjcf.set_static_collision(top)
+    # 2 mm above contact: MJX (float32) kicks a convex mesh that starts exactly touching the box
+    pose = resting_pose(obj, stable_pose, OBJECT_XY[0], OBJECT_XY[1], 0.0, table, lift=0.002)
+    parts = [obj.hull(32)] if geometry == "hull" else list(obj.collision_parts)
+    q = pose[3:]
+    mjcf.add_object_body(spec, "object", parts, obj.mass, pose[:3], [q[3], q[0], q[1], q[2]])
+    # floating gripper: slides x y z (world axes), then hinges z, y, x
+    body = spec.worldbody
+    for name, kind, axis in (("x", "slide", (1, 0, 0)), ("y", "slide", (0, 1, 0)), ("z", "slide", (0, 0, 1)),
+                             ("yaw", "hinge", (0, 0, 1)), ("pitch", "hinge", (0, 1, 0)), ("roll", "hinge", (1, 0, 0))):
+        body = body.add_body()
+        body.name = f"gripper:{name}"
+        body.mass = 0.5
+        body.inertia = np.array([5e-3, 5e-3, 5e-3])
+        body.gravcomp = 1.0
+        j = body.add_joint()
+        j.name = f"gripper:{name}"
+        j.type = mujoco.mjtJoint.mjJNT_SLIDE if kind == "slide" else mujoco.mjtJoint.mjJNT_HINGE
+        j.axis = np.array(axis, dtype=float)
+        j.armature = 0.01
+        j.damping = np.array([0.0, 0.0, 0.0])
+    hand = body
+    for i, (centre, half) in enumerate(gripper.boxes(0.0)[2:]):  # palm
+        g = hand.add_geom()
+        g.name = "gripper:palm"
+        g.type = mujoco.mjtGeom.mjGEOM_BOX
+        g.pos, g.size = centre, half
+        g.mass = 0.0
+        mjcf.set_robot_collision(g)
+    for side, sgn in (("left", 1.0), ("right", -1.0)):
+        f = hand.add_body()
+        f.name = f"gripper:{side}"
+        f.mass = gripper.finger_mass
+        f.inertia = np.array([1e-5, 1e-5, 1e-5])
+        f.gravcomp = 1.0
+        j = f.add_joint()
+        j.name = f"gripper:{side}"
+        j.type = mujoco.mjtJoint.mjJNT_SLIDE
+        j.axis = np.array([0.0, sgn, 0.0])
+        j.range = np.array([0.0, gripper.max_opening / 2])
+        j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+        j.armature = 0.001
+        j.damping = np.array([2.0, 0.0, 0.0])
+        g = f.add_geom()
+        g.name = f"gripper:{side}_pad"
+        g.type = mujoco.mjtGeom.mjGEOM_BOX
+        g.pos = np.array([gripper.finger_offset, sgn * gripper.finger_thickness / 2, 0.0])
+        g.size = np.array([gripper.finger_length / 2, gripper.finger_thickness / 2, gripper.finger_height / 2])
+        g.friction = np.array([1.0, 0.01, 0.0001])
+        g.condim = 4
+        g.mass = 0.0
+        mjcf.set_robot_collision(g)
+    kp_lin, kp_rot = 2000.0, 300.0
+    for name in ("x", "y", "z", "yaw", "pitch", "roll"):
+        a = spec.add_actuator()
+        a.name = f"act:{name}"
+        a.target = f"gripper:{name}"
+        a.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        kp = kp_lin if name in "xyz" else kp_rot
+        a.set_to_position(kp=kp, kv=2 * np.sqrt(kp * 0.5))
+    for side in ("left", "right"):
+        a = spec.add_actuator()
+        a.name = f"act:{side}"
+        a.target = f"gripper:{side}"
+        a.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        a.set_to_position(kp=1000.0, kv=10.0)
+        a.forcerange = np.array([-gripper.finger_force, gripper.finger_force])
+        a.forcelimited = 1
+    model = spec.compile()
+    jadr = lambda n: int(model.jnt_qposadr[model.joint(n).id])  # noqa: E731
+    gb = {model.body(f"gripper:{s}").id for s in ("left", "right", "roll")}
+    finger_bodies = {model.body("gripper:left").id, model.body("gripper:right").id}
+    obj_body = model.body("object").id
+    return TrialWorld(
+        model, gripper, obj, stable_pose, pose,
+        np.array([jadr(f"gripper:{n}") for n in ("x", "y", "z", "yaw", "pitch", "roll")]),
+        np.array([jadr("gripper:left"), jadr("gripper:right")]),
+        jadr("object:free"),
+        np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in finger_bodies]),
+        np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in gb]),
+        np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] == obj_body]),
+        model.geom("table:top").id,
+    )
+
+
+def zyx_euler(R: np.ndarray) -> np.ndarray:
+    """Angles (yaw, pitch, roll) with R = Rz(yaw) Ry(pitch) Rx(roll), for (..., 3, 3)."""
+    pitch = np.arcsin(np.clip(-R[..., 2, 0], -1.0, 1.0))
+    yaw = np.arctan2(R[..., 1, 0], R[..., 0, 0])
+    roll = np.arctan2(R[..., 2, 1], R[..., 2, 2])
+    lock = np.abs(np.cos(pitch)) < 1e-6
+    yaw = np.where(lock, np.arctan2(-R[..., 0, 1], R[..., 1, 1]), yaw)
+    roll = np.where(lock, 0.0, roll)
+    return np.stack([yaw, pitch, roll], axis=-1)
+
+
+def object_world_pose(tw: TrialWorld) -> np.ndarray:
+    from .grasps import xyzquat_to_pose
+
+    return xyzquat_to_pose(tw.object_pose)
+
+
+@dataclass
+class TrialBatch:
+    qpos0: np.ndarray  # (B, nq)
+    ctrl: np.ndarray  # (B, T, nu)
+    marks: dict  # step index of "approached", "closed", "end"
+    grasp_world: np.ndarray  # (B, 4, 4) nominal grasp pose (world)
+    table_hit: np.ndarray  # (B,) the open gripper at the commanded grasp pose reaches below the top
+
+
+def gripper_below_table(G: np.ndarray, gripper: GripperSpec, table_z: float, tol: float = 0.001) -> np.ndarray:
+    """Whether any corner of the open gripper's boxes at world poses G (B, 4, 4) is more than
+    ``tol`` m below the table top: the approach would drive the hand into the table."""
+    corners = []
+    for centre, half in gripper.boxes(gripper.max_opening):
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        corners.append(centre + signs * half)
+    corners = np.concatenate(corners)  # (24, 3) ee frame
+    z = np.einsum("bj,kj->bk", G[:, 2, :3], corners) + G[:, 2, 3:4]
+    return z.min(axis=1) < table_z - tol
+
+
+def make_trials(tw: TrialWorld, grasps_obj: np.ndarray, pos_noise: float = 0.0, yaw_noise: float = 0.0, n_perturb: int = 1,
+                seed: int = 0, shake: bool = False) -> TrialBatch:
+    """Trials for grasps (N, 4, 4, object frame) x ``n_perturb`` object-pose errors (perception:
+    the object is displaced by N(0, pos_noise) m in x/y and N(0, yaw_noise) rad in yaw while the
+    gripper executes the nominal grasp)."""
+    m = tw.model
+    grasps_obj = np.asarray(grasps_obj, float).reshape(-1, 4, 4)
+    T_obj = object_world_pose(tw)
+    G = np.einsum("ij,njk->nik", T_obj, grasps_obj)
+    G = np.repeat(G, n_perturb, axis=0)
+    B = len(G)
+    rng = np.random.default_rng(seed)
+    approach = G[:, :3, 0]
+    pre = G[:, :3, 3] - PREGRASP_BACK * approach
+    ang = zyx_euler(G[:, :3, :3])
+    qpos0 = np.repeat(m.qpos0[None], B, 0)
+    qpos0[:, tw.hand_qadr[:3]] = pre
+    qpos0[:, tw.hand_qadr[3:]] = ang
+    qpos0[:, tw.finger_qadr] = tw.gripper.max_opening / 2
+    if n_perturb > 1 or pos_noise or yaw_noise:
+        dxy = rng.normal(0, pos_noise, size=(B, 2)) if pos_noise else np.zeros((B, 2))
+        dyaw = rng.normal(0, yaw_noise, size=B) if yaw_noise else np.zeros(B)
+        a = tw.object_qadr
+        qpos0[:, a : a + 2] += dxy
+        qw = qpos0[:, a + 3 : a + 7].copy()
+        half = np.stack([np.cos(dyaw / 2), np.zeros(B), np.zeros(B), np.sin(dyaw / 2)], axis=1)
+        for i in range(B):
+            out = np.zeros(4)
+            mujoco.mju_mulQuat(out, half[i], qw[i])
+            qpos0[i, a + 3 : a + 7] = out
+    n_app, n_close, n_lift, n_hold = (int(round(s / TIMESTEP)) for s in (APPROACH_S, CLOSE_S, LIFT_S, HOLD_S))
+    T = n_app + n_close + n_lift + n_hold
+    ctrl = np.zeros((B, T, m.nu))
+    t = np.concatenate([np.linspace(0, 1, n_app), np.ones(n_close + n_lift + n_hold)])
+    lift = np.concatenate([np.zeros(n_app + n_close), np.linspace(0, 1, n_lift), np.ones(n_hold)])
+    pos = pre[:, None] + t[None, :, None] * (G[:, None, :3, 3] - pre[:, None])
+    pos[:, :, 2] += LIFT_M * lift[None]
+    if shake:
+        tt = np.arange(n_hold) * TIMESTEP
+        pos[:, -n_hold:, 1] += 0.02 * np.sin(2 * np.pi * 2.0 * tt)[None]
+    ctrl[:, :, 0:3] = pos
+    ctrl[:, :, 3:6] = ang[:, None]
+    fingers = np.concatenate([np.full(n_app, tw.gripper.max_opening / 2), np.zeros(n_close + n_lift + n_hold)])
+    ctrl[:, :, 6:8] = fingers[None, :, None]
+    marks = {"approached": n_app - 1, "closed": n_app + n_close - 1, "end": T - 1}
+    table_z = float(m.geom_pos[tw.table_geom][2] + m.geom_size[tw.table_geom][2])
+    return TrialBatch(qpos0, ctrl, marks, G, gripper_below_table(G, tw.gripper, table_z))
+
+
+def _contacts(m, d, geoms_a, geoms_b, min_depth: float = 0.0) -> bool:
+    a, b = set(geoms_a.tolist()), set(geoms_b.tolist())
+    for c in d.contact[: d.ncon]:
+        if ((c.geom1 in a and c.geom2 in b) or (c.geom1 in b and c.geom2 in a)) and c.dist < -min_depth:
+            return True
+    return False
+
+
+def classify(tw: TrialWorld, batch: TrialBatch, states: dict[str, tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """Outcome index (into OUTCOMES) per trial from qpos/qvel at the marks."""
+    m = tw.model
+    d = mujoco.MjData(m)
+    a = tw.object_qadr
+    out = np.zeros(len(batch.qpos0), np.int32)
+    z0 = batch.qpos0[:, a + 2]
+    for i in range(len(out)):
+        q_end, v_end = states["end"][0][i], states["end"][1][i]
+        if not (np.all(np.isfinite(q_end)) and np.all(np.isfinite(v_end))) or np.linalg.norm(v_end[6:9] if len(v_end) > 8 else v_end) > 5.0:
+            out[i] = OUTCOMES.index("unstable")
+            continue
+        if batch.table_hit[i]:
+            out[i] = OUTCOMES.index("table_collision")
+            continue
+        d.qpos[:] = states["closed"][0][i]
+        mujoco.mj_forward(m, d)
+        if not _contacts(m, d, tw.finger_geoms, tw.object_geoms):
+            out[i] = OUTCOMES.index("missed")
+            continue
+        d.qpos[:] = q_end
+        mujoco.mj_forward(m, d)
+        lifted = q_end[a + 2] - z0[i] >= 0.8 * LIFT_M
+        held = _contacts(m, d, tw.finger_geoms, tw.object_geoms)
+        out[i] = OUTCOMES.index("success") if lifted and held else OUTCOMES.index("slipped")
+    return out
+
+
+def run_native(tw: TrialWorld, batch: TrialBatch, threads: int | None = None) -> dict:
+    """mujoco.rollout over the batch; returns qpos/qvel at the marks."""
+    from mujoco import rollout
+
+    m = tw.model
+    threads = threads or os.cpu_count() or 1
+    B = len(batch.qpos0)
+    nstate = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    d = mujoco.MjData(m)
+    state0 = np.zeros((B, nstate))
+    for i in range(B):
+        d.qpos[:] = batch.qpos0[i]
+        d.qvel[:] = 0
+        d.time = 0
+        mujoco.mj_getState(m, d, state0[i], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    datas = [mujoco.MjData(m) for _ in range(threads)]
+    states, _ = rollout.rollout(m, datas, state0, batch.ctrl, persistent_pool=True)
+    nq, nv = m.nq, m.nv
+    # rollout records the state after each step: index k holds the state after step k
+    return {k: (states[:, s, 1 : 1 + nq], states[:, s, 1 + nq : 1 + nq + nv]) for k, s in batch.marks.items()}
+
+
+_MJX_CACHE: dict = {}
+
+
+def run_mjx(tw: TrialWorld, batch: TrialBatch) -> dict:
+    """jit(vmap(mjx.step)) over the batch, one compiled step per 2 ms; qpos/qvel at the marks."""
+    import jax
+    import jax.numpy as jnp
+
+    from ._mjx import mjx
+    from .cache import enable_jax_compilation_cache
+
+    enable_jax_compilation_cache()
+    m = tw.model
+    key = id(m)
+    if key not in _MJX_CACHE:
+        mx = mjx.put_model(m)
+
+        def step(dx, u):
+            return mjx.step(mx, dx.replace(ctrl=u))
+
+        _MJX_CACHE[key] = (mx, jax.jit(jax.vmap(step)))
+    mx, step = _MJX_CACHE[key]
+    B = len(batch.qpos0)
+    dx = mjx.make_data(m)
+    dx = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (B,) + x.shape), dx)
+    dx = dx.replace(qpos=jnp.asarray(batch.qpos0, jnp.float32))
+    ctrl = jnp.asarray(batch.ctrl, jnp.float32)
+    marks = {v: k for k, v in batch.marks.items()}
+    out = {}
+    for s in range(batch.ctrl.shape[1]):
+        dx = step(dx, ctrl[:, s])
+        if s in marks:
+            out[marks[s]] = (np.asarray(dx.qpos, np.float64), np.asarray(dx.qvel, np.float64))
+    return out
+
+
+def run_trials(tw: TrialWorld, batch: TrialBatch, backend: str = DEFAULT_BACKEND) -> np.ndarray:
+    """Outcome indices (into ``OUTCOMES``) of every trial in ``batch`` on ``backend``."""
+    if backend == "native":
+        states = run_native(tw, batch)
+    elif backend == "mjx":
+        states = run_mjx(tw, batch)
+    else:
+        raise SrMjxError(f"unknown trial backend {backend!r}; expected one of {BACKENDS}")
+    return classify(tw, batch, states)
+
+
+def score_grasp_set(grasp_set, obj: ObjectModel, gripper: GripperSpec, n_perturb: int = 10, pos_noise: float = 0.005,
+                    yaw_noise: float = np.radians(3.0), stable_pose: int = 0, backend: str = DEFAULT_BACKEND, seed: int = 0, tw: TrialWorld | None = None):
+    """Success rate of every grasp over ``n_perturb`` perturbed trials; stores it in the set as
+    ``scores["success_rate"]`` plus the per-outcome counts. Returns the outcome matrix (N, n_perturb)."""
+    tw = tw or build_trial_world(gripper, obj, stable_pose, "hull" if backend == "mjx" else "parts")
+    batch = make_trials(tw, grasp_set.poses, pos_noise, yaw_noise, n_perturb, seed)
+    outcomes = run_trials(tw, batch, backend).reshape(len(grasp_set), n_perturb)
+    grasp_set.scores["success_rate"] = (outcomes == 0).mean(axis=1)
+    for k, name in enumerate(OUTCOMES[1:], start=1):
+        grasp_set.scores[f"n_{name}"] = (outcomes == k).sum(axis=1).astype(float)
+    grasp_set.meta["scoring"] = {"backend": backend, "n_perturb": n_perturb, "pos_noise_m": pos_noise, "yaw_noise_rad": float(yaw_noise),
+                                 "stable_pose": stable_pose, "seed": seed, "lift_m": LIFT_M}
+    return outcomes
