@@ -5,6 +5,7 @@ import argparse
 import json
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -118,6 +119,86 @@ def cmd_reach(args) -> dict:
     return out
 
 
+def cmd_plan(args) -> dict:
+    from .plan import plan_scene_object
+
+    out = args.out or f"out/plan_{args.object}.json"
+    result = plan_scene_object(args.scene, args.object, out, robot=args.robot, planner=args.planner, time_limit=args.time_limit, seed=args.seed)
+    if not args.json:
+        status = "planned" if result["success"] else f"FAILED at {result['failed_stage']}: {result['reason']}"
+        print(f"{result['robot']} pick of {result['object']}: {status}; {result['grasps']} grasp candidates, "
+              f"stages {', '.join(result['stages']) or 'none'} ({result['duration_s']} s of motion), planned in {result['planning_s']} s; wrote {result['out']}")
+    return result
+
+
+def cmd_grasps(args) -> dict:
+    from .catalogue import object_ids, resolve_object_id
+    from .grasps import GraspSet, generate_grasp_set, topdown_grasp
+    from .gripper import get_gripper
+    from .objects import load_object
+    from .trials import build_trial_world, object_world_pose, score_grasp_set
+
+    ids = object_ids() if args.objects == "all" else [resolve_object_id(o) for o in args.objects.split(",")]
+    gripper = get_gripper(args.gripper)
+    out_dir = Path(args.out)
+    results = {}
+    iterator = ids
+    if not args.json:
+        from tqdm import tqdm
+
+        iterator = tqdm(ids, desc=f"grasps {args.action}", unit="object")
+    for oid in iterator:
+        obj = load_object(oid, args.source, args.ycb_root)
+        path = out_dir / f"{gripper.name}_gripper-{oid}-{obj.source}.json"
+        if args.action == "generate":
+            gs = generate_grasp_set(obj, gripper, count=args.count, seed=args.seed)
+            gs.save(path)
+            results[oid] = {"grasps": len(gs), "file": str(path)}
+        elif args.action == "score":
+            gs = GraspSet.load(path) if path.is_file() else generate_grasp_set(obj, gripper, count=args.count, seed=args.seed)
+            out = score_grasp_set(gs, obj, gripper, n_perturb=args.perturb, backend=args.backend, seed=args.seed)
+            gs.save(path)
+            results[oid] = {"grasps": len(gs), "mean_success": round(float((out == 0).mean()), 3), "file": str(path)}
+        else:  # topdown
+            tw = build_trial_world(gripper, obj, 0)
+            T = object_world_pose(tw)
+            g = topdown_grasp(obj.visual.vertices @ T[:3, :3].T + T[:3, 3], 0.75, gripper)
+            results[oid] = {"ok": g.ok, "reason": g.reason, "width_m": round(g.width, 4), "yaw_rad": round(g.yaw, 4)}
+    if not args.json:
+        for oid, r in results.items():
+            print(oid, r)
+    return results
+
+
+def _job(args):
+    from .pipeline import JobConfig
+
+    return JobConfig(robot=args.robot, source="ycb" if args.ycb_root else "proxy", ycb_root=args.ycb_root, n_candidates=args.candidates,
+                     chunk=args.chunk, seed=args.seed, max_planned=args.max_planned, plan_workers=args.workers)
+
+
+def cmd_scenes(args) -> dict:
+    from . import pipeline
+
+    cfg = _job(args)
+    out = Path(args.out)
+    result: dict = {}
+    if args.action in ("generate", "run"):
+        result["generate"] = pipeline.generate(cfg, out, resume=args.resume, progress=not args.json)
+    if args.action in ("plan", "run"):
+        result["plan"] = pipeline.plan_stage(cfg, out, progress=not args.json)
+    if args.action in ("select", "run"):
+        result["select"] = pipeline.select_stage(cfg, out, n=args.n, count_range=(args.min_count, args.max_count), require_plan=not args.no_plan)
+    if args.action in ("render", "run"):
+        result["render"] = len(pipeline.render_stage(out / "scenes_selected.json", out / "images"))
+    if args.action == "replica":
+        result["replica"] = pipeline.replica_stage(cfg, out, args.reference, plan=not args.no_plan)
+        result["render"] = len(pipeline.render_stage(out / "scenes_replica.json", out / "images_replica"))
+    if not args.json:
+        print(json.dumps(result, indent=1))
+    return result
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sr-mjx", description="SceneReplica-style tabletop benchmarks in MuJoCo / MJX.")
     parser.add_argument("--version", action="version", version=f"sr_mjx {__version__}")
@@ -149,6 +230,49 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", default=None, help="PNG heat map path")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_reach)
+
+    p = sub.add_parser("plan", help="plan SceneReplica's pick of one object in a scene (OMPL + MuJoCo) and write the trajectories")
+    p.add_argument("--robot", default=None, choices=["fetch", "panda"], help="must match the scene's robot (default: the scene's)")
+    p.add_argument("--scene", required=True, help='scene JSON: {"robot", "table": {TableSpec fields}, "objects": [{"object_id", "source", "pose"}]}')
+    p.add_argument("--object", required=True, help="id of the object to pick (as named in the scene)")
+    p.add_argument("--planner", default="RRTConnect", help="OMPL geometric planner (RRTConnect, RRTstar, PRM, KPIECE1, BITstar, ...)")
+    p.add_argument("--time-limit", type=float, default=1.0, help="seconds per OMPL solve")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=None, help="pick-plan JSON (default out/plan_<object>.json)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("grasps", help="grasp sets: generate (antipodal + FPS), score (batched trials), topdown (PCA)")
+    p.add_argument("action", choices=["generate", "score", "topdown"])
+    _add_source_args(p)
+    p.add_argument("--objects", default="all", help="comma-separated ids or 'all'")
+    p.add_argument("--gripper", default="fetch", choices=["fetch", "panda"])
+    p.add_argument("--count", type=int, default=100, help="grasps per object after farthest point sampling")
+    p.add_argument("--perturb", type=int, default=10, help="pose perturbations per grasp when scoring")
+    p.add_argument("--backend", default="native", choices=["native", "mjx"])
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="out/grasps")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_grasps)
+
+    p = sub.add_parser("scenes", help="scene generation: generate | plan | select | render | replica | run (all but replica)")
+    p.add_argument("action", choices=["generate", "plan", "select", "render", "replica", "run"])
+    p.add_argument("--ycb-root", default=None, help="real YCB meshes (default: built-in proxies)")
+    p.add_argument("--robot", default="fetch", choices=["fetch", "panda"])
+    p.add_argument("--candidates", type=int, default=10000)
+    p.add_argument("--chunk", type=int, default=4096)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--max-planned", type=int, default=800, help="settled survivors sent to OMPL")
+    p.add_argument("--workers", type=int, default=0, help="OMPL worker processes (0: one per core)")
+    p.add_argument("--n", type=int, default=20, help="scenes to select")
+    p.add_argument("--min-count", type=int, default=5)
+    p.add_argument("--max-count", type=int, default=7)
+    p.add_argument("--no-plan", action="store_true", help="select without the OMPL filter")
+    p.add_argument("--reference", default=str(Path(__file__).resolve().parent.parent.parent / "shared" / "reference" / "scenereplica_20_scenes.json"))
+    p.add_argument("--resume", action="store_true", help="continue an interrupted generate in --out")
+    p.add_argument("--out", default="out/scenes")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_scenes)
     return parser
 
 

@@ -45,3 +45,13 @@ def batch_states(small_mjx_world):
     qpos = np.repeat(data.qpos[None], batch, axis=0)
     qpos[:, 2] += np.linspace(0.0, 0.01, batch)  # different drop heights per row
     return qpos, np.zeros((batch, world.model.nv)), np.zeros((batch, world.model.nu))
+
+
+@pytest.fixture(scope="session")
+def coarse_reach_dir(tmp_path_factory, table):
+    """A 4 cm Fetch reach map saved where a pipeline job with reach_resolution=0.04 finds it."""
+    from sr_mjx.reach import ReachConfig, compute_reach_map
+
+    d = tmp_path_factory.mktemp("reach")
+    compute_reach_map("fetch", table, ReachConfig(resolution=0.04)).save(d / "reach_fetch")
+    return d

@@ -1,0 +1,120 @@
+"""Batched drop-and-settle check of scene candidates (native MuJoCo rollout threads by default).
+
+One model holds the table and one instance of every catalogue object; for each candidate the
+chosen objects are put at their sampled poses, ``DROP_HEIGHT`` above contact, and the others are
+parked in the air far from everything, weightless (``body_gravcomp`` = 1 in that candidate's copy
+of the model), so they cost no contacts. After ``SETTLE_S`` seconds a candidate passes when every
+placed object moved at most ``max_shift`` m (from its resting pose), turned at most
+``max_turn_deg``, is still on the table top, and no two objects interpenetrate by more than
+``max_penetration`` m.
+"""
+from __future__ import annotations
+
+import copy
+import os
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from .objects import ObjectModel
+from .sim import rollout
+from .world import PlacedObject, TableSpec, compose_world, resting_pose
+
+DROP_HEIGHT = 0.005
+SETTLE_S = 0.5
+
+
+@dataclass(frozen=True)
+class SettleConfig:
+    max_shift: float = 0.01  # m
+    max_turn_deg: float = 5.0
+    max_penetration: float = 0.005  # m
+    seconds: float = SETTLE_S
+    backend: str = "native"
+
+
+class SettleWorld:
+    """The shared model of table + all objects, and the bookkeeping to load a candidate into it."""
+
+    def __init__(self, models: list[ObjectModel], table: TableSpec, variant: str = "native"):
+        self.models = models
+        self.table = table
+        parked = [PlacedObject(m, (3.0 + 0.5 * k, 3.0, 3.0, 0.0, 0.0, 0.0, 1.0)) for k, m in enumerate(models)]
+        self.world = compose_world(None, parked, table, variant=variant)
+        self.slices = self.world.object_qpos_slices()
+        self.qpos_parked = self.world.model.qpos0.copy()
+        self.body_ids = np.array([self.world.model.body(n).id for n in self.world.object_bodies])
+
+    def model_for(self, obj_idx) -> mujoco.MjModel:
+        """A copy of the model in which every object not in ``obj_idx`` is weightless."""
+        m = copy.copy(self.world.model)
+        m.body_gravcomp[self.body_ids] = 1.0
+        m.body_gravcomp[self.body_ids[np.asarray(obj_idx)]] = 0.0
+        return m
+
+    def candidate_qpos(self, obj_idx, pose_idx, yaws, xy) -> tuple[np.ndarray, np.ndarray]:
+        """qpos of one candidate (dropped) and the resting target poses (N, 7) of its objects."""
+        q = self.qpos_parked.copy()
+        targets = []
+        for o, p, yaw, (x, y) in zip(obj_idx, pose_idx, yaws, xy):
+            pose = np.array(resting_pose(self.models[o], int(p), float(x), float(y), float(yaw), self.table))
+            targets.append(pose)
+            s = self.slices[o]
+            q[s] = np.r_[pose[:2], pose[2] + DROP_HEIGHT, pose[6], pose[3:6]]
+        return q, np.array(targets)
+
+
+def _angle_between(qa_wxyz: np.ndarray, qb_wxyz: np.ndarray) -> np.ndarray:
+    d = np.abs(np.sum(qa_wxyz * qb_wxyz, axis=-1)) / (np.linalg.norm(qa_wxyz, axis=-1) * np.linalg.norm(qb_wxyz, axis=-1))
+    return np.degrees(2 * np.arccos(np.clip(d, -1, 1)))
+
+
+def settle_candidates(sw: SettleWorld, objects, poses, yaws, xy, cfg: SettleConfig = SettleConfig()):
+    """(passed (B,), final object poses (B, N, 7) as [x y z qx qy qz qw], reasons (B,) str)."""
+    m = sw.world.model
+    B, N = objects.shape
+    qpos = np.empty((B, m.nq))
+    targets = np.empty((B, N, 7))
+    for b in range(B):
+        qpos[b], targets[b] = sw.candidate_qpos(objects[b], poses[b], yaws[b], xy[b])
+    nstep = int(round(cfg.seconds / m.opt.timestep))
+    if cfg.backend == "native":
+        from mujoco import rollout as mj_rollout
+
+        models = [sw.model_for(objects[b]) for b in range(B)]
+        state = np.zeros((B, mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS)))
+        state[:, 1 : 1 + m.nq] = qpos  # FULLPHYSICS = time, qpos, qvel, act, ...
+        datas = [mujoco.MjData(m) for _ in range(os.cpu_count() or 1)]
+        states, _ = mj_rollout.rollout(models, datas, state, np.zeros((B, nstep, m.nu)), persistent_pool=True)
+        q_end = states[:, -1, 1 : 1 + m.nq]
+    else:  # MJX: the same world; parked objects fall onto the floor far away (no per-row gravcomp)
+        q_end, _ = rollout(sw.world, qpos, np.zeros((B, m.nv)), np.zeros((B, m.nu)), nstep, backend=cfg.backend)
+    final = np.empty((B, N, 7))
+    passed = np.ones(B, bool)
+    reasons = np.array(["ok"] * B, dtype=object)
+    data = mujoco.MjData(m)
+    top = sw.table
+    for b in range(B):
+        for i, o in enumerate(objects[b]):
+            s = sw.slices[o]
+            qo = q_end[b, s]
+            final[b, i] = np.r_[qo[:3], qo[4:7], qo[3]]
+        shift = np.linalg.norm(final[b, :, :3] - targets[b, :, :3], axis=1)
+        turn = _angle_between(final[b][:, [6, 3, 4, 5]], targets[b][:, [6, 3, 4, 5]])
+        on_table = top.contains_xy(final[b, :, :2]) & (final[b, :, 2] > top.top_z)
+        if not np.all(on_table):
+            passed[b], reasons[b] = False, "fell off the table"
+        elif np.any(shift > cfg.max_shift):
+            passed[b], reasons[b] = False, f"moved {shift.max() * 100:.1f} cm"
+        elif np.any(turn > cfg.max_turn_deg):
+            passed[b], reasons[b] = False, f"turned {turn.max():.1f} deg"
+        else:
+            data.qpos[:] = q_end[b]
+            mujoco.mj_forward(m, data)
+            bodies = {m.body(sw.world.object_bodies[o]).id for o in objects[b]}
+            depth = [-c.dist for c in data.contact[: data.ncon]
+                     if m.geom_bodyid[c.geom1] in bodies and m.geom_bodyid[c.geom2] in bodies and m.geom_bodyid[c.geom1] != m.geom_bodyid[c.geom2]]
+            if depth and max(depth) > cfg.max_penetration:
+                passed[b], reasons[b] = False, f"objects interpenetrate by {max(depth) * 1000:.1f} mm"
+    return passed, final, reasons

@@ -1,0 +1,20 @@
+import numpy as np
+
+from sr_mjx.catalogue import object_ids
+from sr_mjx.objects import load_object
+from sr_mjx.settle import SettleWorld, settle_candidates
+from sr_mjx.world import TableSpec
+
+
+def test_separated_objects_pass_and_overlapping_fail():
+    """Five objects spread on the table settle; two dropped into each other do not."""
+    models = [load_object(o, "proxy") for o in object_ids()]
+    sw = SettleWorld(models, TableSpec())
+    objs = np.array([[0, 4, 6, 8, 13], [0, 1, 6, 8, 13]])
+    poses = np.zeros((2, 5), int)
+    yaws = np.zeros((2, 5))
+    xy = np.array([[[0.55, -0.3], [0.55, -0.1], [0.55, 0.1], [0.55, 0.3], [0.75, 0.0]],
+                   [[0.55, -0.3], [0.58, -0.3], [0.55, 0.1], [0.55, 0.3], [0.75, 0.0]]])
+    ok, final, reasons = settle_candidates(sw, objs, poses, yaws, xy)
+    assert ok[0], reasons[0]
+    assert not ok[1]
