@@ -269,7 +269,7 @@ def render_stage(scene_file: str | Path, out_dir: str | Path, camera=None, width
 _PLAN_OPTIONS = {"time_limit": 0.5}
 
 
-def scene_grasps(world, body: str, gripper_opening: float) -> np.ndarray:
+def scene_grasps(world, body: str) -> np.ndarray:
     """Top-down grasps of one object in a world: SceneReplica's PCA grasp of its full model
     (model-based), then the planner's simple top-down yaw variants. World frame, (N, 4, 4)."""
     import mujoco
@@ -330,7 +330,7 @@ def _plan_scene_worker(args) -> dict:
     for name in row["objects"]:
         T_obj = xyzquat_to_pose(row["poses"][row["objects"].index(name)])
         offline = np.einsum("ij,njk->nik", T_obj, _grasp_set_poses(gdir, robot, name))
-        parts = [scene_grasps(planner.world, name, planner.robot.gripper_max_opening), top_down_grasps(planner, name, n_yaw=6), offline]
+        parts = [scene_grasps(planner.world, name), top_down_grasps(planner, name, n_yaw=6), offline]
         grasps = np.concatenate([p for p in parts if len(p)])
         # a tabletop arm approaches from above or the side: drop upward approaches and standoffs
         # under the table before SceneReplica's distance ordering

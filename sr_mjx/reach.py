@@ -13,6 +13,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
 from pathlib import Path
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -75,9 +76,6 @@ def table_grid(table: TableSpec, resolution: float, edge_margin: float = 0.02, r
     xs = np.arange(x0, x1 + 1e-9, resolution)
     ys = np.arange(y0, y1 + 1e-9, resolution)
     return xs, ys
-
-
-from typing import NamedTuple
 
 
 class _KeyConfig(NamedTuple):
