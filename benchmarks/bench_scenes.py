@@ -54,7 +54,7 @@ def main() -> None:
     ok, _, _ = settle_candidates(sw, c.objects[v], c.poses[v], c.yaws[v], c.xy[v])
     dt = time.perf_counter() - t0
     out["settle_native_batch"] = {"candidates": len(v), "candidates_per_s": round(len(v) / dt, 1), "passed": float(ok.mean())}
-    m, d = sw.world.model, None
+
     t0 = time.perf_counter()
     for b in v[:64]:
         mb = sw.model_for(c.objects[b])

@@ -62,7 +62,6 @@ def main() -> None:
         for oid in object_ids():
             o = load_object(oid, "proxy")
             g = generate_grasp_set(o, FETCH_GRIPPER, count=100, seed=0)
-            t1 = time.perf_counter()
             res = score_grasp_set(g, o, FETCH_GRIPPER, n_perturb=10)
             total += res.size
             g.save(RESULTS / "graspsets" / f"fetch_gripper-{oid}-proxy.json")

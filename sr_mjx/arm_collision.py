@@ -1,8 +1,10 @@
 """A capsule model of the arm evaluated in pure JAX: table and self-collision for IK solutions.
 
 Capsules are fitted to the links' collision meshes (``capsules``), so the model is conservative:
-it may call a configuration colliding that the meshes clear by a few millimetres, never the
-reverse except where the fingers are left out (they are the object's business at a grasp). Moving
+it may call a configuration colliding that the meshes clear by a few millimetres. The reverse can
+happen only where the fingers are left out (they are the object's business at a grasp) and within
+the 9-point sampling of each capsule axis against the table box; on 400 random Fetch
+configurations it did not (``benchmarks/results/reach.json``). Moving
 capsules ride on the FK chain; the other robot capsules (base, torso, head) are static in the
 world. Checked: every moving capsule against the table box (``margin`` m of clearance), and every
 moving capsule against every static one and every other moving one more than two links away,

@@ -135,6 +135,12 @@ def jacobian(chain: Chain, q: jax.Array, fk: FkResult | None = None) -> jax.Arra
     return jnp.stack(cols, axis=1)
 
 
+def manipulability(chain: Chain, q: jax.Array) -> jax.Array:
+    """Yoshikawa manipulability sqrt(det(J J^T)) of the end effector at ``q`` (0 at singularities)."""
+    J = jacobian(chain, q)
+    return jnp.sqrt(jnp.maximum(jnp.linalg.det(J @ J.T), 0.0))
+
+
 def pose_error(ee_pos, ee_rot, target_pos, target_rot):
     """6-vector (position error m, rotation error rad as an axis-angle-like vector)."""
     e_rot = 0.5 * (jnp.cross(ee_rot[:, 0], target_rot[:, 0]) + jnp.cross(ee_rot[:, 1], target_rot[:, 1]) + jnp.cross(ee_rot[:, 2], target_rot[:, 2]))

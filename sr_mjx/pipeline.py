@@ -270,23 +270,12 @@ _PLAN_OPTIONS = {"time_limit": 0.5}
 
 
 def scene_grasps(world, body: str) -> np.ndarray:
-    """Top-down grasps of one object in a world: SceneReplica's PCA grasp of its full model
-    (model-based), then the planner's simple top-down yaw variants. World frame, (N, 4, 4)."""
-    import mujoco
-
+    """SceneReplica's model-based top-down grasp of one object in a world (PCA of its full
+    collision geometry), world frame, (0 or 1, 4, 4)."""
     from .grasps import topdown_grasp
     from .gripper import get_gripper
 
-    m = world.model
-    d = mujoco.MjData(m)
-    mujoco.mj_kinematics(m, d)
-    pts = []
-    for g in range(m.ngeom):
-        if m.body(m.geom_bodyid[g]).name == body and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH:
-            mid = m.geom_dataid[g]
-            v = m.mesh_vert[m.mesh_vertadr[mid] : m.mesh_vertadr[mid] + m.mesh_vertnum[mid]]
-            pts.append(v @ d.geom_xmat[g].reshape(3, 3).T + d.geom_xpos[g])
-    g = topdown_grasp(np.concatenate(pts), world.table.top_z, get_gripper(world.robot.name))
+    g = topdown_grasp(world.body_points(body), world.table.top_z, get_gripper(world.robot.name))
     return g.pose[None] if g.ok else np.zeros((0, 4, 4))
 
 

@@ -1115,17 +1115,7 @@ def top_down_grasps(planner: WorldPlanner, object_name: str, n_yaw: int = 12, de
     half its height), closing directions at ``n_yaw`` yaws over [0, pi) whose width across the
     object fits the gripper (``gripper_max_opening - width_margin``)."""
     _check_object(planner, object_name)
-    m = planner.checker.model
-    T = planner.checker.body_pose(object_name)
-    d = mujoco.MjData(m)
-    d.qpos[:] = planner.checker._qpos_rest
-    mujoco.mj_kinematics(m, d)
-    pts = []
-    for g in planner.checker.object_geoms[object_name]:
-        mid = m.geom_dataid[g]
-        v = m.mesh_vert[m.mesh_vertadr[mid]:m.mesh_vertadr[mid] + m.mesh_vertnum[mid]]
-        pts.append(v @ d.geom_xmat[g].reshape(3, 3).T + d.geom_xpos[g])
-    pts = np.concatenate(pts) if pts else T[:3, 3][None]
+    pts = planner.world.body_points(object_name)
     lo, hi = pts.min(0), pts.max(0)
     centre = 0.5 * (lo + hi)
     z = hi[2] - min(depth, 0.5 * (hi[2] - lo[2]))

@@ -23,7 +23,7 @@ from . import __version__
 from .arm_collision import build_arm_capsules, collision_margin
 from .cache import enable_jax_compilation_cache
 from .errors import SrMjxError
-from .kinematics import build_chain, jacobian, reach_sphere, solve_ik, top_down_rotation
+from .kinematics import build_chain, manipulability, reach_sphere, solve_ik, top_down_rotation
 from .robots import get_robot
 from .world import TableSpec
 
@@ -170,22 +170,26 @@ def _solver(robot_name: str, table: TableSpec, cfg: ReachConfig):
 
 
 @lru_cache(maxsize=4)
-def _restarts_solver(robot_name: str, table: TableSpec, key: tuple):
-    """jit(vmap) of IK + collision + manipulability over targets (shared across chunks)."""
-    cfg = _KeyConfig(*key)
+def _chain_and_capsules(robot_name: str):
+    """The robot, its kinematic chain and its capsule model (built once per robot)."""
     enable_jax_compilation_cache()
     robot = get_robot(robot_name)
     chain = build_chain(robot)
-    arm = build_arm_capsules(robot, chain)
+    return robot, chain, build_arm_capsules(robot, chain)
+
+
+@lru_cache(maxsize=4)
+def _restarts_solver(robot_name: str, table: TableSpec, key: tuple):
+    """jit(vmap) of IK + collision + manipulability over targets (shared across chunks)."""
+    cfg = _KeyConfig(*key)
+    robot, chain, arm = _chain_and_capsules(robot_name)
     rot_tol = np.radians(cfg.rot_tol_deg)
 
     def one(pos, yaw, seeds):
         R = top_down_rotation(yaw)
         res = solve_ik(chain, pos, R, seeds, iterations=cfg.iterations, pos_tol=cfg.pos_tol, rot_tol=rot_tol)
         margin = collision_margin(arm, chain, table, res.q)
-        J = jacobian(chain, res.q)
-        manip = jnp.sqrt(jnp.maximum(jnp.linalg.det(J @ J.T), 0.0))
-        return res.q, res.converged, margin, manip, res.pos_err, res.rot_err
+        return res.q, res.converged, margin, manipulability(chain, res.q), res.pos_err, res.rot_err
 
     return jax.jit(jax.vmap(one, in_axes=(0, 0, 0))), chain
 
@@ -201,10 +205,7 @@ def _warm_solver_compiled(robot_name: str, table: TableSpec, key: tuple):
     home]. The last joint of both arms turns the gripper about its approach axis, so the warm
     start is nearly exact and ``warm_iterations`` suffice."""
     cfg = _KeyConfig(*key)
-    enable_jax_compilation_cache()
-    robot = get_robot(robot_name)
-    chain = build_chain(robot)
-    arm = build_arm_capsules(robot, chain)
+    robot, chain, arm = _chain_and_capsules(robot_name)
     rot_tol = np.radians(cfg.rot_tol_deg)
     yaws = jnp.arange(cfg.n_yaws) * jnp.pi / cfg.n_yaws
     # Turning the last joint by theta turns the gripper about its approach axis (ee x) by
@@ -228,19 +229,14 @@ def _warm_solver_compiled(robot_name: str, table: TableSpec, key: tuple):
         q = jnp.concatenate([first.q[None], rest.q])
         ok = jnp.concatenate([first.converged[None], rest.converged])
         margin = jax.vmap(lambda qq: collision_margin(arm, chain, table, qq))(q)
-
-        def manip(qq):
-            J = jacobian(chain, qq)
-            return jnp.sqrt(jnp.maximum(jnp.linalg.det(J @ J.T), 0.0))
-
-        return q, ok, margin, jax.vmap(manip)(q)
+        return q, ok, margin, jax.vmap(lambda qq: manipulability(chain, qq))(q)
 
     return jax.jit(jax.vmap(item)), chain
 
 
 @lru_cache(maxsize=4)
 def _reach_sphere(robot_name: str) -> tuple[np.ndarray, float]:
-    return reach_sphere(build_chain(get_robot(robot_name)))
+    return reach_sphere(_chain_and_capsules(robot_name)[1])
 
 
 def _run_chunks(solver, inputs: list[np.ndarray], n: int, chunk: int, bar=None) -> tuple[list[np.ndarray], float]:

@@ -22,7 +22,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .catalogue import object_ids
 from .footprints import MAX_VERTICES, footprint_polygon, polygons_overlap, transform_polygon
 from .objects import ObjectModel
 from .reach import ReachMap
@@ -195,7 +194,3 @@ def sample_candidates(tables: SamplerTables, cfg: SamplerConfig, key, batch: int
         out = _batched(cfg, id(tables), True)(keys, objs)
     return Candidates(*[np.asarray(o) for o in out])
 
-
-def model_order() -> list[str]:
-    """Object ids in the order of the sampler's object indices."""
-    return object_ids()

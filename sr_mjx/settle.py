@@ -11,14 +11,13 @@ placed object moved at most ``max_shift`` m (from its resting pose), turned at m
 from __future__ import annotations
 
 import copy
-import os
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from .objects import ObjectModel
-from .sim import rollout
+from .sim import full_physics_states, native_rollout_states, rollout, split_state
 from .world import PlacedObject, TableSpec, compose_world, resting_pose
 
 DROP_HEIGHT = 0.005
@@ -80,14 +79,9 @@ def settle_candidates(sw: SettleWorld, objects, poses, yaws, xy, cfg: SettleConf
         qpos[b], targets[b] = sw.candidate_qpos(objects[b], poses[b], yaws[b], xy[b])
     nstep = int(round(cfg.seconds / m.opt.timestep))
     if cfg.backend == "native":
-        from mujoco import rollout as mj_rollout
-
         models = [sw.model_for(objects[b]) for b in range(B)]
-        state = np.zeros((B, mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS)))
-        state[:, 1 : 1 + m.nq] = qpos  # FULLPHYSICS = time, qpos, qvel, act, ...
-        datas = [mujoco.MjData(m) for _ in range(os.cpu_count() or 1)]
-        states, _ = mj_rollout.rollout(models, datas, state, np.zeros((B, nstep, m.nu)), persistent_pool=True)
-        q_end = states[:, -1, 1 : 1 + m.nq]
+        states = native_rollout_states(models, full_physics_states(m, qpos), np.zeros((B, nstep, m.nu)))
+        q_end = split_state(m, states[:, -1])[0]
     else:  # MJX: the same world; parked objects fall onto the floor far away (no per-row gravcomp)
         q_end, _ = rollout(sw.world, qpos, np.zeros((B, m.nv)), np.zeros((B, m.nu)), nstep, backend=cfg.backend)
     final = np.empty((B, N, 7))

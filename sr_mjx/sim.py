@@ -31,25 +31,45 @@ def check_finite(qpos: np.ndarray, what: str = "state") -> None:
         raise SimulationError(f"non-finite {what} in batch rows {rows[:10].tolist()} ({bad.sum()} of {bad.size})")
 
 
-def rollout_native(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray, nstep: int, threads: int | None = None):
-    """Step every batch row ``nstep`` times with ``mujoco.rollout`` on ``threads`` threads."""
-    from mujoco import rollout
+_FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
-    qpos, qvel, ctrl = map(np.atleast_2d, (qpos, qvel, ctrl))
-    batch = len(qpos)
-    threads = threads or os.cpu_count() or 1
-    state = np.zeros((batch, mujoco.mj_stateSize(world.model, mujoco.mjtState.mjSTATE_FULLPHYSICS)))
-    data = mujoco.MjData(world.model)
-    for i in range(batch):
+
+def full_physics_states(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray | None = None) -> np.ndarray:
+    """(B, nstate) ``mjSTATE_FULLPHYSICS`` rows at time 0 for a batch of qpos (and qvel, default 0)."""
+    qpos = np.atleast_2d(qpos)
+    qvel = np.zeros((len(qpos), model.nv)) if qvel is None else np.atleast_2d(qvel)
+    state = np.zeros((len(qpos), mujoco.mj_stateSize(model, _FULL)))
+    data = mujoco.MjData(model)
+    for i in range(len(qpos)):
         data.qpos[:], data.qvel[:] = qpos[i], qvel[i]
         data.time = 0.0
-        mujoco.mj_getState(world.model, data, state[i], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        mujoco.mj_getState(model, data, state[i], _FULL)
+    return state
+
+
+def split_state(model: mujoco.MjModel, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(qpos, qvel) views of ``mjSTATE_FULLPHYSICS`` rows (..., nstate)."""
+    nq, nv = model.nq, model.nv
+    return states[..., 1 : 1 + nq], states[..., 1 + nq : 1 + nq + nv]
+
+
+def native_rollout_states(models, state: np.ndarray, controls: np.ndarray, threads: int | None = None) -> np.ndarray:
+    """``mujoco.rollout`` on ``threads`` threads (default: all cores); ``models`` is one model or
+    one per batch row. Returns (B, T, nstate): row k holds the state after step k."""
+    from mujoco import rollout
+
+    model0 = models[0] if isinstance(models, (list, tuple)) else models
+    datas = [mujoco.MjData(model0) for _ in range(threads or os.cpu_count() or 1)]
+    states, _ = rollout.rollout(models, datas, state, controls, persistent_pool=True)
+    return states
+
+
+def rollout_native(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray, nstep: int, threads: int | None = None):
+    """Step every batch row ``nstep`` times with ``mujoco.rollout`` on ``threads`` threads."""
+    qpos, qvel, ctrl = map(np.atleast_2d, (qpos, qvel, ctrl))
     controls = np.repeat(ctrl[:, None, :], nstep, axis=1)
-    datas = [mujoco.MjData(world.model) for _ in range(threads)]
-    states, _ = rollout.rollout(world.model, datas, state, controls, persistent_pool=True)
-    final = states[:, -1, 1:]  # drop time
-    nq, nv = world.model.nq, world.model.nv
-    out_qpos, out_qvel = final[:, :nq], final[:, nq : nq + nv]
+    states = native_rollout_states(world.model, full_physics_states(world.model, qpos, qvel), controls, threads)
+    out_qpos, out_qvel = split_state(world.model, states[:, -1])
     check_finite(out_qpos, "qpos after native rollout")
     return out_qpos, out_qvel
 

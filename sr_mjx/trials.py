@@ -20,7 +20,6 @@ unstable (non-finite state or object speed > 5 m/s).
 """
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 
 import mujoco
@@ -30,6 +29,7 @@ from . import mjcf
 from .errors import SrMjxError
 from .gripper import GripperSpec
 from .objects import ObjectModel
+from .sim import full_physics_states, native_rollout_states, split_state
 from .world import TableSpec, resting_pose
 
 OUTCOMES = ("success", "slipped", "missed", "table_collision", "unstable")
@@ -286,24 +286,9 @@ def classify(tw: TrialWorld, batch: TrialBatch, states: dict[str, tuple[np.ndarr
 
 def run_native(tw: TrialWorld, batch: TrialBatch, threads: int | None = None) -> dict:
     """mujoco.rollout over the batch; returns qpos/qvel at the marks."""
-    from mujoco import rollout
-
     m = tw.model
-    threads = threads or os.cpu_count() or 1
-    B = len(batch.qpos0)
-    nstate = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    d = mujoco.MjData(m)
-    state0 = np.zeros((B, nstate))
-    for i in range(B):
-        d.qpos[:] = batch.qpos0[i]
-        d.qvel[:] = 0
-        d.time = 0
-        mujoco.mj_getState(m, d, state0[i], mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    datas = [mujoco.MjData(m) for _ in range(threads)]
-    states, _ = rollout.rollout(m, datas, state0, batch.ctrl, persistent_pool=True)
-    nq, nv = m.nq, m.nv
-    # rollout records the state after each step: index k holds the state after step k
-    return {k: (states[:, s, 1 : 1 + nq], states[:, s, 1 + nq : 1 + nq + nv]) for k, s in batch.marks.items()}
+    states = native_rollout_states(m, full_physics_states(m, batch.qpos0), batch.ctrl, threads)
+    return {k: split_state(m, states[:, s]) for k, s in batch.marks.items()}
 
 
 _MJX_CACHE: dict = {}

@@ -106,6 +106,19 @@ class World:
             out.append(slice(adr, adr + 7))
         return out
 
+    def body_points(self, body: str) -> np.ndarray:
+        """World-frame vertices (N, 3) of a body's collision meshes at the composed poses."""
+        data = mujoco.MjData(self.model)
+        mujoco.mj_kinematics(self.model, data)
+        b = self.model.body(body).id
+        pts = []
+        for g in np.flatnonzero(self.model.geom_bodyid == b):
+            if self.model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and (self.model.geom_contype[g] or self.model.geom_conaffinity[g]):
+                mid = self.model.geom_dataid[g]
+                v = self.model.mesh_vert[self.model.mesh_vertadr[mid] : self.model.mesh_vertadr[mid] + self.model.mesh_vertnum[mid]]
+                pts.append(v @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g])
+        return np.concatenate(pts) if pts else data.xpos[b][None].copy()
+
     def initial_data(self) -> mujoco.MjData:
         """MjData at the composed poses, robot at home, actuators holding it there."""
         from .robots import default_ctrl, default_qpos
