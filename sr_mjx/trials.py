@@ -261,11 +261,12 @@ def classify(tw: TrialWorld, batch: TrialBatch, states: dict[str, tuple[np.ndarr
     m = tw.model
     d = mujoco.MjData(m)
     a = tw.object_qadr
+    va = int(m.jnt_dofadr[m.joint("object:free").id])  # object's linear velocity: qvel[va:va+3]
     out = np.zeros(len(batch.qpos0), np.int32)
     z0 = batch.qpos0[:, a + 2]
     for i in range(len(out)):
         q_end, v_end = states["end"][0][i], states["end"][1][i]
-        if not (np.all(np.isfinite(q_end)) and np.all(np.isfinite(v_end))) or np.linalg.norm(v_end[6:9] if len(v_end) > 8 else v_end) > 5.0:
+        if not (np.all(np.isfinite(q_end)) and np.all(np.isfinite(v_end))) or np.linalg.norm(v_end[va : va + 3]) > 5.0:
             out[i] = OUTCOMES.index("unstable")
             continue
         if batch.table_hit[i]:
