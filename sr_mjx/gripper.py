@@ -64,3 +64,13 @@ def points_in_gripper(points_ee: np.ndarray, gripper: GripperSpec, width: float,
     for centre, half in gripper.boxes(width):
         inside |= np.all(np.abs(points_ee - centre) <= half + margin, axis=-1)
     return inside
+
+
+def gripper_below_table(G: np.ndarray, gripper: GripperSpec, table_z: float, tol: float = 0.001) -> np.ndarray:
+    """Whether any corner of the gripper's boxes, opened fully, at ee poses G (B, 4, 4) reaches more
+    than ``tol`` m below the plane z = ``table_z`` (same frame as G): the grasp would drive the hand
+    into the table."""
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+    corners = np.concatenate([centre + signs * half for centre, half in gripper.boxes(gripper.max_opening)])  # (24, 3) ee frame
+    z = np.einsum("bj,kj->bk", G[:, 2, :3], corners) + G[:, 2, 3:4]
+    return z.min(axis=1) < table_z - tol

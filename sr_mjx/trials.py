@@ -8,15 +8,23 @@ its stable pose at the world origin's XY (``OBJECT_XY``), and a floating gripper
 held by a stiff position actuator, fingers driven by force-limited position actuators. Grasp pose,
 pre-grasp and lift are all joint targets, so one compiled model serves every grasp.
 
-Timeline (2 ms steps): open at the pre-grasp pose ``PREGRASP_BACK`` m back along the approach ->
-approach in ``APPROACH_S`` -> close for ``CLOSE_S`` -> lift ``LIFT_M`` m in ``LIFT_S`` -> hold
-``HOLD_S`` (optionally shaking +-2 cm along y at 2 Hz).
+Timeline (2 ms steps, 410 in all): open at the pre-grasp pose ``PREGRASP_BACK`` m back along the
+approach -> approach in ``APPROACH_S`` -> close for ``CLOSE_S`` -> lift ``LIFT_M`` m in ``LIFT_S``
+-> hold ``HOLD_S`` (optionally shaking +-2 cm along y at 2 Hz). The first protocol (10 cm
+pre-grasp, 0.3 / 0.2 / 0.5 / 0.2 s, 600 steps) gave the same outcome on 95 % of 1,112 table-free
+trials of five YCB objects; the shorter one is what makes >= 200 trials/s on two cores
+(``benchmarks/bench_trials.py``).
 
 Outcomes (``OUTCOMES``): success (object lifted >= 80 % of the lift and between the fingers),
 slipped (touched when closed, not held at the end), missed (no finger-object contact when
 closed), table_collision (the open gripper at the commanded grasp pose reaches more than 1 mm
 below the table top, a geometric test independent of the backend),
-unstable (non-finite state or object speed > 5 m/s).
+unstable (non-finite state or object speed > 5 m/s). Table-collision trials are decided
+geometrically and not simulated.
+
+Scores (``score_grasp_set``): every grasp in every stable pose of the object, ``n_perturb``
+perception-perturbed trials each; the per-pose success rates and their stable-pose-probability
+weighted mean (the chance the grasp works on the object dropped in a random stable pose).
 """
 from __future__ import annotations
 
@@ -27,15 +35,15 @@ import numpy as np
 
 from . import mjcf
 from .errors import SrMjxError
-from .gripper import GripperSpec
+from .gripper import GripperSpec, gripper_below_table
 from .objects import ObjectModel
 from .sim import full_physics_states, native_rollout_states, split_state
 from .world import TableSpec, resting_pose
 
 OUTCOMES = ("success", "slipped", "missed", "table_collision", "unstable")
 OBJECT_XY = (0.0, 0.0)
-PREGRASP_BACK = 0.10
-APPROACH_S, CLOSE_S, LIFT_S, HOLD_S = 0.3, 0.2, 0.5, 0.2
+PREGRASP_BACK = 0.06
+APPROACH_S, CLOSE_S, LIFT_S, HOLD_S = 0.12, 0.15, 0.35, 0.2
 LIFT_M = 0.25
 TIMESTEP = 0.002
 BACKENDS = ("native", "mjx")
@@ -187,18 +195,6 @@ class TrialBatch:
     table_hit: np.ndarray  # (B,) the open gripper at the commanded grasp pose reaches below the top
 
 
-def gripper_below_table(G: np.ndarray, gripper: GripperSpec, table_z: float, tol: float = 0.001) -> np.ndarray:
-    """Whether any corner of the open gripper's boxes at world poses G (B, 4, 4) is more than
-    ``tol`` m below the table top: the approach would drive the hand into the table."""
-    corners = []
-    for centre, half in gripper.boxes(gripper.max_opening):
-        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-        corners.append(centre + signs * half)
-    corners = np.concatenate(corners)  # (24, 3) ee frame
-    z = np.einsum("bj,kj->bk", G[:, 2, :3], corners) + G[:, 2, 3:4]
-    return z.min(axis=1) < table_z - tol
-
-
 def make_trials(tw: TrialWorld, grasps_obj: np.ndarray, pos_noise: float = 0.0, yaw_noise: float = 0.0, n_perturb: int = 1,
                 seed: int = 0, shake: bool = False) -> TrialBatch:
     """Trials for grasps (N, 4, 4, object frame) x ``n_perturb`` object-pose errors (perception:
@@ -223,12 +219,12 @@ def make_trials(tw: TrialWorld, grasps_obj: np.ndarray, pos_noise: float = 0.0, 
         dyaw = rng.normal(0, yaw_noise, size=B) if yaw_noise else np.zeros(B)
         a = tw.object_qadr
         qpos0[:, a : a + 2] += dxy
-        qw = qpos0[:, a + 3 : a + 7].copy()
-        half = np.stack([np.cos(dyaw / 2), np.zeros(B), np.zeros(B), np.sin(dyaw / 2)], axis=1)
-        for i in range(B):
-            out = np.zeros(4)
-            mujoco.mju_mulQuat(out, half[i], qw[i])
-            qpos0[i, a + 3 : a + 7] = out
+        w, v = qpos0[:, a + 3].copy(), qpos0[:, a + 4 : a + 7].copy()  # (w, xyz): rotate by dyaw about world z
+        c, sz = np.cos(dyaw / 2), np.sin(dyaw / 2)
+        qpos0[:, a + 3] = c * w - sz * v[:, 2]
+        qpos0[:, a + 4] = c * v[:, 0] - sz * v[:, 1]
+        qpos0[:, a + 5] = c * v[:, 1] + sz * v[:, 0]
+        qpos0[:, a + 6] = c * v[:, 2] + sz * w
     n_app, n_close, n_lift, n_hold = (int(round(s / TIMESTEP)) for s in (APPROACH_S, CLOSE_S, LIFT_S, HOLD_S))
     T = n_app + n_close + n_lift + n_hold
     ctrl = np.zeros((B, T, m.nu))
@@ -296,7 +292,8 @@ _MJX_CACHE: dict = {}
 
 
 def run_mjx(tw: TrialWorld, batch: TrialBatch) -> dict:
-    """jit(vmap(mjx.step)) over the batch, one compiled step per 2 ms; qpos/qvel at the marks."""
+    """jit(vmap(mjx.step)) over the batch (padded to a power of two), one compiled step per 2 ms;
+    qpos/qvel at the marks."""
     import jax
     import jax.numpy as jnp
 
@@ -314,41 +311,90 @@ def run_mjx(tw: TrialWorld, batch: TrialBatch) -> dict:
 
         _MJX_CACHE[key] = (mx, jax.jit(jax.vmap(step)))
     mx, step = _MJX_CACHE[key]
-    B = len(batch.qpos0)
+    n = len(batch.qpos0)
+    B = max(8, 1 << (n - 1).bit_length())  # pad to a power of two: one compile per size class
+    pad = np.r_[np.arange(n), np.full(B - n, n - 1)]
     dx = mjx.make_data(m)
     dx = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (B,) + x.shape), dx)
-    dx = dx.replace(qpos=jnp.asarray(batch.qpos0, jnp.float32))
-    ctrl = jnp.asarray(batch.ctrl, jnp.float32)
+    dx = dx.replace(qpos=jnp.asarray(batch.qpos0[pad], jnp.float32))
+    ctrl = jnp.asarray(batch.ctrl[pad], jnp.float32)
     marks = {v: k for k, v in batch.marks.items()}
     out = {}
     for s in range(batch.ctrl.shape[1]):
         dx = step(dx, ctrl[:, s])
         if s in marks:
-            out[marks[s]] = (np.asarray(dx.qpos, np.float64), np.asarray(dx.qvel, np.float64))
+            out[marks[s]] = (np.asarray(dx.qpos, np.float64)[:n], np.asarray(dx.qvel, np.float64)[:n])
     return out
 
 
-def run_trials(tw: TrialWorld, batch: TrialBatch, backend: str = DEFAULT_BACKEND) -> np.ndarray:
-    """Outcome indices (into ``OUTCOMES``) of every trial in ``batch`` on ``backend``."""
-    if backend == "native":
-        states = run_native(tw, batch)
-    elif backend == "mjx":
-        states = run_mjx(tw, batch)
-    else:
+def subset(batch: TrialBatch, rows: np.ndarray) -> TrialBatch:
+    """The trials of ``batch`` at ``rows`` (indices or a boolean mask)."""
+    return TrialBatch(batch.qpos0[rows], batch.ctrl[rows], batch.marks, batch.grasp_world[rows], batch.table_hit[rows])
+
+
+def run_trials(tw: TrialWorld, batch: TrialBatch, backend: str = DEFAULT_BACKEND, threads: int | None = None) -> np.ndarray:
+    """Outcome indices (into ``OUTCOMES``) of every trial in ``batch`` on ``backend``.
+
+    Trials whose commanded grasp drives the open gripper into the table (``batch.table_hit``) are
+    ``table_collision`` without being simulated; the others are simulated and classified."""
+    if backend not in BACKENDS:
         raise SrMjxError(f"unknown trial backend {backend!r}; expected one of {BACKENDS}")
-    return classify(tw, batch, states)
+    out = np.full(len(batch.qpos0), OUTCOMES.index("table_collision"), np.int32)
+    free = np.flatnonzero(~batch.table_hit)
+    if len(free):
+        sub = subset(batch, free)
+        states = run_native(tw, sub, threads) if backend == "native" else run_mjx(tw, sub)
+        out[free] = classify(tw, sub, states)
+    return out
+
+
+_TRIAL_WORLDS: dict = {}
+
+
+def trial_world(gripper: GripperSpec, obj: ObjectModel, stable_pose: int, geometry: str = "parts") -> TrialWorld:
+    """``build_trial_world`` memoised per (gripper, object, source, stable pose, geometry)."""
+    key = (gripper.name, obj.object_id, obj.source, int(stable_pose), geometry)
+    if key not in _TRIAL_WORLDS:
+        if len(_TRIAL_WORLDS) > 64:
+            _TRIAL_WORLDS.clear()
+        _TRIAL_WORLDS[key] = build_trial_world(gripper, obj, stable_pose, geometry)
+    return _TRIAL_WORLDS[key]
 
 
 def score_grasp_set(grasp_set, obj: ObjectModel, gripper: GripperSpec, n_perturb: int = 10, pos_noise: float = 0.005,
-                    yaw_noise: float = np.radians(3.0), stable_pose: int = 0, backend: str = DEFAULT_BACKEND, seed: int = 0, tw: TrialWorld | None = None):
-    """Success rate of every grasp over ``n_perturb`` perturbed trials; stores it in the set as
-    ``scores["success_rate"]`` plus the per-outcome counts. Returns the outcome matrix (N, n_perturb)."""
-    tw = tw or build_trial_world(gripper, obj, stable_pose, "hull" if backend == "mjx" else "parts")
-    batch = make_trials(tw, grasp_set.poses, pos_noise, yaw_noise, n_perturb, seed)
-    outcomes = run_trials(tw, batch, backend).reshape(len(grasp_set), n_perturb)
-    grasp_set.scores["success_rate"] = (outcomes == 0).mean(axis=1)
-    for k, name in enumerate(OUTCOMES[1:], start=1):
-        grasp_set.scores[f"n_{name}"] = (outcomes == k).sum(axis=1).astype(float)
+                    yaw_noise: float = np.radians(3.0), stable_poses=None, backend: str = DEFAULT_BACKEND, seed: int = 0,
+                    threads: int | None = None) -> np.ndarray:
+    """Score every grasp of ``grasp_set`` by batched trials in each of ``stable_poses`` (default:
+    all the object's kept stable poses), ``n_perturb`` perception-perturbed trials per grasp and pose
+    (object shifted by N(0, ``pos_noise``) m in x/y, turned by N(0, ``yaw_noise``) rad).
+
+    Stored in ``grasp_set.scores`` (one value per grasp): ``success_rate_pose<k>`` per stable pose
+    k, ``success_rate`` = their mean weighted by the stable-pose probabilities (renormalised over
+    the scored poses), and ``n_<outcome>`` counts over all trials. Scoring settings go to
+    ``grasp_set.meta["scoring"]``. Returns the outcome array (n_poses, N, n_perturb)."""
+    if grasp_set.object_id != obj.object_id:
+        raise SrMjxError(f"grasp set is for {grasp_set.object_id}, the object is {obj.object_id}")
+    n_poses = len(obj.stable_poses)
+    poses = list(range(n_poses)) if stable_poses is None else [int(k) for k in np.atleast_1d(stable_poses)]
+    bad = [k for k in poses if not 0 <= k < n_poses]
+    if bad:
+        raise SrMjxError(f"{obj.object_id} has {n_poses} stable poses; cannot score in pose(s) {bad}")
+    geometry = "hull" if backend == "mjx" else "parts"
+    outcomes = np.zeros((len(poses), len(grasp_set), n_perturb), np.int32)
+    for j, k in enumerate(poses):
+        tw = trial_world(gripper, obj, k, geometry)
+        batch = make_trials(tw, grasp_set.poses, pos_noise, yaw_noise, n_perturb, seed + k)
+        outcomes[j] = run_trials(tw, batch, backend, threads).reshape(len(grasp_set), n_perturb)
+    prob = np.asarray(obj.stable_poses.probabilities, float)[poses]
+    prob = prob / prob.sum() if prob.sum() > 0 else np.full(len(poses), 1.0 / len(poses))
+    rates = (outcomes == 0).mean(axis=2)  # (n_poses, N)
+    for j, k in enumerate(poses):
+        grasp_set.scores[f"success_rate_pose{k}"] = rates[j]
+    grasp_set.scores["success_rate"] = prob @ rates
+    for i, name in enumerate(OUTCOMES[1:], start=1):
+        grasp_set.scores[f"n_{name}"] = (outcomes == i).sum(axis=(0, 2)).astype(float)
     grasp_set.meta["scoring"] = {"backend": backend, "n_perturb": n_perturb, "pos_noise_m": pos_noise, "yaw_noise_rad": float(yaw_noise),
-                                 "stable_pose": stable_pose, "seed": seed, "lift_m": LIFT_M}
+                                 "stable_poses": poses, "stable_pose_weights": [round(float(p), 4) for p in prob], "seed": seed,
+                                 "lift_m": LIFT_M, "trials": int(outcomes.size),
+                                 "trials_simulated": int(outcomes.size - (outcomes == OUTCOMES.index("table_collision")).sum())}
     return outcomes

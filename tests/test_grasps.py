@@ -84,3 +84,15 @@ def test_pca_box_covers_cloud():
     R = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
     local = (pts[:, :2] - centre[:2]) @ R
     assert np.all(np.abs(local) <= half[:2] + 1e-9)
+
+
+def test_lying_marker_has_tabletop_fingertip_grasps():
+    """The 1.9 cm marker lying on the table is reachable only by fingertip grasps: the set keeps
+    grasps that clear the table in its stable poses, and every grasp clears it in at least one."""
+    from sr_mjx.grasps import tabletop_feasible
+
+    obj = load_object("040_large_marker", "proxy")
+    gs = generate_grasp_set(obj, FETCH_GRIPPER, count=20, seed=0)
+    feasible = tabletop_feasible(gs.poses, obj, FETCH_GRIPPER)
+    assert feasible.any(axis=1).all()
+    assert gs.meta["depths_m"][-1] > 0.02

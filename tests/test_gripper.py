@@ -16,3 +16,15 @@ def test_unknown_gripper():
     """An unknown gripper name is an error that lists the grippers."""
     with pytest.raises(UnknownRobotError, match="fetch"):
         get_gripper("robotiq")
+
+
+def test_gripper_below_table_detects_the_lower_finger():
+    """A top-down grasp with its fingertips 2 cm above the table clears it; 2 cm below does not."""
+    from sr_mjx.gripper import gripper_below_table
+
+    G = np.eye(4)
+    G[:3, 0], G[:3, 1], G[:3, 2] = [0, 0, -1], [0, 1, 0], [1, 0, 0]  # approach straight down
+    G = np.stack([G, G])
+    G[0, 2, 3] = FETCH_GRIPPER.fingertip_x + 0.02
+    G[1, 2, 3] = FETCH_GRIPPER.fingertip_x - 0.02
+    assert gripper_below_table(G, FETCH_GRIPPER, 0.0).tolist() == [False, True]

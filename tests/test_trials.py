@@ -75,14 +75,29 @@ def test_backends_agree_on_fixed_batch():
     assert np.mean(outs["native"] == outs["mjx"]) >= 0.9
 
 
-def test_scores_are_stored(sugar):
-    """Scoring writes a success rate per grasp and the scoring settings into the set."""
+def test_scores_are_stored_per_stable_pose(sugar):
+    """Scoring writes per-pose success rates, their probability-weighted mean and the settings."""
     obj, k, tw = sugar
     gs = generate_grasp_set(obj, FETCH_GRIPPER, count=6, seed=0)
-    out = score_grasp_set(gs, obj, FETCH_GRIPPER, n_perturb=3, stable_pose=k, tw=tw)
-    assert out.shape == (6, 3)
+    out = score_grasp_set(gs, obj, FETCH_GRIPPER, n_perturb=3, stable_poses=[k, 0])
+    assert out.shape == (2, 6, 3)
+    rates = np.stack([gs.scores[f"success_rate_pose{j}"] for j in (k, 0)])
+    w = np.asarray(gs.meta["scoring"]["stable_pose_weights"])
+    assert np.allclose(gs.scores["success_rate"], w @ rates, atol=1e-4)
     assert np.all((gs.scores["success_rate"] >= 0) & (gs.scores["success_rate"] <= 1))
-    assert gs.meta["scoring"]["n_perturb"] == 3
+    assert gs.meta["scoring"]["n_perturb"] == 3 and gs.meta["scoring"]["stable_poses"] == [k, 0]
+
+
+def test_table_collision_trials_are_not_simulated(sugar, monkeypatch):
+    """A batch of grasps that all drive into the table never reaches the simulator."""
+    import sr_mjx.trials as trials
+
+    obj, k, tw = sugar
+    G, T = _topdown_obj(tw, obj)
+    G[:3, 3] += T[:3, :3].T @ np.array([0.0, 0.0, -0.1])
+    monkeypatch.setattr(trials, "run_native", lambda *a, **kw: pytest.fail("simulated a table-collision trial"))
+    out = run_trials(tw, make_trials(tw, np.stack([G, G])))
+    assert [OUTCOMES[o] for o in out] == ["table_collision"] * 2
 
 
 def test_unknown_backend(sugar):
