@@ -44,6 +44,7 @@ class JobConfig:
     reach_resolution: float = 0.01
     max_planned: int = 800  # settled survivors sent to OMPL (in order)
     plan_workers: int = 0  # 0: one per core
+    graspable_poses_only: bool = True  # sample only stable poses with a grasp that works in trials (grasp_db)
 
 
 def _append_jsonl(path: Path, rows: list[dict]) -> None:
@@ -88,7 +89,9 @@ class Screener:
         self.models = [load_object(o, cfg.source, cfg.ycb_root) for o in self.ids]
         self.reach = load_or_compute_reach(out, cfg.robot, table, cfg.reach_resolution)
         self.sampler_cfg, self.settle_cfg = sampler, settle
-        self.tables = build_tables(self.models, self.reach, sampler)
+        self.grasp_dir, self.graspable = ensure_grasp_sets(cfg, out, models=self.models)
+        mask = [self.graspable[o] if cfg.graspable_poses_only else None for o in self.ids]
+        self.tables = build_tables(self.models, self.reach, sampler, pose_masks=mask)
         self.settle_world = SettleWorld(self.models, table)
 
     def screen_chunk(self, key, batch: int, fixed_objects=None) -> tuple[list[dict], dict]:
@@ -279,29 +282,35 @@ def scene_grasps(world, body: str) -> np.ndarray:
     return g.pose[None] if g.ok else np.zeros((0, 4, 4))
 
 
-def ensure_grasp_sets(cfg: JobConfig, out: Path, count: int = 100) -> Path:
-    """Offline grasp sets of every object for the robot's gripper in ``out/grasps`` (made once)."""
-    from .grasps import generate_grasp_set
+def ensure_grasp_sets(cfg: JobConfig, out: Path, count: int = 100, models=None) -> tuple[Path, dict]:
+    """Scored grasp sets of every object for the robot's gripper in ``out/grasps``: copied from
+    the built-in database when the geometry matches, else generated and scored once
+    (``grasp_db``). Returns the directory and {object id: graspable-pose mask}."""
+    from .grasp_db import graspable_poses, load_or_build
 
     gdir = Path(out) / "grasps"
     gdir.mkdir(parents=True, exist_ok=True)
-    for oid in object_ids():
-        path = gdir / f"{cfg.robot}_gripper-{oid}.json"
-        if not path.is_file():
-            generate_grasp_set(load_object(oid, cfg.source, cfg.ycb_root), cfg.robot, count=count, seed=cfg.seed).save(path)
-    return gdir
+    masks = {}
+    for i, oid in enumerate(object_ids()):
+        model = models[i] if models is not None else load_object(oid, cfg.source, cfg.ycb_root)
+        gs, _ = load_or_build(model, cfg.robot, gdir, count=count, seed=cfg.seed)
+        masks[oid] = graspable_poses(gs, len(model.stable_poses))
+    return gdir, masks
 
 
-_GRASP_CACHE: dict[str, np.ndarray] = {}
+_GRASP_CACHE: dict = {}
 
 
-def _grasp_set_poses(gdir: str, robot: str, oid: str) -> np.ndarray:
+def _grasp_set_poses(gdir: str, robot: str, oid: str, stable_pose: int) -> tuple[np.ndarray, np.ndarray]:
+    """(poses (N, 4, 4) object frame, success rate (N,) in ``stable_pose``) of a saved grasp set."""
+    from .grasp_db import pose_success, set_filename
+    from .grasps import GraspSet
+
     key = f"{gdir}/{robot}/{oid}"
     if key not in _GRASP_CACHE:
-        from .grasps import GraspSet
-
-        _GRASP_CACHE[key] = GraspSet.load(Path(gdir) / f"{robot}_gripper-{oid}.json").poses
-    return _GRASP_CACHE[key]
+        _GRASP_CACHE[key] = GraspSet.load(Path(gdir) / set_filename(robot, oid))
+    gs = _GRASP_CACHE[key]
+    return gs.poses, pose_success(gs, stable_pose)
 
 
 def _plan_scene_worker(args) -> dict:
@@ -317,8 +326,10 @@ def _plan_scene_worker(args) -> dict:
     planner = WorldPlanner.from_description(desc, **_PLAN_OPTIONS)
     result = {"chunk": row["chunk"], "index": row["index"], "feasible": True, "objects": {}}
     for name in row["objects"]:
-        T_obj = xyzquat_to_pose(row["poses"][row["objects"].index(name)])
-        offline = np.einsum("ij,njk->nik", T_obj, _grasp_set_poses(gdir, robot, name))
+        k = row["objects"].index(name)
+        T_obj = xyzquat_to_pose(row["poses"][k])
+        poses, success = _grasp_set_poses(gdir, robot, name, int(row["stable_poses"][k]))
+        offline = np.einsum("ij,njk->nik", T_obj, poses[success > 0])  # grasps that never held it in this pose are skipped
         parts = [scene_grasps(planner.world, name), top_down_grasps(planner, name, n_yaw=6), offline]
         grasps = np.concatenate([p for p in parts if len(p)])
         # a tabletop arm approaches from above or the side: drop upward approaches and standoffs
@@ -350,7 +361,7 @@ def plan_stage(cfg: JobConfig, out: str | Path, progress: bool = True) -> dict:
     todo = [r for r in rows if (r["chunk"], r["index"]) not in done]
     table = TableSpec().to_dict()
     workers = cfg.plan_workers or os.cpu_count() or 1
-    gdir = str(ensure_grasp_sets(cfg, out))
+    gdir = str(ensure_grasp_sets(cfg, out)[0])
     args = [(r, cfg.robot, cfg.source, table, gdir, 24) for r in todo]
     bar = None
     if progress:
@@ -387,7 +398,7 @@ def replica_stage(cfg: JobConfig, out: str | Path, reference: str | Path, batch:
     out = Path(out)
     ref = json.loads(Path(reference).read_text())["scenes"]
     screener = Screener(cfg, out)
-    gdir = str(ensure_grasp_sets(cfg, out)) if plan else None
+    gdir = str(screener.grasp_dir)
     table = TableSpec()
     scenes, report = [], []
     for s in ref:

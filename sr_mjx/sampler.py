@@ -55,21 +55,32 @@ class SamplerTables(NamedTuple):
     table_box: np.ndarray  # (xmin, xmax, ymin, ymax) inner bounds for footprints
 
 
-def build_tables(models: list[ObjectModel], reach_map: ReachMap, cfg: SamplerConfig) -> SamplerTables:
+def build_tables(models: list[ObjectModel], reach_map: ReachMap, cfg: SamplerConfig, pose_masks=None) -> SamplerTables:
+    """Sampler tables for ``models``. ``pose_masks``: per model None or a bool mask over its stable
+    poses; only poses marked True are drawn (probabilities renormalised over them). A mask with no
+    True pose is an error: that object could never be placed."""
     n = len(models)
     fp = np.zeros((n, MAX_POSES, MAX_VERTICES, 2), np.float32)
     logits = np.full((n, MAX_POSES), -np.inf, np.float32)
     radius = np.zeros((n, MAX_POSES), np.float32)
     for i, m in enumerate(models):
         k = min(len(m.stable_poses), MAX_POSES)
-        probs = m.stable_poses.probabilities[:k]
-        probs = probs / probs.sum() if cfg.pose_sampling == "probability" else np.full(k, 1.0 / k)
+        probs = m.stable_poses.probabilities[:k] if cfg.pose_sampling == "probability" else np.ones(k)
+        if pose_masks is not None and pose_masks[i] is not None:
+            allowed = np.asarray(pose_masks[i], bool)[:k]
+            if not allowed.any():
+                from .errors import SrMjxError
+
+                raise SrMjxError(f"{m.object_id}: no stable pose is allowed by its pose mask (no graspable pose), so it can never be placed")
+            probs = np.where(allowed, probs, 0.0)
+        probs = probs / probs.sum()
         for p in range(k):
             fp[i, p] = footprint_polygon(m, p)
             radius[i, p] = np.linalg.norm(fp[i, p], axis=1).max()
         for p in range(k, MAX_POSES):
             fp[i, p] = fp[i, 0]
-        logits[i, :k] = np.log(probs)
+        with np.errstate(divide="ignore"):
+            logits[i, :k] = np.log(probs)
     frac = reach_map.fraction()[..., 0].astype(np.float32)
     X, Y = np.meshgrid(reach_map.xs, reach_map.ys, indexing="ij")
     ok = frac >= cfg.min_reach_fraction

@@ -370,7 +370,8 @@ def score_grasp_set(grasp_set, obj: ObjectModel, gripper: GripperSpec, n_perturb
 
     Stored in ``grasp_set.scores`` (one value per grasp): ``success_rate_pose<k>`` per stable pose
     k, ``success_rate`` = their mean weighted by the stable-pose probabilities (renormalised over
-    the scored poses), and ``n_<outcome>`` counts over all trials. Scoring settings go to
+    the scored poses), ``success_rate_best_pose`` = their maximum (how good the grasp is where it
+    applies), and ``n_<outcome>`` counts over all trials. Scoring settings go to
     ``grasp_set.meta["scoring"]``. Returns the outcome array (n_poses, N, n_perturb)."""
     if grasp_set.object_id != obj.object_id:
         raise SrMjxError(f"grasp set is for {grasp_set.object_id}, the object is {obj.object_id}")
@@ -391,6 +392,7 @@ def score_grasp_set(grasp_set, obj: ObjectModel, gripper: GripperSpec, n_perturb
     for j, k in enumerate(poses):
         grasp_set.scores[f"success_rate_pose{k}"] = rates[j]
     grasp_set.scores["success_rate"] = prob @ rates
+    grasp_set.scores["success_rate_best_pose"] = rates.max(axis=0)
     for i, name in enumerate(OUTCOMES[1:], start=1):
         grasp_set.scores[f"n_{name}"] = (outcomes == i).sum(axis=(0, 2)).astype(float)
     grasp_set.meta["scoring"] = {"backend": backend, "n_perturb": n_perturb, "pos_noise_m": pos_noise, "yaw_noise_rad": float(yaw_noise),
@@ -398,3 +400,22 @@ def score_grasp_set(grasp_set, obj: ObjectModel, gripper: GripperSpec, n_perturb
                                  "lift_m": LIFT_M, "trials": int(outcomes.size),
                                  "trials_simulated": int(outcomes.size - (outcomes == OUTCOMES.index("table_collision")).sum())}
     return outcomes
+
+
+def score_topdown(obj: ObjectModel, gripper: GripperSpec, n_perturb: int = 10, pos_noise: float = 0.005, yaw_noise: float = np.radians(3.0),
+                  backend: str = DEFAULT_BACKEND, seed: int = 0, threads: int | None = None) -> np.ndarray:
+    """(n_stable,) success rate of SceneReplica's model-based top-down grasp (PCA of the full mesh,
+    ``grasps.topdown_grasp``) in each stable pose, ``n_perturb`` perturbed trials each; 0 where the
+    object is too wide for the gripper."""
+    from .grasps import topdown_grasp
+
+    rates = np.zeros(len(obj.stable_poses))
+    for k in range(len(obj.stable_poses)):
+        tw = trial_world(gripper, obj, k, "hull" if backend == "mjx" else "parts")
+        T = object_world_pose(tw)
+        table_z = float(tw.model.geom_pos[tw.table_geom][2] + tw.model.geom_size[tw.table_geom][2])
+        g = topdown_grasp(obj.visual.vertices @ T[:3, :3].T + T[:3, 3], table_z, gripper)
+        if g.ok:
+            batch = make_trials(tw, (np.linalg.inv(T) @ g.pose)[None], pos_noise, yaw_noise, n_perturb, seed + k)
+            rates[k] = float((run_trials(tw, batch, backend, threads) == 0).mean())
+    return rates

@@ -57,3 +57,18 @@ def test_rejections_are_counted(batch):
     """Invalid candidates carry a footprint or reach reason."""
     assert set(np.unique(batch.reject[~batch.valid])) <= {1, 2}
     assert np.all(batch.reject[batch.valid] == 0)
+
+
+def test_pose_masks_restrict_the_drawn_stable_poses(setup):
+    """With a mask allowing only stable pose 1 of every object, every drawn pose is 1; a mask
+    allowing none is an error naming the object."""
+    from sr_mjx.errors import SrMjxError
+
+    models, rmap, cfg, _ = setup
+    masks = [np.arange(len(m.stable_poses)) == 1 for m in models]
+    tables = build_tables(models, rmap, cfg, pose_masks=masks)
+    c = sample_candidates(tables, cfg, jax.random.PRNGKey(3), 64)
+    assert np.all(c.poses == 1)
+    masks[2] = np.zeros(len(models[2].stable_poses), bool)
+    with pytest.raises(SrMjxError, match=models[2].object_id):
+        build_tables(models, rmap, cfg, pose_masks=masks)

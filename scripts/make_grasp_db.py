@@ -1,0 +1,76 @@
+#!/usr/bin/env python
+"""Build the scored grasp database: for each object, ``count`` antipodal grasps (FPS-spread),
+each scored by ``perturb`` perception-perturbed trials in every stable pose of the object, plus the
+top-down grasp per pose. Writes ``assets/grasps/<source>/<gripper>_gripper-<object>.json`` (the
+built-in sets the scene job reuses when the geometry matches) and, with ``--figures DIR``, one
+picture per object. Timings go to ``benchmarks/results/grasp_db_<source>_<gripper>.json``.
+
+    python scripts/make_grasp_db.py --source proxy --gripper fetch
+    python scripts/make_grasp_db.py --source ycb --ycb-root ../shared/ycb --gripper panda
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sr_mjx.catalogue import object_ids
+from sr_mjx.grasp_db import BUILTIN_DIR, build_scored_set, graspable_poses, set_filename
+from sr_mjx.objects import load_object
+
+RESULTS = Path(__file__).resolve().parent.parent / "benchmarks" / "results"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--source", default="proxy", choices=["proxy", "ycb"])
+    ap.add_argument("--ycb-root", default=None)
+    ap.add_argument("--gripper", default="fetch", choices=["fetch", "panda"])
+    ap.add_argument("--count", type=int, default=100)
+    ap.add_argument("--perturb", type=int, default=10)
+    ap.add_argument("--objects", default="all")
+    ap.add_argument("--out", default=None, help=f"default {BUILTIN_DIR}/<source>")
+    ap.add_argument("--figures", default=None, help="directory for one PNG per object")
+    args = ap.parse_args()
+    out_dir = Path(args.out) if args.out else BUILTIN_DIR / args.source
+    ids = object_ids() if args.objects == "all" else args.objects.split(",")
+    summary = {"benchmark": "grasp_db", "machine": {"cpus": os.cpu_count()}, "source": args.source, "gripper": args.gripper,
+               "count": args.count, "perturb": args.perturb, "backend": "native", "objects": {}}
+    t_all = time.perf_counter()
+    for oid in ids:
+        t0 = time.perf_counter()
+        model = load_object(oid, args.source, args.ycb_root)
+        t_load = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        gs = build_scored_set(model, args.gripper, args.count, args.perturb)
+        t_build = time.perf_counter() - t0
+        gs.save(out_dir / set_filename(args.gripper, oid))
+        sc = gs.meta["scoring"]
+        mask = graspable_poses(gs, len(model.stable_poses))
+        row = {"grasps": len(gs), "stable_poses": len(model.stable_poses), "trials": sc["trials"], "trials_simulated": sc["trials_simulated"],
+               "load_s": round(t_load, 2), "generate_and_score_s": round(t_build, 2),
+               "mean_success_rate": round(float(np.mean(gs.scores["success_rate"])), 3),
+               "grasps_with_best_pose_success_ge_0.5": int(np.sum(gs.scores["success_rate_best_pose"] >= 0.5)),
+               "graspable_poses": mask.astype(int).tolist(), "graspable_probability": round(float(model.stable_poses.probabilities[mask].sum()), 3)}
+        summary["objects"][oid] = row
+        print(oid, row, flush=True)
+        if args.figures:
+            from sr_mjx.grasp_figures import save_grasp_figure
+
+            save_grasp_figure(model, gs, Path(args.figures) / f"{args.gripper}_gripper-{oid}.png", score="success_rate_best_pose", size=420)
+    rows = summary["objects"].values()
+    summary["total"] = {"seconds": round(time.perf_counter() - t_all, 1), "trials": sum(r["trials"] for r in rows),
+                        "trials_simulated": sum(r["trials_simulated"] for r in rows),
+                        "generate_and_score_s": round(sum(r["generate_and_score_s"] for r in rows), 1)}
+    if args.objects == "all" and args.out is None:
+        RESULTS.mkdir(parents=True, exist_ok=True)
+        (RESULTS / f"grasp_db_{args.source}_{args.gripper}.json").write_text(json.dumps(summary, indent=1))
+    print(json.dumps(summary["total"]))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,78 @@
+import numpy as np
+import pytest
+
+import sr_mjx.grasp_db as grasp_db
+from sr_mjx.errors import SrMjxError
+from sr_mjx.grasp_db import geometry_digest, graspable_poses, load_or_build, set_filename
+from sr_mjx.grasps import GraspSet
+from sr_mjx.objects import load_object
+
+
+@pytest.fixture(scope="module")
+def sugar():
+    return load_object("004_sugar_box", "proxy")
+
+
+def _fake_set(model, rates_per_pose, topdown=None):
+    n = len(rates_per_pose[0])
+    scores = {f"success_rate_pose{k}": np.asarray(r, float) for k, r in enumerate(rates_per_pose)}
+    scores["success_rate"] = np.mean(list(scores.values()), axis=0)
+    meta = {"geometry_digest": geometry_digest(model)}
+    if topdown is not None:
+        meta["topdown_success_pose"] = topdown
+    return GraspSet(model.object_id, "fetch", model.source, np.tile(np.eye(4), (n, 1, 1)), np.full(n, 0.05), 0, scores, meta)
+
+
+def test_digest_changes_with_the_geometry(sugar):
+    """The digest is stable for the same model and changes when the stable poses change."""
+    import dataclasses
+
+    from sr_mjx.stable_poses import StablePoses
+
+    sp = sugar.stable_poses
+    moved = StablePoses(sp.transforms + 1e-3, sp.probabilities, sp.tilt_deg)
+    assert geometry_digest(sugar) == geometry_digest(sugar)
+    assert geometry_digest(dataclasses.replace(sugar, stable_poses=moved)) != geometry_digest(sugar)
+
+
+def test_graspable_poses_need_a_grasp_or_the_topdown_grasp_to_work(sugar):
+    """Pose 0: one grasp at 0.8 -> graspable; pose 1: grasps at 0.2, top-down 0.9 -> graspable;
+    pose 2: nothing reaches 0.5 -> not graspable."""
+    gs = _fake_set(sugar, [[0.8, 0.0], [0.2, 0.1], [0.3, 0.4]], topdown=[0.0, 0.9, 0.1])
+    assert graspable_poses(gs, 3).tolist() == [True, True, False]
+
+
+def test_unscored_set_is_an_error(sugar):
+    gs = _fake_set(sugar, [[0.5]])
+    gs.scores.clear()
+    with pytest.raises(SrMjxError, match="not scored"):
+        graspable_poses(gs, 1)
+
+
+def test_load_or_build_reuses_a_matching_builtin_and_rebuilds_a_stale_one(sugar, tmp_path, monkeypatch):
+    """A built-in set with the model's digest is copied to the job's directory; one with another
+    digest is ignored and the set is rebuilt."""
+    builtin = tmp_path / "builtin"
+    good = _fake_set(sugar, [[0.7, 0.6]])
+    good.save(builtin / "proxy" / set_filename("fetch", sugar.object_id))
+    built = []
+    monkeypatch.setattr(grasp_db, "build_scored_set", lambda m, g, *a, **k: built.append(1) or _fake_set(m, [[0.1]]))
+    gs, path = load_or_build(sugar, "fetch", tmp_path / "job1", search=(builtin,))
+    assert not built and path.is_file() and np.allclose(gs.scores["success_rate"], good.scores["success_rate"])
+    stale = _fake_set(sugar, [[0.7, 0.6]])
+    stale.meta["geometry_digest"] = "0" * 16
+    stale.save(builtin / "proxy" / set_filename("fetch", sugar.object_id))
+    gs, _ = load_or_build(sugar, "fetch", tmp_path / "job2", search=(builtin,))
+    assert built == [1] and len(gs) == 1
+
+
+def test_builtin_proxy_sets_match_the_shipped_proxies():
+    """Every built-in proxy grasp set for Fetch matches the proxy geometry it was scored on, and
+    every object has at least one graspable stable pose."""
+    from sr_mjx.catalogue import object_ids
+
+    for oid in object_ids():
+        model = load_object(oid, "proxy")
+        gs = GraspSet.load(grasp_db.BUILTIN_DIR / "proxy" / set_filename("fetch", oid))
+        assert gs.meta["geometry_digest"] == geometry_digest(model), oid
+        assert graspable_poses(gs, len(model.stable_poses)).any(), oid
