@@ -35,9 +35,19 @@ def main() -> None:
     ap.add_argument("--objects", default="all")
     ap.add_argument("--out", default=None, help=f"default {BUILTIN_DIR}/<source>")
     ap.add_argument("--figures", default=None, help="directory for one PNG per object")
+    ap.add_argument("--figures-only", action="store_true", help="only draw the pictures of the sets already in the output directory")
     args = ap.parse_args()
     out_dir = Path(args.out) if args.out else BUILTIN_DIR / args.source
     ids = object_ids() if args.objects == "all" else args.objects.split(",")
+    if args.figures_only:
+        from sr_mjx.grasp_figures import save_grasp_figure
+        from sr_mjx.grasps import GraspSet
+
+        for oid in ids:
+            gs = GraspSet.load(out_dir / set_filename(args.gripper, oid))
+            print(save_grasp_figure(load_object(oid, args.source, args.ycb_root), gs, Path(args.figures) / f"{args.gripper}_gripper-{oid}.png",
+                                    score="success_rate_best_pose", size=420))
+        return
     summary = {"benchmark": "grasp_db", "machine": {"cpus": os.cpu_count()}, "source": args.source, "gripper": args.gripper,
                "count": args.count, "perturb": args.perturb, "backend": "native", "objects": {}}
     t_all = time.perf_counter()

@@ -167,9 +167,11 @@ def draw_grasp_set(obj_model, grasp_set, score: str = "success_rate", size: int 
     return img
 
 
-def save_grasp_figure(obj_model, grasp_set, path, **kw) -> Path:
-    """Draw with :func:`draw_grasp_set` (``kw`` passed on) and save as PNG at ``path``; returns the path."""
+def save_grasp_figure(obj_model, grasp_set, path, palette: bool = True, **kw) -> Path:
+    """Draw with :func:`draw_grasp_set` (``kw`` passed on) and save as PNG at ``path`` (with
+    ``palette``, reduced to 128 colours: a few times smaller); returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    draw_grasp_set(obj_model, grasp_set, **kw).save(path, format="PNG")
+    img = draw_grasp_set(obj_model, grasp_set, **kw)
+    (img.convert("RGB").quantize(colors=128) if palette else img).save(path, format="PNG", optimize=True)
     return path

@@ -5,8 +5,9 @@ chosen objects are put at their sampled poses, ``DROP_HEIGHT`` above contact, an
 parked in the air far from everything, weightless (``body_gravcomp`` = 1 in that candidate's copy
 of the model), so they cost no contacts. After ``SETTLE_S`` seconds a candidate passes when every
 placed object moved at most ``max_shift`` m (from its resting pose), turned at most
-``max_turn_deg``, is still on the table top, and no two objects interpenetrate by more than
-``max_penetration`` m.
+``max_turn_deg``, is still on the table top, is at rest (linear speed below ``max_rest_speed``
+m/s and angular below ``max_rest_spin`` rad/s at the end: an object still rocking or sliding
+has not settled), and no two objects interpenetrate by more than ``max_penetration`` m.
 """
 from __future__ import annotations
 
@@ -29,6 +30,8 @@ class SettleConfig:
     max_shift: float = 0.01  # m
     max_turn_deg: float = 5.0
     max_penetration: float = 0.005  # m
+    max_rest_speed: float = 0.02  # m/s at the end of the settle
+    max_rest_spin: float = 0.3  # rad/s at the end of the settle
     seconds: float = SETTLE_S
     backend: str = "native"
 
@@ -42,6 +45,9 @@ class SettleWorld:
         parked = [PlacedObject(m, (3.0 + 0.5 * k, 3.0, 3.0, 0.0, 0.0, 0.0, 1.0)) for k, m in enumerate(models)]
         self.world = compose_world(None, parked, table, variant=variant)
         self.slices = self.world.object_qpos_slices()
+        m = self.world.model
+        dof = [int(m.jnt_dofadr[m.body_jntadr[m.body(n).id]]) for n in self.world.object_bodies]
+        self.vel_slices = [slice(a, a + 6) for a in dof]  # free-joint velocity of each object
         self.qpos_parked = self.world.model.qpos0.copy()
         self.body_ids = np.array([self.world.model.body(n).id for n in self.world.object_bodies])
 
@@ -81,9 +87,9 @@ def settle_candidates(sw: SettleWorld, objects, poses, yaws, xy, cfg: SettleConf
     if cfg.backend == "native":
         models = [sw.model_for(objects[b]) for b in range(B)]
         states = native_rollout_states(models, full_physics_states(m, qpos), np.zeros((B, nstep, m.nu)))
-        q_end = split_state(m, states[:, -1])[0]
+        q_end, v_end = split_state(m, states[:, -1])
     else:  # MJX: the same world; parked objects fall onto the floor far away (no per-row gravcomp)
-        q_end, _ = rollout(sw.world, qpos, np.zeros((B, m.nv)), np.zeros((B, m.nu)), nstep, backend=cfg.backend)
+        q_end, v_end = rollout(sw.world, qpos, np.zeros((B, m.nv)), np.zeros((B, m.nu)), nstep, backend=cfg.backend)
     final = np.empty((B, N, 7))
     passed = np.ones(B, bool)
     reasons = np.array(["ok"] * B, dtype=object)
@@ -97,12 +103,16 @@ def settle_candidates(sw: SettleWorld, objects, poses, yaws, xy, cfg: SettleConf
         shift = np.linalg.norm(final[b, :, :3] - targets[b, :, :3], axis=1)
         turn = _angle_between(final[b][:, [6, 3, 4, 5]], targets[b][:, [6, 3, 4, 5]])
         on_table = top.contains_xy(final[b, :, :2]) & (final[b, :, 2] > top.top_z)
+        vel = np.array([v_end[b, sw.vel_slices[o]] for o in objects[b]])  # (N, 6): linear then angular
+        speed, spin = np.linalg.norm(vel[:, :3], axis=1).max(), np.linalg.norm(vel[:, 3:], axis=1).max()
         if not np.all(on_table):
             passed[b], reasons[b] = False, "fell off the table"
         elif np.any(shift > cfg.max_shift):
             passed[b], reasons[b] = False, f"moved {shift.max() * 100:.1f} cm"
         elif np.any(turn > cfg.max_turn_deg):
             passed[b], reasons[b] = False, f"turned {turn.max():.1f} deg"
+        elif speed > cfg.max_rest_speed or spin > cfg.max_rest_spin:
+            passed[b], reasons[b] = False, f"not at rest ({speed * 100:.1f} cm/s, {spin:.2f} rad/s)"
         else:
             data.qpos[:] = q_end[b]
             mujoco.mj_forward(m, data)

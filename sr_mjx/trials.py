@@ -4,16 +4,21 @@ and steps.
 
 Trial world (one per object and stable pose, shared by all grasps): table top box, the object in
 its stable pose at the world origin's XY (``OBJECT_XY``), and a floating gripper
-(``gripper.GripperSpec`` boxes) on three world-axis slides and a z-y-x hinge chain, every joint
-held by a stiff position actuator, fingers driven by force-limited position actuators. Grasp pose,
+(``gripper.GripperSpec`` boxes) on three world-axis slides and a z-y-x hinge chain. Every hand
+joint is servoed by a PD with velocity feed-forward (a position actuator plus a velocity actuator
+on the reference velocity, critically damped for the mass it carries), so the hand tracks the
+commanded path within millimetres; each finger is a force-limited position actuator driven past
+its closed stop, so it squeezes with the gripper's full force (Fetch 60 N). Fingers carry a drive
+armature and stiff contact and limit time constants: MuJoCo's soft constraints are mass-scaled,
+and a bare 50 g finger pushed by 60 N sinks centimetres into its stop or the object. Grasp pose,
 pre-grasp and lift are all joint targets, so one compiled model serves every grasp.
 
-Timeline (2 ms steps, 410 in all): open at the pre-grasp pose ``PREGRASP_BACK`` m back along the
-approach -> approach in ``APPROACH_S`` -> close for ``CLOSE_S`` -> lift ``LIFT_M`` m in ``LIFT_S``
--> hold ``HOLD_S`` (optionally shaking +-2 cm along y at 2 Hz). The first protocol (10 cm
-pre-grasp, 0.3 / 0.2 / 0.5 / 0.2 s, 600 steps) gave the same outcome on 95 % of 1,112 table-free
-trials of five YCB objects; the shorter one is what makes >= 200 trials/s on two cores
-(``benchmarks/bench_trials.py``).
+Timeline (2 ms steps, 430 in all): open at the pre-grasp pose ``PREGRASP_BACK`` m back along the
+approach -> approach in ``APPROACH_S`` (minimum-jerk) -> dwell ``DWELL_S`` -> close for
+``CLOSE_S`` -> lift ``LIFT_M`` m in ``LIFT_S`` (minimum-jerk) -> hold ``HOLD_S`` (optionally
+shaking +-2 cm along y at 2 Hz). A slower timeline (10 cm pre-grasp, 0.3 / 0.1 / 0.2 / 0.5 /
+0.3 s) gives the same outcome on most trials (``benchmarks/results/trials.json``); the short one
+is what makes >= 200 trials/s on two cores.
 
 Outcomes (``OUTCOMES``): success (object lifted >= 80 % of the lift and between the fingers),
 slipped (touched when closed, not held at the end), missed (no finger-object contact when
@@ -43,9 +48,14 @@ from .world import TableSpec, resting_pose
 OUTCOMES = ("success", "slipped", "missed", "table_collision", "unstable")
 OBJECT_XY = (0.0, 0.0)
 PREGRASP_BACK = 0.06
-APPROACH_S, CLOSE_S, LIFT_S, HOLD_S = 0.12, 0.15, 0.35, 0.2
+APPROACH_S, DWELL_S, CLOSE_S, LIFT_S, HOLD_S = 0.12, 0.04, 0.15, 0.35, 0.2
 LIFT_M = 0.25
 TIMESTEP = 0.002
+CHAIN_MASS, HAND_MASS = 0.1, 0.5  # kg: the five massless-in-spirit joint bodies, the hand
+KP_LIN, KP_ROT = 2000.0, 300.0  # N/m, Nm/rad
+KP_FINGER = 1000.0  # N/m
+FINGER_ARMATURE = 0.2  # kg (slide joint): reflected inertia of the finger drive
+FINGER_CLOSE_TARGET = -0.06  # m: kp * 6 cm > the force limit, so each finger squeezes with its full force
 BACKENDS = ("native", "mjx")
 DEFAULT_BACKEND = "native"
 TRIAL_TABLE = TableSpec(centre_x=0.0, centre_y=0.0, size_x=0.8, size_y=0.8)
@@ -96,8 +106,8 @@ def build_trial_world(gripper: GripperSpec, obj: ObjectModel, stable_pose: int =
                              ("yaw", "hinge", (0, 0, 1)), ("pitch", "hinge", (0, 1, 0)), ("roll", "hinge", (1, 0, 0))):
         body = body.add_body()
         body.name = f"gripper:{name}"
-        body.mass = 0.5
-        body.inertia = np.array([5e-3, 5e-3, 5e-3])
+        body.mass = HAND_MASS if name == "roll" else CHAIN_MASS  # the hand carries the gripper's mass
+        body.inertia = np.array([2e-3, 2e-3, 2e-3]) if name == "roll" else np.array([2e-4, 2e-4, 2e-4])
         body.gravcomp = 1.0
         j = body.add_joint()
         j.name = f"gripper:{name}"
@@ -125,8 +135,12 @@ def build_trial_world(gripper: GripperSpec, obj: ObjectModel, stable_pose: int =
         j.axis = np.array([0.0, sgn, 0.0])
         j.range = np.array([0.0, gripper.max_opening / 2])
         j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
-        j.armature = 0.001
+        # MuJoCo's soft constraints are mass-scaled: a light finger pushed by 60 N sinks centimetres
+        # into its joint stop and into the object. A reflected rotor inertia (armature) and stiff
+        # contact / limit time constants (2 steps) keep both to about a millimetre.
+        j.armature = FINGER_ARMATURE
         j.damping = np.array([2.0, 0.0, 0.0])
+        j.solref_limit = np.array([2 * TIMESTEP, 1.0])
         g = f.add_geom()
         g.name = f"gripper:{side}_pad"
         g.type = mujoco.mjtGeom.mjGEOM_BOX
@@ -134,24 +148,36 @@ def build_trial_world(gripper: GripperSpec, obj: ObjectModel, stable_pose: int =
         g.size = np.array([gripper.finger_length / 2, gripper.finger_thickness / 2, gripper.finger_height / 2])
         g.friction = np.array([1.0, 0.01, 0.0001])
         g.condim = 4
+        g.solref = np.array([2 * TIMESTEP, 1.0])
         g.mass = 0.0
         mjcf.set_robot_collision(g)
-    kp_lin, kp_rot = 2000.0, 300.0
+    # hand servo: PD with velocity feed-forward (position actuator kp, velocity actuator kv on the
+    # reference velocity), critically damped for the mass (inertia) each joint carries
+    carried = {"x": 5, "y": 4, "z": 3, "yaw": 2, "pitch": 1, "roll": 0}  # chain bodies below the joint
+    kv = {}
     for name in ("x", "y", "z", "yaw", "pitch", "roll"):
         a = spec.add_actuator()
         a.name = f"act:{name}"
         a.target = f"gripper:{name}"
         a.trntype = mujoco.mjtTrn.mjTRN_JOINT
-        kp = kp_lin if name in "xyz" else kp_rot
-        a.set_to_position(kp=kp, kv=2 * np.sqrt(kp * 0.5))
+        kp = KP_LIN if name in "xyz" else KP_ROT
+        inertia = (carried[name] * CHAIN_MASS + HAND_MASS + 2 * gripper.finger_mass) if name in "xyz" else (carried[name] * 2e-4 + 0.01)
+        kv[name] = 2 * np.sqrt(kp * inertia)
+        a.set_to_position(kp=kp, kv=0.0)
     for side in ("left", "right"):
         a = spec.add_actuator()
         a.name = f"act:{side}"
         a.target = f"gripper:{side}"
         a.trntype = mujoco.mjtTrn.mjTRN_JOINT
-        a.set_to_position(kp=1000.0, kv=10.0)
+        a.set_to_position(kp=KP_FINGER, kv=10.0)
         a.forcerange = np.array([-gripper.finger_force, gripper.finger_force])
         a.forcelimited = 1
+    for name in ("x", "y", "z", "yaw", "pitch", "roll"):
+        a = spec.add_actuator()
+        a.name = f"act:{name}_velocity"
+        a.target = f"gripper:{name}"
+        a.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        a.set_to_velocity(kv=kv[name])
     model = spec.compile()
     jadr = lambda n: int(model.jnt_qposadr[model.joint(n).id])  # noqa: E731
     gb = {model.body(f"gripper:{s}").id for s in ("left", "right", "roll")}
@@ -195,6 +221,12 @@ class TrialBatch:
     table_hit: np.ndarray  # (B,) the open gripper at the commanded grasp pose reaches below the top
 
 
+def min_jerk(n: int) -> np.ndarray:
+    """(n,) minimum-jerk profile from 0 to 1 (zero velocity and acceleration at both ends)."""
+    t = np.linspace(0.0, 1.0, n)
+    return t**3 * (10 - 15 * t + 6 * t**2)
+
+
 def make_trials(tw: TrialWorld, grasps_obj: np.ndarray, pos_noise: float = 0.0, yaw_noise: float = 0.0, n_perturb: int = 1,
                 seed: int = 0, shake: bool = False) -> TrialBatch:
     """Trials for grasps (N, 4, 4, object frame) x ``n_perturb`` object-pose errors (perception:
@@ -225,11 +257,12 @@ def make_trials(tw: TrialWorld, grasps_obj: np.ndarray, pos_noise: float = 0.0, 
         qpos0[:, a + 4] = c * v[:, 0] - sz * v[:, 1]
         qpos0[:, a + 5] = c * v[:, 1] + sz * v[:, 0]
         qpos0[:, a + 6] = c * v[:, 2] + sz * w
-    n_app, n_close, n_lift, n_hold = (int(round(s / TIMESTEP)) for s in (APPROACH_S, CLOSE_S, LIFT_S, HOLD_S))
-    T = n_app + n_close + n_lift + n_hold
+    n_app, n_dwell, n_close, n_lift, n_hold = (int(round(s / TIMESTEP)) for s in (APPROACH_S, DWELL_S, CLOSE_S, LIFT_S, HOLD_S))
+    n_rest = n_dwell + n_close + n_lift + n_hold
+    T = n_app + n_rest
     ctrl = np.zeros((B, T, m.nu))
-    t = np.concatenate([np.linspace(0, 1, n_app), np.ones(n_close + n_lift + n_hold)])
-    lift = np.concatenate([np.zeros(n_app + n_close), np.linspace(0, 1, n_lift), np.ones(n_hold)])
+    t = np.concatenate([min_jerk(n_app), np.ones(n_rest)])
+    lift = np.concatenate([np.zeros(n_app + n_dwell + n_close), min_jerk(n_lift), np.ones(n_hold)])
     pos = pre[:, None] + t[None, :, None] * (G[:, None, :3, 3] - pre[:, None])
     pos[:, :, 2] += LIFT_M * lift[None]
     if shake:
@@ -237,8 +270,11 @@ def make_trials(tw: TrialWorld, grasps_obj: np.ndarray, pos_noise: float = 0.0, 
         pos[:, -n_hold:, 1] += 0.02 * np.sin(2 * np.pi * 2.0 * tt)[None]
     ctrl[:, :, 0:3] = pos
     ctrl[:, :, 3:6] = ang[:, None]
-    fingers = np.concatenate([np.full(n_app, tw.gripper.max_opening / 2), np.zeros(n_close + n_lift + n_hold)])
+    ctrl[:, :, 8:11] = np.gradient(pos, TIMESTEP, axis=1)  # reference velocity of the hand slides
+    # closing target past the closed stop: the force limit, not the target, sets the grip force
+    fingers = np.concatenate([np.full(n_app + n_dwell, tw.gripper.max_opening / 2), np.full(n_close + n_lift + n_hold, FINGER_CLOSE_TARGET)])
     ctrl[:, :, 6:8] = fingers[None, :, None]
+    n_app += n_dwell  # "approached": the end of the dwell, when the fingers start to close
     marks = {"approached": n_app - 1, "closed": n_app + n_close - 1, "end": T - 1}
     table_z = float(m.geom_pos[tw.table_geom][2] + m.geom_size[tw.table_geom][2])
     return TrialBatch(qpos0, ctrl, marks, G, gripper_below_table(G, tw.gripper, table_z))
