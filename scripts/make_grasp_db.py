@@ -45,6 +45,8 @@ def main() -> None:
 
         for oid in ids:
             gs = GraspSet.load(out_dir / set_filename(args.gripper, oid))
+            if len(gs) == 0:
+                continue
             print(save_grasp_figure(load_object(oid, args.source, args.ycb_root), gs, Path(args.figures) / f"{args.gripper}_gripper-{oid}.png",
                                     score="success_rate_best_pose", size=420))
         return
@@ -63,12 +65,13 @@ def main() -> None:
         mask = graspable_poses(gs, len(model.stable_poses))
         row = {"grasps": len(gs), "stable_poses": len(model.stable_poses), "trials": sc["trials"], "trials_simulated": sc["trials_simulated"],
                "load_s": round(t_load, 2), "generate_and_score_s": round(t_build, 2),
-               "mean_success_rate": round(float(np.mean(gs.scores["success_rate"])), 3),
-               "grasps_with_best_pose_success_ge_0.5": int(np.sum(gs.scores["success_rate_best_pose"] >= 0.5)),
+               "mean_success_rate": round(float(np.mean(gs.scores["success_rate"])), 3) if len(gs) else None,
+               "grasps_with_best_pose_success_ge_0.5": int(np.sum(gs.scores["success_rate_best_pose"] >= 0.5)) if len(gs) else 0,
+               "no_grasp": gs.meta.get("no_grasp"),
                "graspable_poses": mask.astype(int).tolist(), "graspable_probability": round(float(model.stable_poses.probabilities[mask].sum()), 3)}
         summary["objects"][oid] = row
         print(oid, row, flush=True)
-        if args.figures:
+        if args.figures and len(gs):
             from sr_mjx.grasp_figures import save_grasp_figure
 
             save_grasp_figure(model, gs, Path(args.figures) / f"{args.gripper}_gripper-{oid}.png", score="success_rate_best_pose", size=420)

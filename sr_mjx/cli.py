@@ -133,14 +133,14 @@ def cmd_plan(args) -> dict:
 
 def cmd_grasps(args) -> dict:
     from .catalogue import object_ids, resolve_object_id
+    from .grasp_db import geometry_digest, graspable_poses, set_filename
     from .grasps import GraspSet, generate_grasp_set, topdown_grasp
     from .gripper import get_gripper
     from .objects import load_object
-    from .trials import build_trial_world, object_world_pose, score_grasp_set
+    from .trials import build_trial_world, object_world_pose, score_grasp_set, score_topdown
 
     ids = object_ids() if args.objects == "all" else [resolve_object_id(o) for o in args.objects.split(",")]
     gripper = get_gripper(args.gripper)
-    out_dir = Path(args.out)
     results = {}
     iterator = ids
     if not args.json:
@@ -149,16 +149,30 @@ def cmd_grasps(args) -> dict:
         iterator = tqdm(ids, desc=f"grasps {args.action}", unit="object")
     for oid in iterator:
         obj = load_object(oid, args.source, args.ycb_root)
-        path = out_dir / f"{gripper.name}_gripper-{oid}-{obj.source}.json"
+        path = Path(args.out) / obj.source / set_filename(gripper.name, oid)
         if args.action == "generate":
             gs = generate_grasp_set(obj, gripper, count=args.count, seed=args.seed)
+            gs.meta["geometry_digest"] = geometry_digest(obj)
             gs.save(path)
             results[oid] = {"grasps": len(gs), "file": str(path)}
         elif args.action == "score":
             gs = GraspSet.load(path) if path.is_file() else generate_grasp_set(obj, gripper, count=args.count, seed=args.seed)
             out = score_grasp_set(gs, obj, gripper, n_perturb=args.perturb, backend=args.backend, seed=args.seed)
+            gs.meta["topdown_success_pose"] = [round(float(r), 3) for r in score_topdown(obj, gripper, args.perturb, backend=args.backend, seed=args.seed)]
+            gs.meta["geometry_digest"] = geometry_digest(obj)
             gs.save(path)
-            results[oid] = {"grasps": len(gs), "mean_success": round(float((out == 0).mean()), 3), "file": str(path)}
+            results[oid] = {"grasps": len(gs), "trials": int(out.size), "trials_simulated": gs.meta["scoring"]["trials_simulated"],
+                            "success_of_simulated": round(float((out == 0).sum() / max(1, gs.meta["scoring"]["trials_simulated"])), 3),
+                            "graspable_poses": graspable_poses(gs, len(obj.stable_poses)).astype(int).tolist(), "file": str(path)}
+        elif args.action == "plot":
+            from .grasp_figures import save_grasp_figure
+
+            if not path.is_file():
+                raise SrMjxError(f"no grasp set at {str(path)!r}; run `sr-mjx grasps generate` or `score` first")
+            gs = GraspSet.load(path)
+            score = "success_rate_best_pose" if "success_rate_best_pose" in gs.scores else None
+            fig = save_grasp_figure(obj, gs, path.with_suffix(".png"), **({"score": score} if score else {}))
+            results[oid] = {"figure": str(fig)}
         else:  # topdown
             tw = build_trial_world(gripper, obj, 0)
             T = object_world_pose(tw)
@@ -242,8 +256,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_plan)
 
-    p = sub.add_parser("grasps", help="grasp sets: generate (antipodal + FPS), score (batched trials), topdown (PCA)")
-    p.add_argument("action", choices=["generate", "score", "topdown"])
+    p = sub.add_parser("grasps", help="grasp sets: generate (antipodal + FPS), score (batched trials in every stable pose), plot (PNG per object), topdown (PCA)")
+    p.add_argument("action", choices=["generate", "score", "plot", "topdown"])
     _add_source_args(p)
     p.add_argument("--objects", default="all", help="comma-separated ids or 'all'")
     p.add_argument("--gripper", default="fetch", choices=["fetch", "panda"])
@@ -251,7 +265,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--perturb", type=int, default=10, help="pose perturbations per grasp when scoring")
     p.add_argument("--backend", default="native", choices=["native", "mjx"])
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default="out/grasps")
+    p.add_argument("--out", default="out/grasps", help="sets go to OUT/<source>/<gripper>_gripper-<object>.json (pictures next to them)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_grasps)
 

@@ -46,8 +46,14 @@ def build_scored_set(model: ObjectModel, gripper: GripperSpec | str, count: int 
     """Generate ``count`` grasps, score them in every stable pose, score the top-down grasp, and
     stamp the geometry digest."""
     gripper = get_gripper(gripper) if isinstance(gripper, str) else gripper
-    gs = generate_grasp_set(model, gripper, count=count, seed=seed)
-    score_grasp_set(gs, model, gripper, n_perturb=n_perturb, seed=seed, threads=threads)
+    try:
+        gs = generate_grasp_set(model, gripper, count=count, seed=seed)
+    except SrMjxError as exc:  # e.g. the Panda's 8 cm hand on an 8.5 cm can that lies flat
+        gs = GraspSet(model.object_id, gripper.name, model.source, np.zeros((0, 4, 4)), np.zeros(0), seed, {}, {"no_grasp": str(exc)})
+    if len(gs):
+        score_grasp_set(gs, model, gripper, n_perturb=n_perturb, seed=seed, threads=threads)
+    else:
+        gs.meta["scoring"] = {"backend": "native", "n_perturb": n_perturb, "trials": 0, "trials_simulated": 0}
     gs.meta["topdown_success_pose"] = [round(float(r), 3) for r in score_topdown(model, gripper, n_perturb=n_perturb, seed=seed, threads=threads)]
     gs.meta["geometry_digest"] = geometry_digest(model)
     return gs
@@ -69,7 +75,7 @@ def load_or_build(model: ObjectModel, gripper: str, out_dir: str | Path, count: 
                 gs = GraspSet.load(path)
             except SrMjxError:
                 continue
-            if matches(gs, model, gripper) and "success_rate" in gs.scores:
+            if matches(gs, model, gripper) and "scoring" in gs.meta:
                 if path != candidates[0]:
                     gs.save(candidates[0])
                 return gs, candidates[0]
@@ -80,7 +86,7 @@ def load_or_build(model: ObjectModel, gripper: str, out_dir: str | Path, count: 
 def graspable_poses(gs: GraspSet, n_poses: int, min_success: float = MIN_SUCCESS) -> np.ndarray:
     """(n_poses,) whether the top-down grasp or some grasp of the set succeeds in at least
     ``min_success`` of its trials with the object in each stable pose."""
-    if "success_rate" not in gs.scores:
+    if "scoring" not in gs.meta:
         raise SrMjxError(f"grasp set of {gs.object_id} is not scored; run `sr-mjx grasps score` first")
     top = np.asarray(gs.meta.get("topdown_success_pose", [0.0] * n_poses), float)
     ok = np.zeros(n_poses, bool)

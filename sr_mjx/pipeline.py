@@ -361,7 +361,12 @@ def plan_stage(cfg: JobConfig, out: str | Path, progress: bool = True) -> dict:
     todo = [r for r in rows if (r["chunk"], r["index"]) not in done]
     table = TableSpec().to_dict()
     workers = cfg.plan_workers or os.cpu_count() or 1
-    gdir = str(ensure_grasp_sets(cfg, out)[0])
+    from .grasp_db import set_filename
+
+    gdir = out / "grasps"  # made by the generate stage; rebuilt only if a set is missing
+    if not all((gdir / set_filename(cfg.robot, o)).is_file() for o in object_ids()):
+        gdir = ensure_grasp_sets(cfg, out)[0]
+    gdir = str(gdir)
     args = [(r, cfg.robot, cfg.source, table, gdir, 24) for r in todo]
     bar = None
     if progress:
@@ -396,7 +401,10 @@ def replica_stage(cfg: JobConfig, out: str | Path, reference: str | Path, batch:
     list, screened by the same filters (footprints, reach, settle, OMPL when ``plan``), the first
     survivor kept, with the published pick orders. Writes ``scenes_replica.json``."""
     out = Path(out)
-    ref = json.loads(Path(reference).read_text())["scenes"]
+    try:
+        ref = json.loads(Path(reference).read_text())["scenes"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise SrMjxError(f"cannot read the SceneReplica scene list {str(reference)!r} ({type(exc).__name__}: {exc}); pass --reference FILE") from exc
     screener = Screener(cfg, out)
     gdir = str(screener.grasp_dir)
     table = TableSpec()

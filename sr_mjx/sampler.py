@@ -53,13 +53,15 @@ class SamplerTables(NamedTuple):
     reach_frac: np.ndarray  # (nx, ny)
     grid: np.ndarray  # (x0, y0, resolution)
     table_box: np.ndarray  # (xmin, xmax, ymin, ymax) inner bounds for footprints
+    object_logits: np.ndarray  # (n_obj,) 0, or -inf for an object that is never chosen
 
 
 def build_tables(models: list[ObjectModel], reach_map: ReachMap, cfg: SamplerConfig, pose_masks=None) -> SamplerTables:
     """Sampler tables for ``models``. ``pose_masks``: per model None or a bool mask over its stable
-    poses; only poses marked True are drawn (probabilities renormalised over them). A mask with no
-    True pose is an error: that object could never be placed."""
+    poses; only poses marked True are drawn (probabilities renormalised over them). An object whose
+    mask allows no pose is never chosen; fewer than ``N_OBJECTS`` choosable objects is an error."""
     n = len(models)
+    excluded: list[int] = []
     fp = np.zeros((n, MAX_POSES, MAX_VERTICES, 2), np.float32)
     logits = np.full((n, MAX_POSES), -np.inf, np.float32)
     radius = np.zeros((n, MAX_POSES), np.float32)
@@ -68,11 +70,10 @@ def build_tables(models: list[ObjectModel], reach_map: ReachMap, cfg: SamplerCon
         probs = m.stable_poses.probabilities[:k] if cfg.pose_sampling == "probability" else np.ones(k)
         if pose_masks is not None and pose_masks[i] is not None:
             allowed = np.asarray(pose_masks[i], bool)[:k]
-            if not allowed.any():
-                from .errors import SrMjxError
-
-                raise SrMjxError(f"{m.object_id}: no stable pose is allowed by its pose mask (no graspable pose), so it can never be placed")
-            probs = np.where(allowed, probs, 0.0)
+            if allowed.any():
+                probs = np.where(allowed, probs, 0.0)
+            else:  # no allowed pose: the object is never chosen (its pose table stays valid)
+                excluded.append(i)
         probs = probs / probs.sum()
         for p in range(k):
             fp[i, p] = footprint_polygon(m, p)
@@ -81,6 +82,13 @@ def build_tables(models: list[ObjectModel], reach_map: ReachMap, cfg: SamplerCon
             fp[i, p] = fp[i, 0]
         with np.errstate(divide="ignore"):
             logits[i, :k] = np.log(probs)
+    if n - len(excluded) < N_OBJECTS:
+        from .errors import SrMjxError
+
+        names = [models[i].object_id for i in excluded]
+        raise SrMjxError(f"only {n - len(excluded)} objects have an allowed stable pose (excluded: {names}); a scene needs {N_OBJECTS}")
+    object_logits = np.zeros(n, np.float32)
+    object_logits[excluded] = -np.inf
     frac = reach_map.fraction()[..., 0].astype(np.float32)
     X, Y = np.meshgrid(reach_map.xs, reach_map.ys, indexing="ij")
     ok = frac >= cfg.min_reach_fraction
@@ -94,7 +102,7 @@ def build_tables(models: list[ObjectModel], reach_map: ReachMap, cfg: SamplerCon
     box = np.array([t.centre_x - t.size_x / 2 + cfg.table_margin, t.centre_x + t.size_x / 2 - cfg.table_margin,
                     t.centre_y - t.size_y / 2 + cfg.table_margin, t.centre_y + t.size_y / 2 - cfg.table_margin], np.float32)
     grid = np.array([reach_map.xs[0], reach_map.ys[0], reach_map.config.resolution], np.float32)
-    return SamplerTables(fp, logits, radius, cells, cells[front], frac, grid, box)
+    return SamplerTables(fp, logits, radius, cells, cells[front], frac, grid, box, object_logits)
 
 
 class Candidates(NamedTuple):
@@ -124,7 +132,11 @@ def sample_candidate(t: SamplerTables, cfg: SamplerConfig, key, fixed_objects=No
     """One candidate (pure JAX). ``fixed_objects`` (N,) int array or None for a random choice."""
     n_obj = t.footprints.shape[0]
     k_obj, k_pose, k_yaw, k_first, k_place = jax.random.split(key, 5)
-    objs = jax.random.choice(k_obj, n_obj, (N_OBJECTS,), replace=False) if fixed_objects is None else fixed_objects
+    if fixed_objects is None:  # N distinct objects among the choosable ones (Gumbel top-k)
+        g = jax.random.gumbel(k_obj, (n_obj,)) + jnp.asarray(t.object_logits)
+        objs = jnp.argsort(-g)[:N_OBJECTS]
+    else:
+        objs = fixed_objects
     poses = jax.random.categorical(k_pose, jnp.asarray(t.pose_logits)[objs], axis=-1)
     yaws = jax.random.uniform(k_yaw, (N_OBJECTS,), maxval=2 * jnp.pi)
     polys = jnp.asarray(t.footprints)[objs, poses]  # (N, K, 2) at yaw 0, origin

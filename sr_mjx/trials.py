@@ -17,8 +17,9 @@ Timeline (2 ms steps, 430 in all): open at the pre-grasp pose ``PREGRASP_BACK`` 
 approach -> approach in ``APPROACH_S`` (minimum-jerk) -> dwell ``DWELL_S`` -> close for
 ``CLOSE_S`` -> lift ``LIFT_M`` m in ``LIFT_S`` (minimum-jerk) -> hold ``HOLD_S`` (optionally
 shaking +-2 cm along y at 2 Hz). A slower timeline (10 cm pre-grasp, 0.3 / 0.1 / 0.2 / 0.5 /
-0.3 s) gives the same outcome on most trials (``benchmarks/results/trials.json``); the short one
-is what makes >= 200 trials/s on two cores.
+0.3 s, 700 steps) gave the same outcome on 86 % of 1,616 table-free trials of five YCB objects
+(success 39 % there, 44 % here: the longer hold lets more marginal grasps slip); the short one is
+what makes >= 200 trials/s on two cores.
 
 Outcomes (``OUTCOMES``): success (object lifted >= 80 % of the lift and between the fingers),
 slipped (touched when closed, not held at the end), missed (no finger-object contact when
@@ -28,8 +29,9 @@ unstable (non-finite state or object speed > 5 m/s). Table-collision trials are 
 geometrically and not simulated.
 
 Scores (``score_grasp_set``): every grasp in every stable pose of the object, ``n_perturb``
-perception-perturbed trials each; the per-pose success rates and their stable-pose-probability
-weighted mean (the chance the grasp works on the object dropped in a random stable pose).
+perception-perturbed trials each; the per-pose success rates, their stable-pose-probability
+weighted mean (the chance the grasp works on the object dropped in a random stable pose) and
+their maximum. ``score_topdown``: the same for SceneReplica's PCA top-down grasp.
 """
 from __future__ import annotations
 

@@ -24,3 +24,15 @@ def test_bad_ycb_root_exits_with_message(capsys, tmp_path):
     """A missing YCB root makes the CLI exit 2 with a one-line error naming the path."""
     assert main(["info", "--ycb-root", str(tmp_path / "nope")]) == 2
     assert "nope" in capsys.readouterr().err
+
+
+def test_grasps_generate_then_plot(capsys, tmp_path):
+    """`sr-mjx grasps generate` writes a set under OUT/<source>/ and `plot` draws its PNG; plotting
+    a set that does not exist exits 2 naming the file."""
+    args = ["--objects", "009_gelatin_box", "--count", "5", "--out", str(tmp_path), "--json"]
+    assert main(["grasps", "generate", *args]) == 0
+    assert (tmp_path / "proxy" / "fetch_gripper-009_gelatin_box.json").is_file()
+    assert main(["grasps", "plot", *args]) == 0
+    assert (tmp_path / "proxy" / "fetch_gripper-009_gelatin_box.png").is_file()
+    assert main(["grasps", "plot", "--objects", "025_mug", "--out", str(tmp_path), "--json"]) == 2
+    assert "025_mug" in capsys.readouterr().err

@@ -17,7 +17,7 @@ def _fake_set(model, rates_per_pose, topdown=None):
     n = len(rates_per_pose[0])
     scores = {f"success_rate_pose{k}": np.asarray(r, float) for k, r in enumerate(rates_per_pose)}
     scores["success_rate"] = np.mean(list(scores.values()), axis=0)
-    meta = {"geometry_digest": geometry_digest(model)}
+    meta = {"geometry_digest": geometry_digest(model), "scoring": {"n_perturb": 10}}
     if topdown is not None:
         meta["topdown_success_pose"] = topdown
     return GraspSet(model.object_id, "fetch", model.source, np.tile(np.eye(4), (n, 1, 1)), np.full(n, 0.05), 0, scores, meta)
@@ -44,7 +44,7 @@ def test_graspable_poses_need_a_grasp_or_the_topdown_grasp_to_work(sugar):
 
 def test_unscored_set_is_an_error(sugar):
     gs = _fake_set(sugar, [[0.5]])
-    gs.scores.clear()
+    del gs.meta["scoring"]
     with pytest.raises(SrMjxError, match="not scored"):
         graspable_poses(gs, 1)
 

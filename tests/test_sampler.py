@@ -60,15 +60,24 @@ def test_rejections_are_counted(batch):
 
 
 def test_pose_masks_restrict_the_drawn_stable_poses(setup):
-    """With a mask allowing only stable pose 1 of every object, every drawn pose is 1; a mask
-    allowing none is an error naming the object."""
-    from sr_mjx.errors import SrMjxError
-
+    """With a mask allowing only stable pose 1 of every object, every drawn pose is 1."""
     models, rmap, cfg, _ = setup
     masks = [np.arange(len(m.stable_poses)) == 1 for m in models]
     tables = build_tables(models, rmap, cfg, pose_masks=masks)
     c = sample_candidates(tables, cfg, jax.random.PRNGKey(3), 64)
     assert np.all(c.poses == 1)
+
+
+def test_object_without_allowed_pose_is_never_chosen(setup):
+    """An object whose mask allows no pose never appears; with fewer than 5 choosable objects
+    building the tables is an error naming the excluded ones."""
+    from sr_mjx.errors import SrMjxError
+
+    models, rmap, cfg, _ = setup
+    masks = [None] * len(models)
     masks[2] = np.zeros(len(models[2].stable_poses), bool)
-    with pytest.raises(SrMjxError, match=models[2].object_id):
+    c = sample_candidates(build_tables(models, rmap, cfg, pose_masks=masks), cfg, jax.random.PRNGKey(4), 256)
+    assert not np.any(c.objects == 2)
+    masks = [np.zeros(len(m.stable_poses), bool) for m in models[:12]] + [None] * 4
+    with pytest.raises(SrMjxError, match=models[0].object_id):
         build_tables(models, rmap, cfg, pose_masks=masks)

@@ -105,3 +105,29 @@ def test_unknown_backend(sugar):
     obj, k, tw = sugar
     with pytest.raises(SrMjxError):
         run_trials(tw, make_trials(tw, np.eye(4)[None]), backend="warp")
+
+
+def test_hand_tracks_the_grasp_pose_when_closing_starts(sugar):
+    """With the velocity feed-forward servo the hand is within 3 mm of the commanded grasp
+    position when the fingers start to close (a plain position servo lagged ~2 cm)."""
+    from sr_mjx.trials import run_native
+
+    obj, k, tw = sugar
+    G, _ = _topdown_obj(tw, obj)
+    batch = make_trials(tw, G[None])
+    q = run_native(tw, batch)["approached"][0][0]
+    assert np.linalg.norm(q[tw.hand_qadr[:3]] - batch.grasp_world[0, :3, 3]) < 0.003
+
+
+def test_fingers_do_not_sink_into_their_stop():
+    """Closed on nothing, each finger rests within 1 mm of its closed stop (the full 60 N squeeze
+    must not push a light finger through MuJoCo's soft joint limit)."""
+    import mujoco
+
+    obj = load_object("009_gelatin_box", "proxy")
+    tw = build_trial_world(FETCH_GRIPPER, obj, 0)
+    m, d = tw.model, mujoco.MjData(tw.model)
+    d.qpos[tw.hand_qadr[:3]] = d.ctrl[:3] = [0.3, 0.3, 1.2]
+    d.ctrl[6:8] = -0.06
+    mujoco.mj_step(m, d, nstep=100)
+    assert np.all(d.qpos[tw.finger_qadr] > -0.001)
