@@ -91,10 +91,14 @@ def end_to_end() -> dict:
             raise SystemExit(f"scenes run failed:\n{proc.stderr[-2000:]}")
         summary = json.loads((Path(tmp) / "selection_summary.json").read_text())
         progress = [json.loads(line) for line in (Path(tmp) / "progress.jsonl").read_text().splitlines()]
+        selected = json.loads((Path(tmp) / "scenes_selected.json").read_text())
+        n_images = len(list((Path(tmp) / "images").glob("*_rgb.png")))
     return {"wall_s": round(wall, 1), "candidates": summary["filters"]["sampled"], "sample_s": round(sum(p["sample_s"] for p in progress), 2),
             "settle_s": round(sum(p["settle_s"] for p in progress), 2), "filters": summary["filters"], "planned": summary.get("planned"),
             "plan_pool": summary.get("pool"), "count_range_used": summary.get("count_range_used"), "score_nats": summary.get("score_nats"),
-            "random_valid_mean": summary.get("random_valid_mean"), "selected": summary.get("n_selected")}
+            "random_valid_mean": summary.get("random_valid_mean"), "random_valid_max": summary.get("random_valid_max"),
+            "object_counts": summary.get("object_counts"), "selected": len(selected["scenes"]), "rgb_images": n_images,
+            "note": "wall time from an empty directory: includes the reach map, JAX compiles, grasp-set copy, settle, OMPL, selection and renders"}
 
 
 def main() -> None:

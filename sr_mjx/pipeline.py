@@ -94,14 +94,17 @@ class Screener:
         self.tables = build_tables(self.models, self.reach, sampler, pose_masks=mask)
         self.settle_world = SettleWorld(self.models, table)
 
-    def screen_chunk(self, key, batch: int, fixed_objects=None) -> tuple[list[dict], dict]:
-        """Sample ``batch`` candidates, filter them; survivors as dict rows and per-filter counts."""
+    def screen_chunk(self, key, batch: int, fixed_objects=None, n_keep: int | None = None) -> tuple[list[dict], dict]:
+        """Sample ``batch`` candidates (one compiled shape), keep the first ``n_keep`` (default all)
+        and filter them; survivors as dict rows and per-filter counts."""
         t0 = time.perf_counter()
         c = sample_candidates(self.tables, self.sampler_cfg, key, batch, fixed_objects)
         t_sample = time.perf_counter() - t0
-        counts = {"sampled": batch, "rejected_footprint": int((c.reject == REJECT_FOOTPRINT).sum()),
-                  "rejected_reach": int((c.reject == REJECT_REACH).sum())}
-        v = np.flatnonzero(c.valid)
+        n_keep = batch if n_keep is None else min(int(n_keep), batch)
+        reject = c.reject[:n_keep]
+        counts = {"sampled": n_keep, "rejected_footprint": int((reject == REJECT_FOOTPRINT).sum()),
+                  "rejected_reach": int((reject == REJECT_REACH).sum())}
+        v = np.flatnonzero(c.valid[:n_keep])
         t0 = time.perf_counter()
         ok, final, reasons = settle_candidates(self.settle_world, c.objects[v], c.poses[v], c.yaws[v], c.xy[v], self.settle_cfg) if len(v) else (np.zeros(0, bool), None, [])
         t_settle = time.perf_counter() - t0
@@ -152,9 +155,7 @@ def generate(cfg: JobConfig, out: str | Path, resume: bool = False, progress: bo
         if c in done:
             continue
         batch = min(cfg.chunk, cfg.n_candidates - c * cfg.chunk)
-        rows, counts = screener.screen_chunk(jax.random.fold_in(base, c), cfg.chunk)
-        rows = [r for r in rows if r["index"] < batch]  # fixed compiled shape; keep the chunk's share
-        counts["sampled"] = batch
+        rows, counts = screener.screen_chunk(jax.random.fold_in(base, c), cfg.chunk, n_keep=batch)  # fixed compiled shape
         for r in rows:
             r["chunk"] = c
         _append_jsonl(surv_path, rows)

@@ -5,7 +5,7 @@ import pytest
 from sr_mjx.pipeline import JobConfig, generate, read_jsonl, select_stage
 from sr_mjx.scenes import load_scenes
 
-CFG = JobConfig(n_candidates=768, chunk=256, seed=3, reach_resolution=0.04)
+CFG = JobConfig(n_candidates=700, chunk=256, seed=3, reach_resolution=0.04)  # last chunk partly used
 
 
 def _job_dir(tmp_path, coarse_reach_dir, name):
@@ -28,7 +28,7 @@ def test_filter_counts_add_up(full_run):
     d, c = full_run
     assert c["sampled"] == CFG.n_candidates
     assert c["rejected_footprint"] + c["rejected_reach"] + c["rejected_settle"] + c["survivors"] == c["sampled"]
-    assert c["survivors"] > 20
+    assert c["passed_settle"] == c["survivors"] > 20
 
 
 def test_resumed_run_matches_uninterrupted(full_run, tmp_path, coarse_reach_dir):
