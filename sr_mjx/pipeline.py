@@ -183,7 +183,7 @@ def survivor_scene(row: dict, scene_id: int, cfg: JobConfig, table: TableSpec, f
     objs = row["objects"]
     poses = row["poses"]
     xy = np.array([p[:2] for p in poses])
-    seed = cfg.seed * 1_000_003 + row["chunk"] * 10_007 + row["index"]
+    seed = (cfg.seed * 1_000_003 + row["chunk"] * 10_007 + row["index"]) % 2**63  # replica chunks are negative
     return Scene(scene_id, cfg.robot, table, [SceneObject(o, p, int(s), c) for o, p, s, c in zip(objs, poses, row["stable_poses"], row["cells"])],
                  near_to_far(objs, xy), random_order(objs, seed), cfg.seed, cfg.source, filters,
                  {"chunk": row["chunk"], "index": row["index"]})
@@ -232,11 +232,13 @@ def select_stage(cfg: JobConfig, out: str | Path, n: int = 20, count_range=(5, 7
 
 def render_stage(scene_file: str | Path, out_dir: str | Path, camera=None, width: int = 640, height: int = 480, hfov_deg: float = 60.0,
                  source: str = "proxy", ycb_root: str | None = None) -> list[str]:
-    """RGB, depth and segmentation PNGs per scene from the robot's head camera (arm stowed) or
-    from ``camera`` (a ``render.CameraSpec``), plus ``contact_sheet.png``."""
+    """RGB, depth and segmentation PNGs per scene from the robot's head camera (arm stowed, head
+    turned to look at the objects' centroid) or from ``camera`` (a ``render.CameraSpec``), a
+    ``scene_<id>_camera.json`` with the intrinsics, the camera-to-world pose (OpenCV axes) and the
+    head angles (to set the real robot's head the same), plus ``contact_sheet.png``."""
     from PIL import Image
 
-    from .render import fetch_head_camera, render, save_pngs
+    from .render import aim_head, fetch_head_camera, render, save_pngs
     from .robots import default_qpos, get_robot
     from .scenes import load_scenes
     from .world import PlacedObject, compose_world
@@ -254,10 +256,17 @@ def render_stage(scene_file: str | Path, out_dir: str | Path, camera=None, width
         import mujoco
 
         mujoco.mj_forward(world.model, data)
+        head = None
+        if camera is None and robot.head_camera:
+            head = aim_head(world, data, np.mean([o.pose[:3] for o in s.objects], axis=0))
         cam = camera if camera is not None else fetch_head_camera(world, data, width, height, hfov_deg)
         res = render(world, data, cam)
         paths = save_pngs(res, out_dir / f"scene_{s.scene_id:03d}")
-        written += [str(p) for p in paths.values()]
+        cam_file = out_dir / f"scene_{s.scene_id:03d}_camera.json"
+        cam_file.write_text(json.dumps({"width": cam.width, "height": cam.height, "fx": cam.fx, "fy": cam.fy, "cx": cam.cx, "cy": cam.cy,
+                                        "camera_to_world": np.round(cam.pose, 6).tolist(), "axes": "OpenCV (x right, y down, z forward)",
+                                        "head_pan_tilt_rad": None if head is None else [round(head[0], 4), round(head[1], 4)]}, indent=1))
+        written += [str(p) for p in paths.values()] + [str(cam_file)]
         thumbs.append(Image.fromarray(res.rgb).resize((320, 240)))
     if thumbs:
         cols = 5
@@ -397,10 +406,19 @@ def plan_stage(cfg: JobConfig, out: str | Path, progress: bool = True) -> dict:
     return {"planned": len(verdicts), "feasible": sum(v["feasible"] for v in verdicts), "seconds": round(time.perf_counter() - t0, 2)}
 
 
+def order_disagreement(order: list[str], reference: list[str]) -> int:
+    """Kendall tau distance: object pairs whose order in ``order`` differs from ``reference``."""
+    rank = {o: i for i, o in enumerate(order)}
+    ref = [rank[o] for o in reference]
+    return sum(ref[i] > ref[j] for i in range(len(ref)) for j in range(i + 1, len(ref)))
+
+
 def replica_stage(cfg: JobConfig, out: str | Path, reference: str | Path, batch: int = 256, max_batches: int = 20, plan: bool = True) -> dict:
     """The SceneReplica-20 replica: for each published scene, candidates with exactly its object
-    list, screened by the same filters (footprints, reach, settle, OMPL when ``plan``), the first
-    survivor kept, with the published pick orders. Writes ``scenes_replica.json``."""
+    list, screened by the same filters (footprints, reach, settle, OMPL when ``plan``). Settled
+    survivors are tried in order of agreement between their own near-to-far order and the
+    published one (Kendall tau), the first that passes is kept with both published pick orders;
+    the remaining disagreement is recorded per scene. Writes ``scenes_replica.json``."""
     out = Path(out)
     try:
         ref = json.loads(Path(reference).read_text())["scenes"]
@@ -418,6 +436,8 @@ def replica_stage(cfg: JobConfig, out: str | Path, reference: str | Path, batch:
             key = jax.random.fold_in(jax.random.PRNGKey(cfg.seed + 7919), int(s["scene_id"]) * 1000 + b)
             rows, counts = screener.screen_chunk(key, batch, fixed)
             tried += batch
+            # most faithful first: fewest pairs whose distance order contradicts the published one
+            rows.sort(key=lambda r: order_disagreement(near_to_far(r["objects"], np.array([p[:2] for p in r["poses"]])), objs))
             for r in rows:
                 r["chunk"] = -int(s["scene_id"]) * 1000 - b
                 if plan:
@@ -432,9 +452,10 @@ def replica_stage(cfg: JobConfig, out: str | Path, reference: str | Path, batch:
             report.append({"scene_id": s["scene_id"], "found": False, "candidates": tried})
             continue
         sc = survivor_scene(found, int(s["scene_id"]), cfg, table, ["footprint", "reach", "settle"] + (["ompl"] if plan else []))
+        own = sc.order_near_to_far
         sc.order_near_to_far, sc.order_random = list(s["nearest_first"]), list(s["random"])
-        sc.meta["published_orders"] = True
+        sc.meta.update({"published_orders": True, "own_near_to_far": own, "order_disagreement_pairs": order_disagreement(own, objs)})
         scenes.append(sc)
-        report.append({"scene_id": s["scene_id"], "found": True, "candidates": tried})
+        report.append({"scene_id": s["scene_id"], "found": True, "candidates": tried, "order_disagreement_pairs": order_disagreement(own, objs)})
     save_scenes(out / "scenes_replica.json", scenes, {"job": asdict(cfg), "replica_of": str(reference), "report": report})
     return {"scenes": len(scenes), "of": len(ref), "report": report}

@@ -262,6 +262,42 @@ def fetch_head_camera(world, data: mujoco.MjData, width: int = 640, height: int 
     return CameraSpec.from_fov(width, height, hfov_deg, mujoco_camera_pose(world.model, data, robot.head_camera))
 
 
+def aim_head(world, data: mujoco.MjData, target, pan_joint: str = "robot0:head_pan_joint", tilt_joint: str = "robot0:head_tilt_joint",
+             iterations: int = 6) -> tuple[float, float]:
+    """Turn the robot's head (pan, tilt joints, within their ranges) so the head camera's optical
+    axis points at ``target`` (world, m); updates ``data`` in place and returns (pan, tilt) in rad.
+    Gauss-Newton on the camera's (azimuth, elevation) with a finite-difference Jacobian."""
+    m = world.model
+    robot = getattr(world, "robot", None)
+    if robot is None or not getattr(robot, "head_camera", None):
+        raise RenderError("aim_head needs a world with a robot that has a head camera")
+    ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in (pan_joint, tilt_joint)]
+    if min(ids) < 0:
+        raise RenderError(f"the model has no joints {pan_joint!r} / {tilt_joint!r}")
+    adr = [int(m.jnt_qposadr[j]) for j in ids]
+    lo, hi = m.jnt_range[ids, 0], m.jnt_range[ids, 1]
+    target = np.asarray(target, float)
+
+    def angles(q):
+        data.qpos[adr] = q
+        mujoco.mj_forward(m, data)
+        T = mujoco_camera_pose(m, data, robot.head_camera)
+        f, d = T[:3, 2], target - T[:3, 3]
+        el = lambda v: np.arctan2(v[2], np.hypot(v[0], v[1]))  # noqa: E731
+        daz = np.arctan2(d[1], d[0]) - np.arctan2(f[1], f[0])
+        return np.array([np.arctan2(np.sin(daz), np.cos(daz)), el(d) - el(f)])
+
+    q = data.qpos[adr].astype(float)
+    for _ in range(iterations):
+        e = angles(q)
+        if np.abs(e).max() < 1e-4:
+            break
+        J = np.stack([(angles(q + dq) - e) / 1e-4 for dq in np.eye(2) * 1e-4], axis=1)
+        q = np.clip(q + np.linalg.lstsq(J, e, rcond=None)[0] * -1.0, lo, hi)
+    angles(q)
+    return float(q[0]), float(q[1])
+
+
 # --------------------------------------------------------------------------------------------
 # OpenGL backends
 

@@ -3,6 +3,7 @@ objects, intrinsics (non-square pixels, off-centre principal point) are honoured
 camera sees the objects, and bad inputs fail clearly."""
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 from PIL import Image
@@ -212,3 +213,21 @@ def test_missing_gl_backend_is_a_clear_error(scene, monkeypatch):
     with pytest.raises(render_module.RenderBackendError, match="libosmesa6") as info:
         render(world, data, _down_camera(width=33, height=21))
     assert "EGL" in str(info.value) and "no_such_backend" in str(info.value)
+
+
+def test_aim_head_centres_the_target(scene):
+    """After aiming, a point on the table projects to the image centre of the head camera
+    (within 1 px) and the head joints stay within their ranges."""
+    from sr_mjx.render import aim_head
+
+    world, data, placed = scene
+    d = mujoco.MjData(world.model)
+    d.qpos[:] = data.qpos
+    target = np.array([0.75, -0.25, 0.76])
+    pan, tilt = aim_head(world, d, target)
+    cam = fetch_head_camera(world, d)
+    p = (target - cam.pose[:3, 3]) @ cam.pose[:3, :3]  # camera frame, OpenCV axes
+    u, v = cam.fx * p[0] / p[2] + cam.cx, cam.fy * p[1] / p[2] + cam.cy
+    assert abs(u - cam.cx) < 1 and abs(v - cam.cy) < 1
+    rng = world.model.jnt_range[world.model.joint("robot0:head_tilt_joint").id]
+    assert rng[0] <= tilt <= rng[1]
