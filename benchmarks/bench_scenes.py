@@ -141,7 +141,7 @@ def main() -> None:
 
     t0 = time.perf_counter()
     for b in v[:64]:
-        mb = sw.model_for(c.objects[b])
+        mb = sw.world.model
         d = mujoco.MjData(mb)
         d.qpos[:], _ = sw.candidate_qpos(c.objects[b], c.poses[b], c.yaws[b], c.xy[b])
         mujoco.mj_step(mb, d, nstep=int(0.5 / mb.opt.timestep))

@@ -204,10 +204,10 @@ def cmd_scenes(args) -> dict:
     if args.action in ("select", "run"):
         result["select"] = pipeline.select_stage(cfg, out, n=args.n, count_range=(args.min_count, args.max_count), require_plan=not args.no_plan)
     if args.action in ("render", "run"):
-        result["render"] = len(pipeline.render_stage(out / "scenes_selected.json", out / "images"))
+        result["render"] = len(pipeline.render_stage(out / "scenes_selected.json", out / "images", source=cfg.source, ycb_root=cfg.ycb_root))
     if args.action == "replica":
         result["replica"] = pipeline.replica_stage(cfg, out, args.reference, plan=not args.no_plan)
-        result["render"] = len(pipeline.render_stage(out / "scenes_replica.json", out / "images_replica"))
+        result["render"] = len(pipeline.render_stage(out / "scenes_replica.json", out / "images_replica", source=cfg.source, ycb_root=cfg.ycb_root))
     if not args.json:
         print(json.dumps(result, indent=1))
     return result

@@ -61,7 +61,10 @@ class GraspSet:
             g = {"pose": pose_to_xyzquat(self.poses[i]), "width": float(self.widths[i])}
             g.update({k: float(v[i]) for k, v in self.scores.items()})
             grasps.append(g)
-        return {"format": "sr_mjx.graspset", "format_version": FORMAT_VERSION, "sr_mjx": __version__,
+        import mujoco
+
+        versions = {"sr_mjx": __version__, "mujoco": mujoco.__version__, "trimesh": trimesh.__version__, "numpy": np.__version__}
+        return {"format": "sr_mjx.graspset", "format_version": FORMAT_VERSION, "sr_mjx": __version__, "versions": versions,
                 "object_id": self.object_id, "gripper": self.gripper, "source": self.source, "seed": self.seed,
                 "frame": "end-effector site sr_mjx:ee (grasp centre between the fingers) in the object's centred frame; +x = approach, +y = closing",
                 "pose_format": "[x, y, z, qx, qy, qz, qw]", "meta": self.meta, "grasps": grasps}

@@ -327,12 +327,13 @@ def _plan_scene_worker(args) -> dict:
     """Worker: every object of one scene must have a feasible grasp (first_feasible_grasp) among
     its top-down grasps and its offline grasp set (SceneReplica's order: too-low grasps dropped,
     nearest to the wrist first; at most ``max_grasps`` tried)."""
-    row, robot, source, table, gdir, max_grasps = args
+    row, robot, source, table, gdir, max_grasps = args[:6]
+    ycb_root = args[6] if len(args) > 6 else None
     from .grasps import xyzquat_to_pose
     from .plan import WorldDescription, WorldPlanner, first_feasible_grasp, top_down_grasps
 
     t0 = time.perf_counter()
-    desc = WorldDescription(robot, table, [(o, source, tuple(p)) for o, p in zip(row["objects"], row["poses"])])
+    desc = WorldDescription(robot, table, [(o, source, tuple(p)) for o, p in zip(row["objects"], row["poses"])], ycb_root)
     planner = WorldPlanner.from_description(desc, **_PLAN_OPTIONS)
     result = {"chunk": row["chunk"], "index": row["index"], "feasible": True, "objects": {}}
     for name in row["objects"]:
@@ -377,7 +378,7 @@ def plan_stage(cfg: JobConfig, out: str | Path, progress: bool = True) -> dict:
     if not all((gdir / set_filename(cfg.robot, o)).is_file() for o in object_ids()):
         gdir = ensure_grasp_sets(cfg, out)[0]
     gdir = str(gdir)
-    args = [(r, cfg.robot, cfg.source, table, gdir, 24) for r in todo]
+    args = [(r, cfg.robot, cfg.source, table, gdir, 24, cfg.ycb_root) for r in todo]
     bar = None
     if progress:
         from tqdm import tqdm
@@ -441,7 +442,7 @@ def replica_stage(cfg: JobConfig, out: str | Path, reference: str | Path, batch:
             for r in rows:
                 r["chunk"] = -int(s["scene_id"]) * 1000 - b
                 if plan:
-                    verdict = _plan_scene_worker((r, cfg.robot, cfg.source, table.to_dict(), gdir, 24))
+                    verdict = _plan_scene_worker((r, cfg.robot, cfg.source, table.to_dict(), gdir, 24, cfg.ycb_root))
                     if not verdict["feasible"]:
                         continue
                 found = r

@@ -304,6 +304,7 @@ class WorldDescription:
     robot: str
     table: dict = field(default_factory=dict)
     objects: list[tuple[str, str, tuple[float, ...]]] = field(default_factory=list)
+    ycb_root: str | None = None  # for objects of source "ycb" (default: $SR_MJX_YCB_ROOT)
 
     def build(self) -> World:
         """Compose the ``native`` world (objects loaded through the geometry cache)."""
@@ -313,7 +314,7 @@ class WorldDescription:
             table = TableSpec(**self.table)
         except TypeError as exc:
             raise PlanningError(f"table fields must be among {list(TableSpec().to_dict())}; got {sorted(self.table)}") from exc
-        placed = [PlacedObject(load_object(oid, source), tuple(float(v) for v in pose)) for oid, source, pose in self.objects]
+        placed = [PlacedObject(load_object(oid, source, self.ycb_root), tuple(float(v) for v in pose)) for oid, source, pose in self.objects]
         return compose_world(get_robot(self.robot), placed, table, variant="native")
 
     def to_dict(self) -> dict:

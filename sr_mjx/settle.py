@@ -2,8 +2,10 @@
 
 One model holds the table and one instance of every catalogue object; for each candidate the
 chosen objects are put at their sampled poses, ``DROP_HEIGHT`` above contact, and the others are
-parked in the air far from everything, weightless (``body_gravcomp`` = 1 in that candidate's copy
-of the model), so they cost no contacts. After ``SETTLE_S`` seconds a candidate passes when every
+parked ``PARK_Z`` m up, far from everything and from each other: they fall freely during the
+settle (1.2 m in 0.5 s) and cost no contacts. One model serves every candidate on both backends
+(per-candidate model copies with weightless parked objects took 15 GB for one 4,096-candidate
+chunk of the YCB scans). After ``SETTLE_S`` seconds a candidate passes when every
 placed object moved at most ``max_shift`` m (from its resting pose), turned at most
 ``max_turn_deg``, is still on the table top, is at rest (linear speed below ``max_rest_speed``
 m/s and angular below ``max_rest_spin`` rad/s at the end: an object still rocking or sliding
@@ -11,7 +13,6 @@ has not settled), and no two objects interpenetrate by more than ``max_penetrati
 """
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass
 
 import mujoco
@@ -23,6 +24,7 @@ from .world import PlacedObject, TableSpec, compose_world, resting_pose
 
 DROP_HEIGHT = 0.005
 SETTLE_S = 0.5
+PARK_Z = 10.0  # m: parked objects fall freely for 1.4 s before they could reach the floor
 
 
 @dataclass(frozen=True)
@@ -42,7 +44,7 @@ class SettleWorld:
     def __init__(self, models: list[ObjectModel], table: TableSpec, variant: str = "native"):
         self.models = models
         self.table = table
-        parked = [PlacedObject(m, (3.0 + 0.5 * k, 3.0, 3.0, 0.0, 0.0, 0.0, 1.0)) for k, m in enumerate(models)]
+        parked = [PlacedObject(m, (3.0 + 0.5 * k, 3.0, PARK_Z, 0.0, 0.0, 0.0, 1.0)) for k, m in enumerate(models)]
         self.world = compose_world(None, parked, table, variant=variant)
         self.slices = self.world.object_qpos_slices()
         m = self.world.model
@@ -50,13 +52,6 @@ class SettleWorld:
         self.vel_slices = [slice(a, a + 6) for a in dof]  # free-joint velocity of each object
         self.qpos_parked = self.world.model.qpos0.copy()
         self.body_ids = np.array([self.world.model.body(n).id for n in self.world.object_bodies])
-
-    def model_for(self, obj_idx) -> mujoco.MjModel:
-        """A copy of the model in which every object not in ``obj_idx`` is weightless."""
-        m = copy.copy(self.world.model)
-        m.body_gravcomp[self.body_ids] = 1.0
-        m.body_gravcomp[self.body_ids[np.asarray(obj_idx)]] = 0.0
-        return m
 
     def candidate_qpos(self, obj_idx, pose_idx, yaws, xy) -> tuple[np.ndarray, np.ndarray]:
         """qpos of one candidate (dropped) and the resting target poses (N, 7) of its objects."""
@@ -85,10 +80,9 @@ def settle_candidates(sw: SettleWorld, objects, poses, yaws, xy, cfg: SettleConf
         qpos[b], targets[b] = sw.candidate_qpos(objects[b], poses[b], yaws[b], xy[b])
     nstep = int(round(cfg.seconds / m.opt.timestep))
     if cfg.backend == "native":
-        models = [sw.model_for(objects[b]) for b in range(B)]
-        states = native_rollout_states(models, full_physics_states(m, qpos), np.zeros((B, nstep, m.nu)))
+        states = native_rollout_states(m, full_physics_states(m, qpos), np.zeros((B, nstep, m.nu)))
         q_end, v_end = split_state(m, states[:, -1])
-    else:  # MJX: the same world; parked objects fall onto the floor far away (no per-row gravcomp)
+    else:
         q_end, v_end = rollout(sw.world, qpos, np.zeros((B, m.nv)), np.zeros((B, m.nu)), nstep, backend=cfg.backend)
     final = np.empty((B, N, 7))
     passed = np.ones(B, bool)

@@ -1,5 +1,7 @@
 import shutil
 
+import numpy as np
+
 import pytest
 
 from sr_mjx.pipeline import JobConfig, generate, read_jsonl, select_stage
@@ -97,3 +99,48 @@ def test_order_disagreement_counts_swapped_pairs():
     assert order_disagreement(ref, ref) == 0
     assert order_disagreement(["b", "a", "c", "d"], ref) == 1
     assert order_disagreement(ref[::-1], ref) == 6
+
+
+def _scene_hulls(scene):
+    """Exact XY convex hulls (CCW) of each object's collision geometry at its scene pose."""
+    from scipy.spatial import ConvexHull
+
+    from sr_mjx.grasps import xyzquat_to_pose
+    from sr_mjx.objects import load_object
+
+    hulls = []
+    for o in scene.objects:
+        T = xyzquat_to_pose(o.pose)
+        pts = np.vstack([p.vertices for p in load_object(o.object_id, "proxy").collision_parts]) @ T[:3, :3].T + T[:3, 3]
+        xy = pts[:, :2]
+        hulls.append(xy[ConvexHull(xy).vertices])
+    return hulls
+
+
+def test_planned_selection_has_plans_and_clear_footprints(full_run, tmp_path):
+    """With the OMPL filter on, every selected scene has a plan for every object (planned again
+    here, independently of the stored verdicts), no two objects' exact footprints overlap, and
+    every object lies on the table top."""
+    from dataclasses import replace
+
+    from sr_mjx.footprints import polygons_overlap_np
+    from sr_mjx.pipeline import _plan_scene_worker, plan_stage
+    from sr_mjx.world import TableSpec
+
+    d, _ = full_run
+    cfg = replace(CFG, max_planned=8, plan_workers=1)
+    plan_stage(cfg, d, progress=False)
+    select_stage(cfg, d, n=2, count_range=(0, 2), require_plan=True)
+    scenes, _ = load_scenes(d / "scenes_selected.json")
+    assert len(scenes) == 2 and all("ompl" in s.filters_passed for s in scenes)
+    table = TableSpec()
+    for s in scenes:
+        row = {"chunk": s.meta["chunk"], "index": s.meta["index"], "objects": [o.object_id for o in s.objects],
+               "poses": [list(o.pose) for o in s.objects], "stable_poses": [o.stable_pose for o in s.objects]}
+        verdict = _plan_scene_worker((row, cfg.robot, cfg.source, table.to_dict(), str(d / "grasps"), 24))
+        assert verdict["feasible"], verdict
+        hulls = _scene_hulls(s)
+        for i in range(len(hulls)):
+            assert table.contains_xy(hulls[i]).all()
+            for j in range(i + 1, len(hulls)):
+                assert not polygons_overlap_np(hulls[i], hulls[j]), (s.scene_id, i, j)
