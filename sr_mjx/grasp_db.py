@@ -10,7 +10,8 @@ the proxies and for the YCB google_16k scans live in ``assets/grasps/<source>/``
 Besides the per-grasp trial scores (``trials.score_grasp_set``) each set records, per stable pose,
 the success rate of SceneReplica's model-based top-down grasp (``meta["topdown_success_pose"]``);
 a stable pose is *graspable* when either that or some grasp of the set succeeds in at least
-``min_success`` of its trials. The scene sampler draws only graspable poses.
+``MIN_SUCCESS`` (30 %) of its trials under the default perception noise (5 mm, 3 deg: thin
+objects such as the scissors rarely do better). The scene sampler draws only graspable poses.
 """
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ from .objects import ASSETS_DIR, ObjectModel
 from .trials import score_grasp_set, score_topdown
 
 BUILTIN_DIR = ASSETS_DIR / "grasps"
-MIN_SUCCESS = 0.5
+MIN_SUCCESS = 0.3
 
 
 def geometry_digest(model: ObjectModel) -> str:

@@ -22,6 +22,7 @@ from .mjcf import matrix_from_quat_wxyz, quat_wxyz_from_matrix
 from .objects import ObjectModel
 
 FORMAT_VERSION = 1
+TIP_INSET = 0.004  # m: the deepest grasps hold the contact this far inside the fingertips
 
 
 def pose_to_xyzquat(T: np.ndarray) -> list[float]:
@@ -136,10 +137,10 @@ def antipodal_candidates(model: ObjectModel, gripper: GripperSpec, n_samples: in
 
 def grasp_depths(gripper: GripperSpec, n_depth: int) -> np.ndarray:
     """Where along the approach (ee x, m) the contact pair sits between the fingers: from the
-    finger centre (``finger_offset``) to 8 mm inside the fingertips, ``n_depth`` values. Deep
-    values are fingertip grasps, the only ones that reach low or thin objects on a table (a
-    lying marker's axis is 9 mm above it)."""
-    tip = gripper.fingertip_x - 0.008
+    finger centre (``finger_offset``) to ``TIP_INSET`` inside the fingertips, ``n_depth`` values.
+    Deep values are fingertip grasps, the only ones that reach low or thin objects on a table (a
+    lying marker's axis is 9 mm above it, the handles of lying scissors 5-8 mm)."""
+    tip = gripper.fingertip_x - TIP_INSET
     return np.linspace(gripper.finger_offset, tip, n_depth) if n_depth > 1 else np.array([gripper.finger_offset])
 
 

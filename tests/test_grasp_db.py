@@ -37,8 +37,8 @@ def test_digest_changes_with_the_geometry(sugar):
 
 def test_graspable_poses_need_a_grasp_or_the_topdown_grasp_to_work(sugar):
     """Pose 0: one grasp at 0.8 -> graspable; pose 1: grasps at 0.2, top-down 0.9 -> graspable;
-    pose 2: nothing reaches 0.5 -> not graspable."""
-    gs = _fake_set(sugar, [[0.8, 0.0], [0.2, 0.1], [0.3, 0.4]], topdown=[0.0, 0.9, 0.1])
+    pose 2: nothing reaches MIN_SUCCESS (0.3) -> not graspable."""
+    gs = _fake_set(sugar, [[0.8, 0.0], [0.2, 0.1], [0.2, 0.1]], topdown=[0.0, 0.9, 0.1])
     assert graspable_poses(gs, 3).tolist() == [True, True, False]
 
 
