@@ -82,7 +82,7 @@ def shapely_candidate(rng: np.random.Generator, models, tables, cfg: SamplerConf
 
 
 def end_to_end() -> dict:
-    """Time `sr-mjx scenes run` from an empty directory (reach map reused from the results)."""
+    """Time `sr-mjx scenes run` from an empty directory (the reach map is computed inside the timing)."""
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         proc = subprocess.run([sys.executable, "-m", "sr_mjx.cli", "scenes", "run", "--out", tmp, "--json"], capture_output=True, text=True)

@@ -28,7 +28,9 @@ def table_free_batch(tw, poses, n: int, seed: int = 0):
     """``n`` simulated (table-free) trials: grasps x perturbations, the table-collision ones dropped."""
     b = make_trials(tw, poses, 0.005, np.radians(3), 8, seed=seed)
     free = np.flatnonzero(~b.table_hit)
-    return subset(b, np.resize(free, n))
+    if len(free) < n:
+        raise SystemExit(f"only {len(free)} table-free trials, need {n}")
+    return subset(b, free[:n])
 
 
 def main() -> None:

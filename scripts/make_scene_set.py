@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
 
@@ -27,7 +28,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="out/scene_set")
     ap.add_argument("--robot", default="fetch", choices=["fetch", "panda"])
-    ap.add_argument("--ycb-root", default=None, help="real YCB scans (google_16k layout); default: the built-in proxies")
+    ap.add_argument("--ycb-root", default=None, help="real YCB scans (google_16k layout; or set SR_MJX_YCB_ROOT); default: the built-in proxies")
     ap.add_argument("--candidates", type=int, default=10000)
     ap.add_argument("--n", type=int, default=20)
     ap.add_argument("--seed", type=int, default=0)
@@ -35,7 +36,8 @@ def main() -> None:
     ap.add_argument("--replica", action="store_true", help="also build the SceneReplica-20 replica")
     ap.add_argument("--reference", default=str(REFERENCE))
     args = ap.parse_args()
-    cfg = JobConfig(robot=args.robot, source="ycb" if args.ycb_root else "proxy", ycb_root=args.ycb_root,
+    ycb_root = args.ycb_root or os.environ.get("SR_MJX_YCB_ROOT") or None
+    cfg = JobConfig(robot=args.robot, source="ycb" if ycb_root else "proxy", ycb_root=ycb_root,
                     n_candidates=args.candidates, seed=args.seed)
     out = Path(args.out)
     times, result = {}, {}

@@ -187,7 +187,10 @@ def cmd_grasps(args) -> dict:
 def _job(args):
     from .pipeline import JobConfig
 
-    return JobConfig(robot=args.robot, source="ycb" if args.ycb_root else "proxy", ycb_root=args.ycb_root, n_candidates=args.candidates,
+    import os
+
+    ycb_root = args.ycb_root or os.environ.get("SR_MJX_YCB_ROOT") or None
+    return JobConfig(robot=args.robot, source="ycb" if ycb_root else "proxy", ycb_root=ycb_root, n_candidates=args.candidates,
                      chunk=args.chunk, seed=args.seed, max_planned=args.max_planned, plan_workers=args.workers)
 
 

@@ -68,7 +68,8 @@ def outer_polygon(hull: np.ndarray, k: int = MAX_VERTICES) -> np.ndarray:
     hull = np.asarray(hull, float)
     if len(hull) <= k:
         return hull
-    options = [_greedy_outer(hull, k)]
+    greedy = _greedy_outer(hull, k)
+    options = [greedy] if len(greedy) <= k else []
     e = np.roll(hull, -1, axis=0) - hull
     for a in np.arctan2(e[:, 1], e[:, 0]) - np.pi / 2:  # outward normal angle of each hull edge
         options.append(_support_outer(hull, k, a))

@@ -3,7 +3,8 @@ once, reused by the scene job, and tied to the geometry it was made from.
 
 Files are ``<gripper>_gripper-<object>.json`` (``grasps.GraspSet``). A set is reused only if its
 ``meta["geometry_digest"]`` matches the object as loaded now (mesh, collision parts and stable
-poses), so a user's own YCB scans or edited proxies never pick up stale scores. Built-in sets for
+poses) and its scores come from the current trial protocol (``trials.PROTOCOL``), so a user's own
+YCB scans, edited proxies or a changed trial never pick up stale scores. Built-in sets for
 the proxies and for the YCB google_16k scans live in ``assets/grasps/<source>/``
 (``scripts/make_grasp_db.py``); anything else is generated into the job's output directory.
 
@@ -24,7 +25,7 @@ from .errors import SrMjxError
 from .grasps import GraspSet, generate_grasp_set
 from .gripper import GripperSpec, get_gripper
 from .objects import ASSETS_DIR, ObjectModel
-from .trials import score_grasp_set, score_topdown
+from .trials import PROTOCOL, score_grasp_set, score_topdown
 
 BUILTIN_DIR = ASSETS_DIR / "grasps"
 MIN_SUCCESS = 0.3
@@ -54,14 +55,16 @@ def build_scored_set(model: ObjectModel, gripper: GripperSpec | str, count: int 
     if len(gs):
         score_grasp_set(gs, model, gripper, n_perturb=n_perturb, seed=seed, threads=threads)
     else:
-        gs.meta["scoring"] = {"backend": "native", "n_perturb": n_perturb, "trials": 0, "trials_simulated": 0}
+        gs.meta["scoring"] = {"protocol": PROTOCOL, "backend": "native", "n_perturb": n_perturb, "trials": 0, "trials_simulated": 0}
     gs.meta["topdown_success_pose"] = [round(float(r), 3) for r in score_topdown(model, gripper, n_perturb=n_perturb, seed=seed, threads=threads)]
     gs.meta["geometry_digest"] = geometry_digest(model)
     return gs
 
 
 def matches(gs: GraspSet, model: ObjectModel, gripper: str) -> bool:
-    return gs.object_id == model.object_id and gs.gripper == gripper and gs.meta.get("geometry_digest") == geometry_digest(model)
+    """Whether a stored set was scored for this object, gripper, geometry and trial protocol."""
+    return (gs.object_id == model.object_id and gs.gripper == gripper and gs.meta.get("geometry_digest") == geometry_digest(model)
+            and gs.meta.get("scoring", {}).get("protocol") == PROTOCOL)
 
 
 def load_or_build(model: ObjectModel, gripper: str, out_dir: str | Path, count: int = 100, n_perturb: int = 10, seed: int = 0,

@@ -210,8 +210,12 @@ def generate_grasp_set(model: ObjectModel, gripper: GripperSpec | str, count: in
     surface = model.visual.sample(3000, seed=int(rng.integers(2**31)))
     # Collision-check a spread pool (FPS order), doubling it until `count` grasps are free.
     size, checked, ok = 4 * count, 0, np.zeros(0, bool)
+    pool = np.zeros(0, np.int64)
     while True:
-        pool = farthest_point_indices(poses[:, :3, 3], size)
+        if size >= len(poses):  # everything: keep the FPS order checked so far, then the rest
+            pool = np.r_[pool[:checked], np.setdiff1d(np.arange(len(poses)), pool[:checked])]
+        else:  # greedy FPS from a fixed start: the smaller pool is a prefix of this one
+            pool = farthest_point_indices(poses[:, :3, 3], size)
         ok = np.concatenate([ok, collision_free(poses[pool[checked:]], surface, gripper, gripper.max_opening)])
         checked = len(pool)
         if ok.sum() >= count or checked >= len(poses):

@@ -316,9 +316,10 @@ def _grasp_set_poses(gdir: str, robot: str, oid: str, stable_pose: int) -> tuple
     from .grasp_db import pose_success, set_filename
     from .grasps import GraspSet
 
-    key = f"{gdir}/{robot}/{oid}"
+    path = Path(gdir) / set_filename(robot, oid)
+    key = (str(path), path.stat().st_mtime_ns)  # a rebuilt set is read again
     if key not in _GRASP_CACHE:
-        _GRASP_CACHE[key] = GraspSet.load(Path(gdir) / set_filename(robot, oid))
+        _GRASP_CACHE[key] = GraspSet.load(path)
     gs = _GRASP_CACHE[key]
     return gs.poses, pose_success(gs, stable_pose)
 
@@ -342,7 +343,7 @@ def _plan_scene_worker(args) -> dict:
         poses, success = _grasp_set_poses(gdir, robot, name, int(row["stable_poses"][k]))
         offline = np.einsum("ij,njk->nik", T_obj, poses[success > 0])  # grasps that never held it in this pose are skipped
         parts = [scene_grasps(planner.world, name), top_down_grasps(planner, name, n_yaw=6), offline]
-        grasps = np.concatenate([p for p in parts if len(p)])
+        grasps = np.concatenate([p for p in parts if len(p)] or [np.zeros((0, 4, 4))])
         # a tabletop arm approaches from above or the side: drop upward approaches and standoffs
         # under the table before SceneReplica's distance ordering
         standoff_z = grasps[:, 2, 3] - 0.10 * grasps[:, 2, 0]

@@ -48,6 +48,7 @@ from .sim import full_physics_states, native_rollout_states, split_state
 from .world import TableSpec, resting_pose
 
 OUTCOMES = ("success", "slipped", "missed", "table_collision", "unstable")
+PROTOCOL = 2  # trial protocol version stored with scores; bump when the model, control or timeline changes
 OBJECT_XY = (0.0, 0.0)
 PREGRASP_BACK = 0.06
 APPROACH_S, DWELL_S, CLOSE_S, LIFT_S, HOLD_S = 0.12, 0.04, 0.15, 0.35, 0.2
@@ -341,14 +342,16 @@ def run_mjx(tw: TrialWorld, batch: TrialBatch) -> dict:
     enable_jax_compilation_cache()
     m = tw.model
     key = id(m)
-    if key not in _MJX_CACHE:
+    if key not in _MJX_CACHE or _MJX_CACHE[key][0] is not m:  # ids of freed models are reused
+        if len(_MJX_CACHE) > 16:
+            _MJX_CACHE.clear()
         mx = mjx.put_model(m)
 
         def step(dx, u):
             return mjx.step(mx, dx.replace(ctrl=u))
 
-        _MJX_CACHE[key] = (mx, jax.jit(jax.vmap(step)))
-    mx, step = _MJX_CACHE[key]
+        _MJX_CACHE[key] = (m, mx, jax.jit(jax.vmap(step)))
+    _, mx, step = _MJX_CACHE[key]
     n = len(batch.qpos0)
     B = max(8, 1 << (n - 1).bit_length())  # pad to a power of two: one compile per size class
     pad = np.r_[np.arange(n), np.full(B - n, n - 1)]
@@ -433,7 +436,7 @@ def score_grasp_set(grasp_set, obj: ObjectModel, gripper: GripperSpec, n_perturb
     grasp_set.scores["success_rate_best_pose"] = rates.max(axis=0)
     for i, name in enumerate(OUTCOMES[1:], start=1):
         grasp_set.scores[f"n_{name}"] = (outcomes == i).sum(axis=(0, 2)).astype(float)
-    grasp_set.meta["scoring"] = {"backend": backend, "n_perturb": n_perturb, "pos_noise_m": pos_noise, "yaw_noise_rad": float(yaw_noise),
+    grasp_set.meta["scoring"] = {"protocol": PROTOCOL, "backend": backend, "n_perturb": n_perturb, "pos_noise_m": pos_noise, "yaw_noise_rad": float(yaw_noise),
                                  "stable_poses": poses, "stable_pose_weights": [round(float(p), 4) for p in prob], "seed": seed,
                                  "lift_m": LIFT_M, "trials": int(outcomes.size),
                                  "trials_simulated": int(outcomes.size - (outcomes == OUTCOMES.index("table_collision")).sum())}

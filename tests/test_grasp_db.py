@@ -17,7 +17,9 @@ def _fake_set(model, rates_per_pose, topdown=None):
     n = len(rates_per_pose[0])
     scores = {f"success_rate_pose{k}": np.asarray(r, float) for k, r in enumerate(rates_per_pose)}
     scores["success_rate"] = np.mean(list(scores.values()), axis=0)
-    meta = {"geometry_digest": geometry_digest(model), "scoring": {"n_perturb": 10}}
+    from sr_mjx.trials import PROTOCOL
+
+    meta = {"geometry_digest": geometry_digest(model), "scoring": {"n_perturb": 10, "protocol": PROTOCOL}}
     if topdown is not None:
         meta["topdown_success_pose"] = topdown
     return GraspSet(model.object_id, "fetch", model.source, np.tile(np.eye(4), (n, 1, 1)), np.full(n, 0.05), 0, scores, meta)
@@ -51,7 +53,7 @@ def test_unscored_set_is_an_error(sugar):
 
 def test_load_or_build_reuses_a_matching_builtin_and_rebuilds_a_stale_one(sugar, tmp_path, monkeypatch):
     """A built-in set with the model's digest is copied to the job's directory; one with another
-    digest is ignored and the set is rebuilt."""
+    digest, or scored by an older trial protocol, is ignored and the set is rebuilt."""
     builtin = tmp_path / "builtin"
     good = _fake_set(sugar, [[0.7, 0.6]])
     good.save(builtin / "proxy" / set_filename("fetch", sugar.object_id))
@@ -64,15 +66,34 @@ def test_load_or_build_reuses_a_matching_builtin_and_rebuilds_a_stale_one(sugar,
     stale.save(builtin / "proxy" / set_filename("fetch", sugar.object_id))
     gs, _ = load_or_build(sugar, "fetch", tmp_path / "job2", search=(builtin,))
     assert built == [1] and len(gs) == 1
+    old_protocol = _fake_set(sugar, [[0.7, 0.6]])
+    old_protocol.meta["scoring"]["protocol"] = 1
+    old_protocol.save(builtin / "proxy" / set_filename("fetch", sugar.object_id))
+    load_or_build(sugar, "fetch", tmp_path / "job3", search=(builtin,))
+    assert built == [1, 1]
 
 
-def test_builtin_proxy_sets_match_the_shipped_proxies():
-    """Every built-in proxy grasp set for Fetch matches the proxy geometry it was scored on, and
-    every object has at least one graspable stable pose."""
+@pytest.mark.parametrize("gripper", ["fetch", "panda"])
+def test_builtin_proxy_sets_match_the_shipped_proxies(gripper):
+    """Every built-in proxy grasp set matches the proxy geometry and the current trial protocol
+    (so the scene job reuses it instead of rebuilding); with Fetch every object has a graspable
+    stable pose."""
     from sr_mjx.catalogue import object_ids
 
     for oid in object_ids():
         model = load_object(oid, "proxy")
-        gs = GraspSet.load(grasp_db.BUILTIN_DIR / "proxy" / set_filename("fetch", oid))
-        assert gs.meta["geometry_digest"] == geometry_digest(model), oid
-        assert graspable_poses(gs, len(model.stable_poses)).any(), oid
+        gs = GraspSet.load(grasp_db.BUILTIN_DIR / "proxy" / set_filename(gripper, oid))
+        assert grasp_db.matches(gs, model, gripper), oid
+        if gripper == "fetch":
+            assert graspable_poses(gs, len(model.stable_poses)).any(), oid
+
+
+def test_builtin_ycb_sets_match_the_shared_scans(ycb_root):
+    """With the YCB scans present, the built-in YCB sets match them (both grippers)."""
+    from sr_mjx.catalogue import object_ids
+
+    for oid in object_ids():
+        model = load_object(oid, "ycb", ycb_root)
+        for gripper in ("fetch", "panda"):
+            gs = GraspSet.load(grasp_db.BUILTIN_DIR / "ycb" / set_filename(gripper, oid))
+            assert grasp_db.matches(gs, model, gripper), (oid, gripper)

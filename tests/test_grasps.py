@@ -86,13 +86,14 @@ def test_pca_box_covers_cloud():
     assert np.all(np.abs(local) <= half[:2] + 1e-9)
 
 
-def test_lying_marker_has_tabletop_fingertip_grasps():
-    """The 1.9 cm marker lying on the table is reachable only by fingertip grasps: the set keeps
-    grasps that clear the table in its stable poses, and every grasp clears it in at least one."""
+def test_lying_marker_needs_fingertip_grasps():
+    """The 1.9 cm marker lying on the table can only be held at the fingertips: with the contact
+    at the finger centre alone (n_depth=1) no grasp clears the table in any stable pose; with the
+    default depths the set has grasps and every one clears the table in some pose."""
     from sr_mjx.grasps import tabletop_feasible
 
     obj = load_object("040_large_marker", "proxy")
+    with pytest.raises(SrMjxError, match="above the table"):
+        generate_grasp_set(obj, FETCH_GRIPPER, count=20, seed=0, n_depth=1)
     gs = generate_grasp_set(obj, FETCH_GRIPPER, count=20, seed=0)
-    feasible = tabletop_feasible(gs.poses, obj, FETCH_GRIPPER)
-    assert feasible.any(axis=1).all()
-    assert gs.meta["depths_m"][-1] > 0.02
+    assert len(gs) == 20 and tabletop_feasible(gs.poses, obj, FETCH_GRIPPER).any(axis=1).all()

@@ -229,5 +229,6 @@ def test_aim_head_centres_the_target(scene):
     p = (target - cam.pose[:3, 3]) @ cam.pose[:3, :3]  # camera frame, OpenCV axes
     u, v = cam.fx * p[0] / p[2] + cam.cx, cam.fy * p[1] / p[2] + cam.cy
     assert abs(u - cam.cx) < 1 and abs(v - cam.cy) < 1
-    rng = world.model.jnt_range[world.model.joint("robot0:head_tilt_joint").id]
-    assert rng[0] <= tilt <= rng[1]
+    for name, q in (("robot0:head_pan_joint", pan), ("robot0:head_tilt_joint", tilt)):
+        lo, hi = world.model.jnt_range[world.model.joint(name).id]
+        assert lo <= q <= hi, name
