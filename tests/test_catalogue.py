@@ -16,7 +16,10 @@ def test_sixteen_objects_with_masses():
 
 def test_catalogue_matches_published_scenes():
     """Every object of the 20 published scenes is in the catalogue and each of the 16 is used."""
-    scenes = json.loads((REFERENCE / "scenereplica_20_scenes.json").read_text())["scenes"]
+    ref = REFERENCE / "scenereplica_20_scenes.json"
+    if not ref.is_file():
+        pytest.skip(f"the published scene list is not at {ref} (a checkout without ../shared)")
+    scenes = json.loads(ref.read_text())["scenes"]
     used = {o for s in scenes for o in s["nearest_first"]}
     assert used == set(object_ids())
 
