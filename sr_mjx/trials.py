@@ -393,8 +393,8 @@ _TRIAL_WORLDS: dict = {}
 
 
 def trial_world(gripper: GripperSpec, obj: ObjectModel, stable_pose: int, geometry: str = "parts") -> TrialWorld:
-    """``build_trial_world`` memoised per (gripper, object, source, stable pose, geometry)."""
-    key = (gripper.name, obj.object_id, obj.source, int(stable_pose), geometry)
+    """``build_trial_world`` memoised per (gripper, object file, stable pose, geometry)."""
+    key = (gripper, obj.object_id, obj.source, obj.mesh_path, int(stable_pose), geometry)
     if key not in _TRIAL_WORLDS:
         if len(_TRIAL_WORLDS) > 64:
             _TRIAL_WORLDS.clear()
