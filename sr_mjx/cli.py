@@ -133,11 +133,11 @@ def cmd_plan(args) -> dict:
 
 def cmd_grasps(args) -> dict:
     from .catalogue import object_ids, resolve_object_id
-    from .grasp_db import geometry_digest, graspable_poses, set_filename
+    from .grasp_db import geometry_digest, graspable_poses, score_set, set_filename
     from .grasps import GraspSet, generate_grasp_set, topdown_grasp
     from .gripper import get_gripper
     from .objects import load_object
-    from .trials import build_trial_world, object_world_pose, score_grasp_set, score_topdown
+    from .trials import build_trial_world, object_world_pose
 
     ids = object_ids() if args.objects == "all" else [resolve_object_id(o) for o in args.objects.split(",")]
     gripper = get_gripper(args.gripper)
@@ -157,12 +157,12 @@ def cmd_grasps(args) -> dict:
             results[oid] = {"grasps": len(gs), "file": str(path)}
         elif args.action == "score":
             gs = GraspSet.load(path) if path.is_file() else generate_grasp_set(obj, gripper, count=args.count, seed=args.seed)
-            out = score_grasp_set(gs, obj, gripper, n_perturb=args.perturb, backend=args.backend, seed=args.seed)
-            gs.meta["topdown_success_pose"] = [round(float(r), 3) for r in score_topdown(obj, gripper, args.perturb, backend=args.backend, seed=args.seed)]
-            gs.meta["geometry_digest"] = geometry_digest(obj)
+            score_set(gs, obj, gripper, n_perturb=args.perturb, seed=args.seed, backend=args.backend)
             gs.save(path)
-            results[oid] = {"grasps": len(gs), "trials": int(out.size), "trials_simulated": gs.meta["scoring"]["trials_simulated"],
-                            "success_of_simulated": round(float((out == 0).sum() / max(1, gs.meta["scoring"]["trials_simulated"])), 3),
+            sc = gs.meta["scoring"]
+            n_success = sum(float(np.sum(gs.scores[f"success_rate_pose{k}"])) * sc["n_perturb"] for k in sc.get("stable_poses", []))
+            results[oid] = {"grasps": len(gs), "trials": sc["trials"], "trials_simulated": sc["trials_simulated"],
+                            "success_of_simulated": round(n_success / max(1, sc["trials_simulated"]), 3),
                             "graspable_poses": graspable_poses(gs, len(obj.stable_poses)).astype(int).tolist(), "file": str(path)}
         elif args.action == "plot":
             from .grasp_figures import save_grasp_figure

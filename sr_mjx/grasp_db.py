@@ -43,43 +43,53 @@ def set_filename(gripper: str, object_id: str) -> str:
     return f"{gripper}_gripper-{object_id}.json"
 
 
+def score_set(gs: GraspSet, model: ObjectModel, gripper: GripperSpec, n_perturb: int = 10, seed: int = 0, backend: str = "native",
+              threads: int | None = None) -> GraspSet:
+    """Score ``gs`` in place: its grasps in every stable pose, the top-down grasp per pose, and
+    the geometry digest (what ``matches`` checks). An empty set gets an empty scoring record."""
+    if len(gs):
+        score_grasp_set(gs, model, gripper, n_perturb=n_perturb, seed=seed, backend=backend, threads=threads)
+    else:
+        gs.meta["scoring"] = {"protocol": PROTOCOL, "backend": backend, "n_perturb": n_perturb, "trials": 0, "trials_simulated": 0}
+    top = score_topdown(model, gripper, n_perturb=n_perturb, backend=backend, seed=seed, threads=threads)
+    gs.meta["topdown_success_pose"] = [round(float(r), 3) for r in top]
+    gs.meta["geometry_digest"] = geometry_digest(model)
+    return gs
+
+
 def build_scored_set(model: ObjectModel, gripper: GripperSpec | str, count: int = 100, n_perturb: int = 10, seed: int = 0,
                      threads: int | None = None) -> GraspSet:
-    """Generate ``count`` grasps, score them in every stable pose, score the top-down grasp, and
-    stamp the geometry digest."""
+    """Generate ``count`` grasps and ``score_set`` them."""
     gripper = get_gripper(gripper) if isinstance(gripper, str) else gripper
     try:
         gs = generate_grasp_set(model, gripper, count=count, seed=seed)
     except SrMjxError as exc:  # e.g. the Panda's 8 cm hand on an 8.5 cm can that lies flat
         gs = GraspSet(model.object_id, gripper.name, model.source, np.zeros((0, 4, 4)), np.zeros(0), seed, {}, {"no_grasp": str(exc)})
-    if len(gs):
-        score_grasp_set(gs, model, gripper, n_perturb=n_perturb, seed=seed, threads=threads)
-    else:
-        gs.meta["scoring"] = {"protocol": PROTOCOL, "backend": "native", "n_perturb": n_perturb, "trials": 0, "trials_simulated": 0}
-    gs.meta["topdown_success_pose"] = [round(float(r), 3) for r in score_topdown(model, gripper, n_perturb=n_perturb, seed=seed, threads=threads)]
-    gs.meta["geometry_digest"] = geometry_digest(model)
-    return gs
+    return score_set(gs, model, gripper, n_perturb, seed, threads=threads)
 
 
-def matches(gs: GraspSet, model: ObjectModel, gripper: str) -> bool:
-    """Whether a stored set was scored for this object, gripper, geometry and trial protocol."""
-    return (gs.object_id == model.object_id and gs.gripper == gripper and gs.meta.get("geometry_digest") == geometry_digest(model)
+def matches(gs: GraspSet, model: ObjectModel, gripper: str, digest: str | None = None) -> bool:
+    """Whether a stored set was scored for this object, gripper, geometry and trial protocol
+    (``digest``: ``geometry_digest(model)`` if already computed)."""
+    digest = geometry_digest(model) if digest is None else digest
+    return (gs.object_id == model.object_id and gs.gripper == gripper and gs.meta.get("geometry_digest") == digest
             and gs.meta.get("scoring", {}).get("protocol") == PROTOCOL)
 
 
 def load_or_build(model: ObjectModel, gripper: str, out_dir: str | Path, count: int = 100, n_perturb: int = 10, seed: int = 0,
                   search=(BUILTIN_DIR,)) -> tuple[GraspSet, Path]:
     """The scored set of ``model`` for ``gripper``: from ``out_dir`` or a built-in directory
-    (``<dir>/<source>/``) when its digest matches, else built and saved to ``out_dir``."""
+    (``<dir>/<source>/``) when it ``matches``, else built and saved to ``out_dir``."""
     name = set_filename(gripper, model.object_id)
     candidates = [Path(out_dir) / name] + [Path(d) / model.source / name for d in search]
+    digest = geometry_digest(model)
     for path in candidates:
         if path.is_file():
             try:
                 gs = GraspSet.load(path)
             except SrMjxError:
                 continue
-            if matches(gs, model, gripper) and "scoring" in gs.meta:
+            if matches(gs, model, gripper, digest):
                 if path != candidates[0]:
                     gs.save(candidates[0])
                 return gs, candidates[0]

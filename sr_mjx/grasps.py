@@ -139,7 +139,7 @@ def grasp_depths(gripper: GripperSpec, n_depth: int) -> np.ndarray:
     """Where along the approach (ee x, m) the contact pair sits between the fingers: from the
     finger centre (``finger_offset``) to ``TIP_INSET`` inside the fingertips, ``n_depth`` values.
     Deep values are fingertip grasps, the only ones that reach low or thin objects on a table (a
-    lying marker's axis is 9 mm above it, the handles of lying scissors 5-8 mm)."""
+    lying marker's axis is 9.5 mm above it, lying scissors are 15.5 mm tall)."""
     tip = gripper.fingertip_x - TIP_INSET
     return np.linspace(gripper.finger_offset, tip, n_depth) if n_depth > 1 else np.array([gripper.finger_offset])
 

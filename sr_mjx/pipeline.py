@@ -328,8 +328,7 @@ def _plan_scene_worker(args) -> dict:
     """Worker: every object of one scene must have a feasible grasp (first_feasible_grasp) among
     its top-down grasps and its offline grasp set (SceneReplica's order: too-low grasps dropped,
     nearest to the wrist first; at most ``max_grasps`` tried)."""
-    row, robot, source, table, gdir, max_grasps = args[:6]
-    ycb_root = args[6] if len(args) > 6 else None
+    row, robot, source, table, gdir, max_grasps, ycb_root = args
     from .grasps import xyzquat_to_pose
     from .plan import WorldDescription, WorldPlanner, first_feasible_grasp, top_down_grasps
 
@@ -455,9 +454,10 @@ def replica_stage(cfg: JobConfig, out: str | Path, reference: str | Path, batch:
             continue
         sc = survivor_scene(found, int(s["scene_id"]), cfg, table, ["footprint", "reach", "settle"] + (["ompl"] if plan else []))
         own = sc.order_near_to_far
+        swapped = order_disagreement(own, objs)
         sc.order_near_to_far, sc.order_random = list(s["nearest_first"]), list(s["random"])
-        sc.meta.update({"published_orders": True, "own_near_to_far": own, "order_disagreement_pairs": order_disagreement(own, objs)})
+        sc.meta.update({"published_orders": True, "own_near_to_far": own, "order_disagreement_pairs": swapped})
         scenes.append(sc)
-        report.append({"scene_id": s["scene_id"], "found": True, "candidates": tried, "order_disagreement_pairs": order_disagreement(own, objs)})
+        report.append({"scene_id": s["scene_id"], "found": True, "candidates": tried, "order_disagreement_pairs": swapped})
     save_scenes(out / "scenes_replica.json", scenes, {"job": asdict(cfg), "replica_of": str(reference), "report": report})
     return {"scenes": len(scenes), "of": len(ref), "report": report}

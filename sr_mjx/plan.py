@@ -1074,39 +1074,41 @@ def plan_pick(planner: WorldPlanner, object_name: str, grasps_world, start_q=Non
     out.stages["close"] = hold(q_grasp, GRIPPER_TIME, robot.arm_joints, robot.gripper_closed_q)
     ee_T_obj = np.linalg.inv(planner.ee_pose(q_grasp)) @ planner.checker.body_pose(object_name)
     carry = Attachment(object_name, ee_T_obj)
-    t = time.perf_counter()
-    with planner.scene(attachment=Attachment(object_name, ee_T_obj, resting_contacts(planner.world, object_name))):
-        up = planner.straight_line(q_grasp, [0.0, 0.0, 1.0], lift)
-    out.seconds["lift"] = time.perf_counter() - t
-    if not up.success:
-        out.failed_stage, out.reason = "lift", f"lift: {up.reason}"
+    up = _timed_stage(out, "lift", planner.scene(attachment=Attachment(object_name, ee_T_obj, resting_contacts(planner.world, object_name))),
+                      lambda: planner.straight_line(q_grasp, [0.0, 0.0, 1.0], lift), robot.gripper_closed_q)
+    if up is None:
         return out
-    out.stages["lift"] = up.trajectory
-    out.stages["lift"].gripper_q = robot.gripper_closed_q
     q_lift = up.path[-1]
     out.lift_height = float(planner.ee_pose(q_lift)[2, 3] - planner.ee_pose(q_grasp)[2, 3])
     goal = default_dropoff(robot, planner.world.table) if dropoff is None else np.asarray(dropoff, float)
-    t = time.perf_counter()
-    with planner.scene(attachment=carry):
-        drop = planner.plan(goal, q_lift)
-    out.seconds["dropoff"] = time.perf_counter() - t
-    if not drop.success:
-        out.failed_stage, out.reason = "dropoff", f"dropoff: {drop.reason}"
+    drop = _timed_stage(out, "dropoff", planner.scene(attachment=carry), lambda: planner.plan(goal, q_lift), robot.gripper_closed_q)
+    if drop is None:
         return out
-    out.stages["dropoff"] = drop.trajectory
-    out.stages["dropoff"].gripper_q = robot.gripper_closed_q
     q_drop = drop.path[-1]
     out.stages["open"] = hold(q_drop, GRIPPER_TIME, robot.arm_joints, robot.gripper_open_q)
-    t = time.perf_counter()
-    with planner.scene(ignored=(object_name,)):
-        back = planner.straight_line(q_drop, -planner.ee_pose(q_drop)[:3, 0], retreat)
-    out.seconds["retreat"] = time.perf_counter() - t
-    if not back.success:
-        out.failed_stage, out.reason = "retreat", f"retreat: {back.reason}"
+    back = _timed_stage(out, "retreat", planner.scene(ignored=(object_name,)),
+                        lambda: planner.straight_line(q_drop, -planner.ee_pose(q_drop)[:3, 0], retreat))
+    if back is None:
         return out
-    out.stages["retreat"] = back.trajectory
     out.success = True
     return out
+
+
+def _timed_stage(out: "PickResult", name: str, scene, motion, gripper_q: float | None = None):
+    """Run ``motion()`` inside the planner ``scene`` context, record its time in ``out.seconds``;
+    on success store its trajectory (holding ``gripper_q`` if given) and return the result, on
+    failure set ``out.failed_stage``/``out.reason`` and return None."""
+    t = time.perf_counter()
+    with scene:
+        res = motion()
+    out.seconds[name] = time.perf_counter() - t
+    if not res.success:
+        out.failed_stage, out.reason = name, f"{name}: {res.reason}"
+        return None
+    out.stages[name] = res.trajectory
+    if gripper_q is not None:
+        out.stages[name].gripper_q = gripper_q
+    return res
 
 
 def top_down_grasps(planner: WorldPlanner, object_name: str, n_yaw: int = 12, depth: float = 0.03,

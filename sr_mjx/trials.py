@@ -79,6 +79,11 @@ class TrialWorld:
     object_geoms: np.ndarray
     table_geom: int
 
+    @property
+    def table_z(self) -> float:
+        """Height of the table top (m, world z)."""
+        return float(self.model.geom_pos[self.table_geom][2] + self.model.geom_size[self.table_geom][2])
+
 
 def build_trial_world(gripper: GripperSpec, obj: ObjectModel, stable_pose: int = 0, geometry: str = "parts", table: TableSpec = TRIAL_TABLE) -> TrialWorld:
     """Compile the gripper + object + table model. ``geometry="parts"`` keeps the object's convex
@@ -279,8 +284,7 @@ def make_trials(tw: TrialWorld, grasps_obj: np.ndarray, pos_noise: float = 0.0, 
     ctrl[:, :, 6:8] = fingers[None, :, None]
     n_app += n_dwell  # "approached": the end of the dwell, when the fingers start to close
     marks = {"approached": n_app - 1, "closed": n_app + n_close - 1, "end": T - 1}
-    table_z = float(m.geom_pos[tw.table_geom][2] + m.geom_size[tw.table_geom][2])
-    return TrialBatch(qpos0, ctrl, marks, G, gripper_below_table(G, tw.gripper, table_z))
+    return TrialBatch(qpos0, ctrl, marks, G, gripper_below_table(G, tw.gripper, tw.table_z))
 
 
 def _contacts(m, d, geoms_a, geoms_b, min_depth: float = 0.0) -> bool:
@@ -454,8 +458,7 @@ def score_topdown(obj: ObjectModel, gripper: GripperSpec, n_perturb: int = 10, p
     for k in range(len(obj.stable_poses)):
         tw = trial_world(gripper, obj, k, "hull" if backend == "mjx" else "parts")
         T = object_world_pose(tw)
-        table_z = float(tw.model.geom_pos[tw.table_geom][2] + tw.model.geom_size[tw.table_geom][2])
-        g = topdown_grasp(obj.visual.vertices @ T[:3, :3].T + T[:3, 3], table_z, gripper)
+        g = topdown_grasp(obj.visual.vertices @ T[:3, :3].T + T[:3, 3], tw.table_z, gripper)
         if g.ok:
             batch = make_trials(tw, (np.linalg.inv(T) @ g.pose)[None], pos_noise, yaw_noise, n_perturb, seed + k)
             rates[k] = float((run_trials(tw, batch, backend, threads) == 0).mean())

@@ -137,7 +137,7 @@ def test_planned_selection_has_plans_and_clear_footprints(full_run, tmp_path):
     for s in scenes:
         row = {"chunk": s.meta["chunk"], "index": s.meta["index"], "objects": [o.object_id for o in s.objects],
                "poses": [list(o.pose) for o in s.objects], "stable_poses": [o.stable_pose for o in s.objects]}
-        verdict = _plan_scene_worker((row, cfg.robot, cfg.source, table.to_dict(), str(d / "grasps"), 24))
+        verdict = _plan_scene_worker((row, cfg.robot, cfg.source, table.to_dict(), str(d / "grasps"), 24, cfg.ycb_root))
         assert verdict["feasible"], verdict
         hulls = _scene_hulls(s)
         for i in range(len(hulls)):
