@@ -33,11 +33,12 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
-from sr_mjx.arm_collision import build_arm_capsules, collision_margin
-from sr_mjx.kinematics import build_chain
-from sr_mjx.reach import ReachConfig, compute_reach_map
-from sr_mjx.robots import EE_SITE, FETCH, default_qpos
-from sr_mjx.world import TableSpec, compose_world
+from sr_mjx.assets.robots import EE_SITE, FETCH, default_qpos
+from sr_mjx.reach.arm_collision import build_arm_capsules, collision_margin
+from sr_mjx.reach.kinematics import build_chain
+from sr_mjx.reach.map import ReachConfig, compute_reach_map
+from sr_mjx.world.compose import compose_world
+from sr_mjx.world.table import TableSpec
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

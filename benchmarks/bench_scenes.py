@@ -26,12 +26,17 @@ import jax
 import mujoco
 import numpy as np
 
-from sr_mjx.catalogue import object_ids
-from sr_mjx.objects import load_object
-from sr_mjx.reach import ReachMap
-from sr_mjx.sampler import SamplerConfig, build_tables, sample_candidate, sample_candidates
-from sr_mjx.settle import SettleWorld, settle_candidates
-from sr_mjx.world import TableSpec
+from sr_mjx.assets.catalogue import object_ids
+from sr_mjx.assets.objects import load_object
+from sr_mjx.reach.map import ReachMap
+from sr_mjx.scenes.sampler import (
+    SamplerConfig,
+    build_tables,
+    sample_candidate,
+    sample_candidates,
+)
+from sr_mjx.scenes.settle import SettleWorld, settle_candidates
+from sr_mjx.world.table import TableSpec
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

@@ -15,11 +15,20 @@ from pathlib import Path
 
 import numpy as np
 
-from sr_mjx.catalogue import object_ids
-from sr_mjx.grasps import generate_grasp_set, tabletop_feasible
-from sr_mjx.gripper import FETCH_GRIPPER
-from sr_mjx.objects import load_object
-from sr_mjx.trials import OUTCOMES, build_trial_world, classify, make_trials, run_mjx, run_native, score_grasp_set, subset
+from sr_mjx.assets.catalogue import object_ids
+from sr_mjx.assets.gripper import FETCH_GRIPPER
+from sr_mjx.assets.objects import load_object
+from sr_mjx.grasps.sampling import generate_grasp_set, tabletop_feasible
+from sr_mjx.grasps.trial_world import build_trial_world
+from sr_mjx.grasps.trials import (
+    OUTCOMES,
+    classify,
+    make_trials,
+    run_mjx,
+    run_native,
+    score_grasp_set,
+    subset,
+)
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

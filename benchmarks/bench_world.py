@@ -23,9 +23,10 @@ OBJECTS = ("003_cracker_box", "005_tomato_soup_can", "024_bowl", "035_power_dril
 
 
 def five_object_world(variant: str):
-    from sr_mjx.objects import load_object
-    from sr_mjx.robots import FETCH
-    from sr_mjx.world import PlacedObject, TableSpec, compose_world, resting_pose
+    from sr_mjx.assets.objects import load_object
+    from sr_mjx.assets.robots import FETCH
+    from sr_mjx.world.compose import PlacedObject, compose_world, resting_pose
+    from sr_mjx.world.table import TableSpec
 
     table = TableSpec()
     placed = []
@@ -38,7 +39,7 @@ def five_object_world(variant: str):
 def mjx_compile_and_step(batch: int, steps: int) -> dict:
     import jax
 
-    from sr_mjx.sim import _mjx_stepper, mjx_batch
+    from sr_mjx.world.sim import _mjx_stepper, mjx_batch
 
     world = five_object_world("mjx")
     d = world.initial_data()
@@ -105,7 +106,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=10)
     ap.add_argument("--child", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args()
-    from sr_mjx.cache import enable_jax_compilation_cache
+    from sr_mjx.common.cache import enable_jax_compilation_cache
 
     if args.child:
         enable_jax_compilation_cache()

@@ -18,9 +18,14 @@ from pathlib import Path
 
 import numpy as np
 
-from sr_mjx.catalogue import object_ids
-from sr_mjx.grasp_db import BUILTIN_DIR, build_scored_set, graspable_poses, set_filename
-from sr_mjx.objects import load_object
+from sr_mjx.assets.catalogue import object_ids
+from sr_mjx.assets.objects import load_object
+from sr_mjx.grasps.database import (
+    BUILTIN_DIR,
+    build_scored_set,
+    graspable_poses,
+    set_filename,
+)
 
 RESULTS = Path(__file__).resolve().parent.parent / "benchmarks" / "results"
 
@@ -40,8 +45,8 @@ def main() -> None:
     out_dir = Path(args.out) if args.out else BUILTIN_DIR / args.source
     ids = object_ids() if args.objects == "all" else args.objects.split(",")
     if args.figures_only:
-        from sr_mjx.grasp_figures import save_grasp_figure
-        from sr_mjx.grasps import GraspSet
+        from sr_mjx.grasps.figures import save_grasp_figure
+        from sr_mjx.grasps.grasp_set import GraspSet
 
         for oid in ids:
             gs = GraspSet.load(out_dir / set_filename(args.gripper, oid))
@@ -72,7 +77,7 @@ def main() -> None:
         summary["objects"][oid] = row
         print(oid, row, flush=True)
         if args.figures and len(gs):
-            from sr_mjx.grasp_figures import save_grasp_figure
+            from sr_mjx.grasps.figures import save_grasp_figure
 
             save_grasp_figure(model, gs, Path(args.figures) / f"{args.gripper}_gripper-{oid}.png", score="success_rate_best_pose", size=420)
     rows = summary["objects"].values()

@@ -18,8 +18,8 @@ import os
 import time
 from pathlib import Path
 
-from sr_mjx import pipeline
-from sr_mjx.pipeline import JobConfig
+from sr_mjx.scenes import images, job, plan_filter, replica
+from sr_mjx.scenes.config import JobConfig
 
 REFERENCE = Path(__file__).resolve().parent.parent.parent / "shared" / "reference" / "scenereplica_20_scenes.json"
 
@@ -48,13 +48,13 @@ def main() -> None:
         times[name] = round(time.perf_counter() - t0, 1)
         print(f"{name}: {times[name]} s", flush=True)
 
-    stage("generate", lambda: pipeline.generate(cfg, out, resume=args.resume))
-    stage("plan", lambda: pipeline.plan_stage(cfg, out))
-    stage("select", lambda: pipeline.select_stage(cfg, out, n=args.n))
-    stage("render", lambda: len(pipeline.render_stage(out / "scenes_selected.json", out / "images", source=cfg.source, ycb_root=cfg.ycb_root)))
+    stage("generate", lambda: job.generate(cfg, out, resume=args.resume))
+    stage("plan", lambda: plan_filter.plan_stage(cfg, out))
+    stage("select", lambda: job.select_stage(cfg, out, n=args.n))
+    stage("render", lambda: len(images.render_stage(out / "scenes_selected.json", out / "images", source=cfg.source, ycb_root=cfg.ycb_root)))
     if args.replica:
-        stage("replica", lambda: pipeline.replica_stage(cfg, out, args.reference))
-        stage("render_replica", lambda: len(pipeline.render_stage(out / "scenes_replica.json", out / "images_replica", source=cfg.source,
+        stage("replica", lambda: replica.replica_stage(cfg, out, args.reference))
+        stage("render_replica", lambda: len(images.render_stage(out / "scenes_replica.json", out / "images_replica", source=cfg.source,
                                                                   ycb_root=cfg.ycb_root)))
     summary = {"job": cfg.__dict__, "stage_seconds": times, "total_seconds": round(sum(times.values()), 1), **result}
     (out / "run_summary.json").write_text(json.dumps(summary, indent=1, default=str))

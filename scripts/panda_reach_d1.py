@@ -11,11 +11,13 @@ from pathlib import Path
 
 import numpy as np
 
-from sr_mjx.plan import PlanQuery, WorldDescription, plan_many, top_down_pose
-from sr_mjx.plotting import heatmap_png
-from sr_mjx.reach import ReachConfig, compute_reach_map
-from sr_mjx.robots import get_robot
-from sr_mjx.world import TableSpec
+from sr_mjx.assets.robots import get_robot
+from sr_mjx.common.plotting import heatmap_png
+from sr_mjx.plan.description import WorldDescription
+from sr_mjx.plan.parallel import PlanQuery, plan_many
+from sr_mjx.plan.poses import top_down_pose
+from sr_mjx.reach.map import ReachConfig, compute_reach_map
+from sr_mjx.world.table import TableSpec
 
 RESULTS = Path(__file__).resolve().parent.parent / "benchmarks" / "results"
 

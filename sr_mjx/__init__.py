@@ -2,6 +2,6 @@
 
 __version__ = "0.1.0"
 
-from .errors import SrMjxError  # noqa: E402
+from .common.errors import SrMjxError  # noqa: E402
 
 __all__ = ["SrMjxError", "__version__"]

@@ -21,7 +21,7 @@ def ycb_root() -> Path:
 
 @pytest.fixture(scope="session")
 def table():
-    from sr_mjx.world import TableSpec
+    from sr_mjx.world.table import TableSpec
 
     return TableSpec()
 
@@ -29,8 +29,8 @@ def table():
 @pytest.fixture(scope="session")
 def small_mjx_world(table):
     """Table + two objects (no robot), MJX-ready: small enough to compile in seconds."""
-    from sr_mjx.objects import load_object
-    from sr_mjx.world import PlacedObject, compose_world, resting_pose
+    from sr_mjx.assets.objects import load_object
+    from sr_mjx.world.compose import PlacedObject, compose_world, resting_pose
 
     models = [load_object(o, "proxy") for o in ("003_cracker_box", "007_tuna_fish_can")]
     placed = [PlacedObject(m, resting_pose(m, 0, 0.7, -0.1 + 0.2 * i, 0.3, table, lift=0.003)) for i, m in enumerate(models)]
@@ -50,7 +50,7 @@ def batch_states(small_mjx_world):
 @pytest.fixture(scope="session")
 def coarse_reach_dir(tmp_path_factory, table):
     """A 4 cm Fetch reach map saved where a pipeline job with reach_resolution=0.04 finds it."""
-    from sr_mjx.reach import ReachConfig, compute_reach_map
+    from sr_mjx.reach.map import ReachConfig, compute_reach_map
 
     d = tmp_path_factory.mktemp("reach")
     compute_reach_map("fetch", table, ReachConfig(resolution=0.04)).save(d / "reach_fetch")

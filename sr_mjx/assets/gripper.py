@@ -1,0 +1,80 @@
+"""Parallel-jaw gripper geometry shared by grasp sampling and grasp trials.
+
+Frame: the end-effector frame of ``robots`` (site ``sr_mjx:ee``): origin at the grasp centre,
+x = approach (out of the palm towards the object), y = closing direction, z = x cross y.
+A finger is a box ``finger_length`` long along x, ``finger_thickness`` along y, ``finger_height``
+along z, its centre ``finger_offset`` m along x from the origin; with the gripper opened to
+``width`` the fingers' inner faces are at y = +-width/2. The palm is a box behind the fingers.
+Lengths in metres, forces in newtons.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..common.errors import UnknownRobotError
+
+
+@dataclass(frozen=True)
+class GripperSpec:
+    name: str
+    max_opening: float
+    finger_length: float
+    finger_thickness: float
+    finger_height: float
+    finger_offset: float  # finger box centre along x
+    palm_depth: float  # along x, behind the fingers
+    palm_width: float  # along y
+    palm_height: float  # along z
+    finger_force: float  # N per finger
+    finger_mass: float = 0.05
+
+    def boxes(self, width: float) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(centre, half-size) of the two fingers and the palm in the ee frame, opened to ``width``."""
+        hx, hy, hz = self.finger_length / 2, self.finger_thickness / 2, self.finger_height / 2
+        out = [(np.array([self.finger_offset, s * (width / 2 + hy), 0.0]), np.array([hx, hy, hz])) for s in (1.0, -1.0)]
+        palm_x = self.finger_offset - hx - self.palm_depth / 2
+        out.append((np.array([palm_x, 0.0, 0.0]), np.array([self.palm_depth / 2, self.palm_width / 2, self.palm_height / 2])))
+        return out
+
+    @property
+    def fingertip_x(self) -> float:
+        """x of the fingertips (their far end along the approach) in the ee frame."""
+        return self.finger_offset + self.finger_length / 2
+
+
+FETCH_GRIPPER = GripperSpec("fetch", max_opening=0.10, finger_length=0.077, finger_thickness=0.014, finger_height=0.027,
+                            finger_offset=0.0, palm_depth=0.04, palm_width=0.13, palm_height=0.06, finger_force=60.0)
+
+
+PANDA_GRIPPER = GripperSpec("panda", max_opening=0.08, finger_length=0.054, finger_thickness=0.018, finger_height=0.02,
+                            finger_offset=0.015, palm_depth=0.05, palm_width=0.2, palm_height=0.06, finger_force=70.0)
+
+
+GRIPPERS = {g.name: g for g in (FETCH_GRIPPER, PANDA_GRIPPER)}
+
+
+def get_gripper(name: str) -> GripperSpec:
+    try:
+        return GRIPPERS[str(name).lower()]
+    except KeyError:
+        raise UnknownRobotError(f"unknown gripper {name!r}; expected one of: {', '.join(GRIPPERS)}") from None
+
+
+def points_in_gripper(points_ee: np.ndarray, gripper: GripperSpec, width: float, margin: float = 0.0) -> np.ndarray:
+    """Boolean mask of points (..., M, 3) in the ee frame that lie inside a finger or the palm."""
+    inside = np.zeros(points_ee.shape[:-1], bool)
+    for centre, half in gripper.boxes(width):
+        inside |= np.all(np.abs(points_ee - centre) <= half + margin, axis=-1)
+    return inside
+
+
+def gripper_below_table(G: np.ndarray, gripper: GripperSpec, table_z: float, tol: float = 0.001) -> np.ndarray:
+    """Whether any corner of the gripper's boxes, opened fully, at ee poses G (B, 4, 4) reaches more
+    than ``tol`` m below the plane z = ``table_z`` (same frame as G): the grasp would drive the hand
+    into the table."""
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+    corners = np.concatenate([centre + signs * half for centre, half in gripper.boxes(gripper.max_opening)])  # (24, 3) ee frame
+    z = np.einsum("bj,kj->bk", G[:, 2, :3], corners) + G[:, 2, 3:4]
+    return z.min(axis=1) < table_z - tol

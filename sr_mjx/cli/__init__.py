@@ -1,0 +1,42 @@
+"""``sr-mjx`` command line: a thin layer over the library, one module per command group.
+
+Every command and subcommand has ``--help``; every option's help names its unit and shows its
+default. Errors of the project (``SrMjxError``) exit with status 2 and one line on stderr.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from .. import __version__
+from ..common.errors import SrMjxError
+from . import grasps, info, plan, reach, scenes
+
+GROUPS = (info, reach, plan, grasps, scenes)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="sr-mjx", description="SceneReplica-style tabletop benchmarks in MuJoCo / MJX.")
+    parser.add_argument("--version", action="version", version=f"sr_mjx {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for group in GROUPS:
+        group.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        result = args.func(args)
+    except SrMjxError as exc:
+        print(f"sr-mjx: error: {exc}", file=sys.stderr)
+        return 2
+    if getattr(args, "json", False):
+        json.dump(result, sys.stdout, indent=1)
+        print()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

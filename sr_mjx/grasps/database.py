@@ -1,0 +1,118 @@
+"""The scored grasp database: one grasp-set file per object and gripper, generated and scored
+once, reused by the scene job, and tied to the geometry it was made from.
+
+Files are ``<gripper>_gripper-<object>.json`` (``grasps.GraspSet``). A set is reused only if its
+``meta["geometry_digest"]`` matches the object as loaded now (mesh, collision parts and stable
+poses) and its scores come from the current trial protocol (``trials.PROTOCOL``), so a user's own
+YCB scans, edited proxies or a changed trial never pick up stale scores. Built-in sets for
+the proxies and for the YCB google_16k scans live in ``assets/grasps/<source>/``
+(``scripts/make_grasp_db.py``); anything else is generated into the job's output directory.
+
+Besides the per-grasp trial scores (``trials.score_grasp_set``) each set records, per stable pose,
+the success rate of SceneReplica's model-based top-down grasp (``meta["topdown_success_pose"]``);
+a stable pose is *graspable* when either that or some grasp of the set succeeds in at least
+``MIN_SUCCESS`` (30 %) of its trials under the default perception noise (5 mm, 3 deg: thin
+objects such as the scissors rarely do better). The scene sampler draws only graspable poses.
+"""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+
+from ..assets.gripper import GripperSpec, get_gripper
+from ..assets.objects import ASSETS_DIR, ObjectModel
+from ..common.errors import SrMjxError
+from .grasp_set import GraspSet
+from .sampling import generate_grasp_set
+from .trials import PROTOCOL, score_grasp_set, score_topdown
+
+BUILTIN_DIR = ASSETS_DIR / "grasps"
+
+
+MIN_SUCCESS = 0.3
+
+
+def geometry_digest(model: ObjectModel) -> str:
+    """A short hash of what the scores depend on: visual mesh, collision parts, stable poses."""
+    h = hashlib.sha256(model.object_id.encode())
+    for a in [model.visual.vertices, model.visual.faces, *[p.vertices for p in model.collision_parts], model.stable_poses.transforms]:
+        h.update(np.ascontiguousarray(np.round(np.asarray(a, float), 6)).tobytes())
+    return h.hexdigest()[:16]
+
+
+def set_filename(gripper: str, object_id: str) -> str:
+    return f"{gripper}_gripper-{object_id}.json"
+
+
+def score_set(gs: GraspSet, model: ObjectModel, gripper: GripperSpec, n_perturb: int = 10, seed: int = 0, backend: str = "native",
+              threads: int | None = None) -> GraspSet:
+    """Score ``gs`` in place: its grasps in every stable pose, the top-down grasp per pose, and
+    the geometry digest (what ``matches`` checks). An empty set gets an empty scoring record."""
+    if len(gs):
+        score_grasp_set(gs, model, gripper, n_perturb=n_perturb, seed=seed, backend=backend, threads=threads)
+    else:
+        gs.meta["scoring"] = {"protocol": PROTOCOL, "backend": backend, "n_perturb": n_perturb, "trials": 0, "trials_simulated": 0}
+    top = score_topdown(model, gripper, n_perturb=n_perturb, backend=backend, seed=seed, threads=threads)
+    gs.meta["topdown_success_pose"] = [round(float(r), 3) for r in top]
+    gs.meta["geometry_digest"] = geometry_digest(model)
+    return gs
+
+
+def build_scored_set(model: ObjectModel, gripper: GripperSpec | str, count: int = 100, n_perturb: int = 10, seed: int = 0,
+                     threads: int | None = None) -> GraspSet:
+    """Generate ``count`` grasps and ``score_set`` them."""
+    gripper = get_gripper(gripper) if isinstance(gripper, str) else gripper
+    try:
+        gs = generate_grasp_set(model, gripper, count=count, seed=seed)
+    except SrMjxError as exc:  # e.g. the Panda's 8 cm hand on an 8.5 cm can that lies flat
+        gs = GraspSet(model.object_id, gripper.name, model.source, np.zeros((0, 4, 4)), np.zeros(0), seed, {}, {"no_grasp": str(exc)})
+    return score_set(gs, model, gripper, n_perturb, seed, threads=threads)
+
+
+def matches(gs: GraspSet, model: ObjectModel, gripper: str, digest: str | None = None) -> bool:
+    """Whether a stored set was scored for this object, gripper, geometry and trial protocol
+    (``digest``: ``geometry_digest(model)`` if already computed)."""
+    digest = geometry_digest(model) if digest is None else digest
+    return (gs.object_id == model.object_id and gs.gripper == gripper and gs.meta.get("geometry_digest") == digest
+            and gs.meta.get("scoring", {}).get("protocol") == PROTOCOL)
+
+
+def load_or_build(model: ObjectModel, gripper: str, out_dir: str | Path, count: int = 100, n_perturb: int = 10, seed: int = 0,
+                  search=(BUILTIN_DIR,)) -> tuple[GraspSet, Path]:
+    """The scored set of ``model`` for ``gripper``: from ``out_dir`` or a built-in directory
+    (``<dir>/<source>/``) when it ``matches``, else built and saved to ``out_dir``."""
+    name = set_filename(gripper, model.object_id)
+    candidates = [Path(out_dir) / name] + [Path(d) / model.source / name for d in search]
+    digest = geometry_digest(model)
+    for path in candidates:
+        if path.is_file():
+            try:
+                gs = GraspSet.load(path)
+            except SrMjxError:
+                continue
+            if matches(gs, model, gripper, digest):
+                if path != candidates[0]:
+                    gs.save(candidates[0])
+                return gs, candidates[0]
+    gs = build_scored_set(model, gripper, count, n_perturb, seed)
+    return gs, gs.save(candidates[0])
+
+
+def graspable_poses(gs: GraspSet, n_poses: int, min_success: float = MIN_SUCCESS) -> np.ndarray:
+    """(n_poses,) whether the top-down grasp or some grasp of the set succeeds in at least
+    ``min_success`` of its trials with the object in each stable pose."""
+    if "scoring" not in gs.meta:
+        raise SrMjxError(f"grasp set of {gs.object_id} is not scored; run `sr-mjx grasps score` first")
+    top = np.asarray(gs.meta.get("topdown_success_pose", [0.0] * n_poses), float)
+    ok = np.zeros(n_poses, bool)
+    for k in range(n_poses):
+        rates = gs.scores.get(f"success_rate_pose{k}")
+        ok[k] = (top[k] if k < len(top) else 0.0) >= min_success or (rates is not None and np.max(rates, initial=0.0) >= min_success)
+    return ok
+
+
+def pose_success(gs: GraspSet, pose: int) -> np.ndarray:
+    """(N,) each grasp's success rate with the object in stable pose ``pose`` (zeros if unscored)."""
+    return np.asarray(gs.scores.get(f"success_rate_pose{pose}", np.zeros(len(gs))), float)

@@ -1,0 +1,302 @@
+"""Batched grasp trials: a free gripper grasps an object resting on the table, lifts it 25 cm and
+holds it; two backends (native MuJoCo rollout threads, MJX jit(vmap)) on the same model, control
+and steps.
+
+Trial world (one per object and stable pose, shared by all grasps): table top box, the object in
+its stable pose at the world origin's XY (``OBJECT_XY``), and a floating gripper
+(``gripper.GripperSpec`` boxes) on three world-axis slides and a z-y-x hinge chain. Every hand
+joint is servoed by a PD with velocity feed-forward (a position actuator plus a velocity actuator
+on the reference velocity, critically damped for the mass it carries), so the hand tracks the
+commanded path within millimetres; each finger is a force-limited position actuator driven past
+its closed stop, so it squeezes with the gripper's full force (Fetch 60 N). Fingers carry a drive
+armature and stiff contact and limit time constants: MuJoCo's soft constraints are mass-scaled,
+and a bare 50 g finger pushed by 60 N sinks centimetres into its stop or the object. Grasp pose,
+pre-grasp and lift are all joint targets, so one compiled model serves every grasp.
+
+Timeline (2 ms steps, 430 in all): open at the pre-grasp pose ``PREGRASP_BACK`` m back along the
+approach -> approach in ``APPROACH_S`` (minimum-jerk) -> dwell ``DWELL_S`` -> close for
+``CLOSE_S`` -> lift ``LIFT_M`` m in ``LIFT_S`` (minimum-jerk) -> hold ``HOLD_S`` (optionally
+shaking +-2 cm along y at 2 Hz). A slower timeline (10 cm pre-grasp, 0.3 / 0.1 / 0.2 / 0.5 /
+0.3 s, 700 steps) gave the same outcome on 86 % of 1,616 table-free trials of five YCB objects
+(success 39 % there, 44 % here: the longer hold lets more marginal grasps slip); the short one is
+what makes >= 200 trials/s on two cores.
+
+Outcomes (``OUTCOMES``): success (object lifted >= 80 % of the lift and between the fingers),
+slipped (touched when closed, not held at the end), missed (no finger-object contact when
+closed), table_collision (the open gripper at the commanded grasp pose reaches more than 1 mm
+below the table top, a geometric test independent of the backend),
+unstable (non-finite state or object speed > 5 m/s). Table-collision trials are decided
+geometrically and not simulated.
+
+Scores (``score_grasp_set``): every grasp in every stable pose of the object, ``n_perturb``
+perception-perturbed trials each; the per-pose success rates, their stable-pose-probability
+weighted mean (the chance the grasp works on the object dropped in a random stable pose) and
+their maximum. ``score_topdown``: the same for SceneReplica's PCA top-down grasp.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ..assets.gripper import GripperSpec, gripper_below_table
+from ..assets.objects import ObjectModel
+from ..common.errors import SrMjxError
+from ..world.sim import full_physics_states, native_rollout_states, split_state
+from .trial_world import TIMESTEP, TrialWorld, object_world_pose, trial_world, zyx_euler
+
+OUTCOMES = ("success", "slipped", "missed", "table_collision", "unstable")
+
+
+PROTOCOL = 2  # trial protocol version stored with scores; bump when the model, control or timeline changes
+
+
+PREGRASP_BACK = 0.06
+
+
+APPROACH_S, DWELL_S, CLOSE_S, LIFT_S, HOLD_S = 0.12, 0.04, 0.15, 0.35, 0.2
+
+
+LIFT_M = 0.25
+
+
+FINGER_CLOSE_TARGET = -0.06  # m: kp * 6 cm > the force limit, so each finger squeezes with its full force
+
+
+BACKENDS = ("native", "mjx")
+
+
+DEFAULT_BACKEND = "native"
+
+
+@dataclass
+class TrialBatch:
+    qpos0: np.ndarray  # (B, nq)
+    ctrl: np.ndarray  # (B, T, nu)
+    marks: dict  # step index of "approached", "closed", "end"
+    grasp_world: np.ndarray  # (B, 4, 4) nominal grasp pose (world)
+    table_hit: np.ndarray  # (B,) the open gripper at the commanded grasp pose reaches below the top
+
+
+def min_jerk(n: int) -> np.ndarray:
+    """(n,) minimum-jerk profile from 0 to 1 (zero velocity and acceleration at both ends)."""
+    t = np.linspace(0.0, 1.0, n)
+    return t**3 * (10 - 15 * t + 6 * t**2)
+
+
+def make_trials(tw: TrialWorld, grasps_obj: np.ndarray, pos_noise: float = 0.0, yaw_noise: float = 0.0, n_perturb: int = 1,
+                seed: int = 0, shake: bool = False) -> TrialBatch:
+    """Trials for grasps (N, 4, 4, object frame) x ``n_perturb`` object-pose errors (perception:
+    the object is displaced by N(0, pos_noise) m in x/y and N(0, yaw_noise) rad in yaw while the
+    gripper executes the nominal grasp)."""
+    m = tw.model
+    grasps_obj = np.asarray(grasps_obj, float).reshape(-1, 4, 4)
+    T_obj = object_world_pose(tw)
+    G = np.einsum("ij,njk->nik", T_obj, grasps_obj)
+    G = np.repeat(G, n_perturb, axis=0)
+    B = len(G)
+    rng = np.random.default_rng(seed)
+    approach = G[:, :3, 0]
+    pre = G[:, :3, 3] - PREGRASP_BACK * approach
+    ang = zyx_euler(G[:, :3, :3])
+    qpos0 = np.repeat(m.qpos0[None], B, 0)
+    qpos0[:, tw.hand_qadr[:3]] = pre
+    qpos0[:, tw.hand_qadr[3:]] = ang
+    qpos0[:, tw.finger_qadr] = tw.gripper.max_opening / 2
+    if n_perturb > 1 or pos_noise or yaw_noise:
+        dxy = rng.normal(0, pos_noise, size=(B, 2)) if pos_noise else np.zeros((B, 2))
+        dyaw = rng.normal(0, yaw_noise, size=B) if yaw_noise else np.zeros(B)
+        a = tw.object_qadr
+        qpos0[:, a : a + 2] += dxy
+        w, v = qpos0[:, a + 3].copy(), qpos0[:, a + 4 : a + 7].copy()  # (w, xyz): rotate by dyaw about world z
+        c, sz = np.cos(dyaw / 2), np.sin(dyaw / 2)
+        qpos0[:, a + 3] = c * w - sz * v[:, 2]
+        qpos0[:, a + 4] = c * v[:, 0] - sz * v[:, 1]
+        qpos0[:, a + 5] = c * v[:, 1] + sz * v[:, 0]
+        qpos0[:, a + 6] = c * v[:, 2] + sz * w
+    n_app, n_dwell, n_close, n_lift, n_hold = (int(round(s / TIMESTEP)) for s in (APPROACH_S, DWELL_S, CLOSE_S, LIFT_S, HOLD_S))
+    n_rest = n_dwell + n_close + n_lift + n_hold
+    T = n_app + n_rest
+    ctrl = np.zeros((B, T, m.nu))
+    t = np.concatenate([min_jerk(n_app), np.ones(n_rest)])
+    lift = np.concatenate([np.zeros(n_app + n_dwell + n_close), min_jerk(n_lift), np.ones(n_hold)])
+    pos = pre[:, None] + t[None, :, None] * (G[:, None, :3, 3] - pre[:, None])
+    pos[:, :, 2] += LIFT_M * lift[None]
+    if shake:
+        tt = np.arange(n_hold) * TIMESTEP
+        pos[:, -n_hold:, 1] += 0.02 * np.sin(2 * np.pi * 2.0 * tt)[None]
+    ctrl[:, :, 0:3] = pos
+    ctrl[:, :, 3:6] = ang[:, None]
+    ctrl[:, :, 8:11] = np.gradient(pos, TIMESTEP, axis=1)  # reference velocity of the hand slides
+    # closing target past the closed stop: the force limit, not the target, sets the grip force
+    fingers = np.concatenate([np.full(n_app + n_dwell, tw.gripper.max_opening / 2), np.full(n_close + n_lift + n_hold, FINGER_CLOSE_TARGET)])
+    ctrl[:, :, 6:8] = fingers[None, :, None]
+    n_app += n_dwell  # "approached": the end of the dwell, when the fingers start to close
+    marks = {"approached": n_app - 1, "closed": n_app + n_close - 1, "end": T - 1}
+    return TrialBatch(qpos0, ctrl, marks, G, gripper_below_table(G, tw.gripper, tw.table_z))
+
+
+def _contacts(m, d, geoms_a, geoms_b, min_depth: float = 0.0) -> bool:
+    a, b = set(geoms_a.tolist()), set(geoms_b.tolist())
+    for c in d.contact[: d.ncon]:
+        if ((c.geom1 in a and c.geom2 in b) or (c.geom1 in b and c.geom2 in a)) and c.dist < -min_depth:
+            return True
+    return False
+
+
+def classify(tw: TrialWorld, batch: TrialBatch, states: dict[str, tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """Outcome index (into OUTCOMES) per trial from qpos/qvel at the marks."""
+    m = tw.model
+    d = mujoco.MjData(m)
+    a = tw.object_qadr
+    va = int(m.jnt_dofadr[m.joint("object:free").id])  # object's linear velocity: qvel[va:va+3]
+    out = np.zeros(len(batch.qpos0), np.int32)
+    z0 = batch.qpos0[:, a + 2]
+    for i in range(len(out)):
+        q_end, v_end = states["end"][0][i], states["end"][1][i]
+        if not (np.all(np.isfinite(q_end)) and np.all(np.isfinite(v_end))) or np.linalg.norm(v_end[va : va + 3]) > 5.0:
+            out[i] = OUTCOMES.index("unstable")
+            continue
+        if batch.table_hit[i]:
+            out[i] = OUTCOMES.index("table_collision")
+            continue
+        d.qpos[:] = states["closed"][0][i]
+        mujoco.mj_forward(m, d)
+        if not _contacts(m, d, tw.finger_geoms, tw.object_geoms):
+            out[i] = OUTCOMES.index("missed")
+            continue
+        d.qpos[:] = q_end
+        mujoco.mj_forward(m, d)
+        lifted = q_end[a + 2] - z0[i] >= 0.8 * LIFT_M
+        held = _contacts(m, d, tw.finger_geoms, tw.object_geoms)
+        out[i] = OUTCOMES.index("success") if lifted and held else OUTCOMES.index("slipped")
+    return out
+
+
+def run_native(tw: TrialWorld, batch: TrialBatch, threads: int | None = None) -> dict:
+    """mujoco.rollout over the batch; returns qpos/qvel at the marks."""
+    m = tw.model
+    states = native_rollout_states(m, full_physics_states(m, batch.qpos0), batch.ctrl, threads)
+    return {k: split_state(m, states[:, s]) for k, s in batch.marks.items()}
+
+
+_MJX_CACHE: dict = {}
+
+
+def run_mjx(tw: TrialWorld, batch: TrialBatch) -> dict:
+    """jit(vmap(mjx.step)) over the batch (padded to a power of two), one compiled step per 2 ms;
+    qpos/qvel at the marks."""
+    import jax
+    import jax.numpy as jnp
+
+    from ..common.cache import enable_jax_compilation_cache
+    from ..common.mjx import mjx
+
+    enable_jax_compilation_cache()
+    m = tw.model
+    key = id(m)
+    if key not in _MJX_CACHE or _MJX_CACHE[key][0] is not m:  # ids of freed models are reused
+        if len(_MJX_CACHE) > 16:
+            _MJX_CACHE.clear()
+        mx = mjx.put_model(m)
+
+        def step(dx, u):
+            return mjx.step(mx, dx.replace(ctrl=u))
+
+        _MJX_CACHE[key] = (m, mx, jax.jit(jax.vmap(step)))
+    _, mx, step = _MJX_CACHE[key]
+    n = len(batch.qpos0)
+    B = max(8, 1 << (n - 1).bit_length())  # pad to a power of two: one compile per size class
+    pad = np.r_[np.arange(n), np.full(B - n, n - 1)]
+    dx = mjx.make_data(m)
+    dx = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (B,) + x.shape), dx)
+    dx = dx.replace(qpos=jnp.asarray(batch.qpos0[pad], jnp.float32))
+    ctrl = jnp.asarray(batch.ctrl[pad], jnp.float32)
+    marks = {v: k for k, v in batch.marks.items()}
+    out = {}
+    for s in range(batch.ctrl.shape[1]):
+        dx = step(dx, ctrl[:, s])
+        if s in marks:
+            out[marks[s]] = (np.asarray(dx.qpos, np.float64)[:n], np.asarray(dx.qvel, np.float64)[:n])
+    return out
+
+
+def subset(batch: TrialBatch, rows: np.ndarray) -> TrialBatch:
+    """The trials of ``batch`` at ``rows`` (indices or a boolean mask)."""
+    return TrialBatch(batch.qpos0[rows], batch.ctrl[rows], batch.marks, batch.grasp_world[rows], batch.table_hit[rows])
+
+
+def run_trials(tw: TrialWorld, batch: TrialBatch, backend: str = DEFAULT_BACKEND, threads: int | None = None) -> np.ndarray:
+    """Outcome indices (into ``OUTCOMES``) of every trial in ``batch`` on ``backend``.
+
+    Trials whose commanded grasp drives the open gripper into the table (``batch.table_hit``) are
+    ``table_collision`` without being simulated; the others are simulated and classified."""
+    if backend not in BACKENDS:
+        raise SrMjxError(f"unknown trial backend {backend!r}; expected one of {BACKENDS}")
+    out = np.full(len(batch.qpos0), OUTCOMES.index("table_collision"), np.int32)
+    free = np.flatnonzero(~batch.table_hit)
+    if len(free):
+        sub = subset(batch, free)
+        states = run_native(tw, sub, threads) if backend == "native" else run_mjx(tw, sub)
+        out[free] = classify(tw, sub, states)
+    return out
+
+
+def score_grasp_set(grasp_set, obj: ObjectModel, gripper: GripperSpec, n_perturb: int = 10, pos_noise: float = 0.005,
+                    yaw_noise: float = np.radians(3.0), stable_poses=None, backend: str = DEFAULT_BACKEND, seed: int = 0,
+                    threads: int | None = None) -> np.ndarray:
+    """Score every grasp of ``grasp_set`` by batched trials in each of ``stable_poses`` (default:
+    all the object's kept stable poses), ``n_perturb`` perception-perturbed trials per grasp and pose
+    (object shifted by N(0, ``pos_noise``) m in x/y, turned by N(0, ``yaw_noise``) rad).
+
+    Stored in ``grasp_set.scores`` (one value per grasp): ``success_rate_pose<k>`` per stable pose
+    k, ``success_rate`` = their mean weighted by the stable-pose probabilities (renormalised over
+    the scored poses), ``success_rate_best_pose`` = their maximum (how good the grasp is where it
+    applies), and ``n_<outcome>`` counts over all trials. Scoring settings go to
+    ``grasp_set.meta["scoring"]``. Returns the outcome array (n_poses, N, n_perturb)."""
+    if grasp_set.object_id != obj.object_id:
+        raise SrMjxError(f"grasp set is for {grasp_set.object_id}, the object is {obj.object_id}")
+    n_poses = len(obj.stable_poses)
+    poses = list(range(n_poses)) if stable_poses is None else [int(k) for k in np.atleast_1d(stable_poses)]
+    bad = [k for k in poses if not 0 <= k < n_poses]
+    if bad:
+        raise SrMjxError(f"{obj.object_id} has {n_poses} stable poses; cannot score in pose(s) {bad}")
+    geometry = "hull" if backend == "mjx" else "parts"
+    outcomes = np.zeros((len(poses), len(grasp_set), n_perturb), np.int32)
+    for j, k in enumerate(poses):
+        tw = trial_world(gripper, obj, k, geometry)
+        batch = make_trials(tw, grasp_set.poses, pos_noise, yaw_noise, n_perturb, seed + k)
+        outcomes[j] = run_trials(tw, batch, backend, threads).reshape(len(grasp_set), n_perturb)
+    prob = np.asarray(obj.stable_poses.probabilities, float)[poses]
+    prob = prob / prob.sum() if prob.sum() > 0 else np.full(len(poses), 1.0 / len(poses))
+    rates = (outcomes == 0).mean(axis=2)  # (n_poses, N)
+    for j, k in enumerate(poses):
+        grasp_set.scores[f"success_rate_pose{k}"] = rates[j]
+    grasp_set.scores["success_rate"] = prob @ rates
+    grasp_set.scores["success_rate_best_pose"] = rates.max(axis=0)
+    for i, name in enumerate(OUTCOMES[1:], start=1):
+        grasp_set.scores[f"n_{name}"] = (outcomes == i).sum(axis=(0, 2)).astype(float)
+    grasp_set.meta["scoring"] = {"protocol": PROTOCOL, "backend": backend, "n_perturb": n_perturb, "pos_noise_m": pos_noise, "yaw_noise_rad": float(yaw_noise),
+                                 "stable_poses": poses, "stable_pose_weights": [round(float(p), 4) for p in prob], "seed": seed,
+                                 "lift_m": LIFT_M, "trials": int(outcomes.size),
+                                 "trials_simulated": int(outcomes.size - (outcomes == OUTCOMES.index("table_collision")).sum())}
+    return outcomes
+
+
+def score_topdown(obj: ObjectModel, gripper: GripperSpec, n_perturb: int = 10, pos_noise: float = 0.005, yaw_noise: float = np.radians(3.0),
+                  backend: str = DEFAULT_BACKEND, seed: int = 0, threads: int | None = None) -> np.ndarray:
+    """(n_stable,) success rate of SceneReplica's model-based top-down grasp (PCA of the full mesh,
+    ``grasps.topdown_grasp``) in each stable pose, ``n_perturb`` perturbed trials each; 0 where the
+    object is too wide for the gripper."""
+    from .topdown import topdown_grasp
+
+    rates = np.zeros(len(obj.stable_poses))
+    for k in range(len(obj.stable_poses)):
+        tw = trial_world(gripper, obj, k, "hull" if backend == "mjx" else "parts")
+        T = object_world_pose(tw)
+        g = topdown_grasp(obj.visual.vertices @ T[:3, :3].T + T[:3, 3], tw.table_z, gripper)
+        if g.ok:
+            batch = make_trials(tw, (np.linalg.inv(T) @ g.pose)[None], pos_noise, yaw_noise, n_perturb, seed + k)
+            rates[k] = float((run_trials(tw, batch, backend, threads) == 0).mean())
+    return rates

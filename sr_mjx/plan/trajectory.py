@@ -1,0 +1,123 @@
+"""Time-parameterised joint trajectories: the ``Trajectory`` value type (saved as JSON), timing of
+joint paths under per-joint velocity and acceleration limits, holds and path resampling.
+Radians, seconds.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..common.errors import PlanningError
+
+MAX_VELOCITY = 1.0  # rad/s per joint (trajectory timing)
+
+
+MAX_ACCELERATION = 2.0  # rad/s^2 per joint
+
+
+TRAJECTORY_DT = 0.02  # s between trajectory samples
+
+
+@dataclass
+class Trajectory:
+    """A time-parameterised joint trajectory: ``q[k]`` (rad) at ``times[k]`` (s, from 0).
+
+    ``gripper_q`` is the finger joint target (m, per finger) held during the trajectory (the
+    value reached at its end for the close/open stages)."""
+
+    times: np.ndarray  # (T,)
+    q: np.ndarray  # (T, n)
+    joint_names: tuple[str, ...] = ()
+    gripper_q: float | None = None
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1]) if len(self.times) else 0.0
+
+    def to_dict(self) -> dict:
+        return {"format": "sr_mjx.trajectory", "format_version": 1, "units": {"times": "s", "q": "rad", "gripper_q": "m"},
+                "joint_names": list(self.joint_names), "gripper_q": self.gripper_q,
+                "times": np.round(self.times, 6).tolist(), "q": np.round(self.q, 6).tolist()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Trajectory":
+        return cls(np.asarray(d["times"], float), np.asarray(d["q"], float).reshape(len(d["times"]), -1),
+                   tuple(d.get("joint_names", ())), d.get("gripper_q"))
+
+    def save(self, path: str | Path) -> Path:
+        """Write the trajectory as JSON (see ``to_dict``)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(self.to_dict()))
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Trajectory":
+        return cls.from_dict(json.loads(Path(path).read_text()))
+
+
+def _trapezoid(length: float, vmax: float, amax: float):
+    """Duration (s) and s(t) of a rest-to-rest trapezoidal (or triangular) profile over ``length``."""
+    if length <= vmax * vmax / amax:
+        ta = math.sqrt(length / amax)
+        vp = amax * ta
+    else:
+        ta, vp = vmax / amax, vmax
+    T = 2 * ta + (length - amax * ta * ta) / vp
+
+    def s(t):
+        t = np.clip(t, 0.0, T)
+        return np.where(t < ta, 0.5 * amax * t * t,
+                        np.where(t <= T - ta, 0.5 * amax * ta * ta + vp * (t - ta), length - 0.5 * amax * (T - t) ** 2))
+
+    return T, s
+
+
+def time_parameterize(path, max_velocity: float = MAX_VELOCITY, max_acceleration: float = MAX_ACCELERATION,
+                      dt: float = TRAJECTORY_DT, stop_at_waypoints: bool = True, joint_names=(), gripper_q=None) -> Trajectory:
+    """Time a joint path (K, n) rad with per-joint velocity and acceleration limits.
+
+    The path parameter s is the arc length in the joint max-norm, so |dq_j/dt| <= ds/dt on every
+    joint. ``stop_at_waypoints``: each segment is its own rest-to-rest trapezoidal profile (the
+    limits hold exactly on every joint; used for OMPL paths with corners). Otherwise the whole
+    polyline gets one trapezoidal profile (velocity limit exact; the acceleration limit holds along
+    the path, not through the small corners of a Cartesian waypoint path). Samples every ``dt`` s
+    plus the end of every profile.
+    """
+    path = np.asarray(path, dtype=float)
+    if path.ndim != 2 or len(path) == 0:
+        raise PlanningError(f"path must be (K, n) joint values, got shape {path.shape}")
+    runs = [path[k:k + 2] for k in range(len(path) - 1)] if stop_at_waypoints else [path]
+    times, qs, t0 = [np.zeros(1)], [path[:1]], 0.0
+    for run in runs:
+        seg = np.abs(np.diff(run, axis=0)).max(axis=1)
+        arc = np.concatenate([[0.0], np.cumsum(seg)])
+        if arc[-1] < 1e-12:
+            continue
+        T, s = _trapezoid(arc[-1], max_velocity, max_acceleration)
+        t = np.append(np.arange(dt, T, dt), T)
+        q = np.stack([np.interp(s(t), arc, run[:, j]) for j in range(run.shape[1])], axis=1)
+        times.append(t0 + t)
+        qs.append(q)
+        t0 += T
+    return Trajectory(np.concatenate(times), np.concatenate(qs), tuple(joint_names), gripper_q)
+
+
+def hold(q, duration: float, joint_names=(), gripper_q=None) -> Trajectory:
+    """Stay at ``q`` for ``duration`` s (gripper close/open stages)."""
+    q = np.asarray(q, float)
+    return Trajectory(np.array([0.0, duration]), np.stack([q, q]), tuple(joint_names), gripper_q)
+
+
+def interpolate_path(path, step: float) -> np.ndarray:
+    """Joint path (K, n) resampled so consecutive states are at most ``step`` rad apart (L2)."""
+    path = np.asarray(path, float)
+    out = [path[:1]]
+    for a, b in zip(path[:-1], path[1:]):
+        n = max(1, int(math.ceil(np.linalg.norm(b - a) / step)))
+        out.append(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
+    return np.concatenate(out)

@@ -1,0 +1,208 @@
+"""Pure-JAX forward kinematics, Jacobians and damped-least-squares IK for a robot arm.
+
+The kinematic chain (body offsets, joint axes) is read once from the compiled MuJoCo model into a
+``Chain`` of numpy constants; the functions below are pure and jit/vmap-able. Frames: world, the
+robot's base on the floor (see ``robots``). Poses are positions in metres and 3x3 rotation
+matrices; the end effector is the ``sr_mjx:ee`` site (x = approach, y = closing direction).
+``tests/test_kinematics.py`` checks FK against MuJoCo's own ``mj_kinematics``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import jax.scipy.linalg
+import mujoco
+import numpy as np
+
+from ..assets.robots import EE_SITE, RobotSpec, robot_model
+
+
+@dataclass(frozen=True)
+class Chain:
+    """Static description of the chain world -> end-effector site.
+
+    For each body k on the chain (root first): ``body_pos[k]``, ``body_rot[k]`` relative to its
+    parent, then at most one joint: ``joint_kind[k]`` (0 none, 1 hinge, 2 slide), its axis, and
+    the source of its value: ``arm_index[k]`` (index into the arm q) or ``fixed_value[k]``.
+    """
+
+    names: tuple[str, ...]
+    body_pos: np.ndarray  # (K, 3)
+    body_rot: np.ndarray  # (K, 3, 3)
+    joint_kind: np.ndarray  # (K,)
+    joint_axis: np.ndarray  # (K, 3) body frame
+    arm_index: np.ndarray  # (K,) -1 when the joint is not an arm joint
+    fixed_value: np.ndarray  # (K,)
+    site_pos: np.ndarray  # (3,) in the last body
+    site_rot: np.ndarray  # (3, 3)
+    lower: np.ndarray  # (n,) arm joint limits
+    upper: np.ndarray
+
+
+def build_chain(robot: RobotSpec, model: mujoco.MjModel | None = None) -> Chain:
+    model = model if model is not None else robot_model(robot.name)
+    site = model.site(EE_SITE)
+    body = int(model.site_bodyid[site.id])
+    chain = []
+    while body != 0:
+        chain.append(body)
+        body = int(model.body_parentid[body])
+    chain.reverse()
+    arm = {model.joint(n).id: i for i, n in enumerate(robot.arm_joints)}
+    fixed = {model.joint(n).id: v for n, v in robot.fixed_joints.items()}
+    K = len(chain)
+    pos, rot = np.zeros((K, 3)), np.zeros((K, 3, 3))
+    kind, axis = np.zeros(K, np.int32), np.zeros((K, 3))
+    arm_index, fixed_value = -np.ones(K, np.int32), np.zeros(K)
+    for k, b in enumerate(chain):
+        pos[k] = model.body_pos[b]
+        m9 = np.zeros(9)
+        mujoco.mju_quat2Mat(m9, model.body_quat[b])
+        rot[k] = m9.reshape(3, 3)
+        joints = [j for j in range(model.njnt) if model.jnt_bodyid[j] == b]
+        if len(joints) > 1:
+            raise ValueError(f"body {model.body(b).name} has {len(joints)} joints; the chain supports one")
+        if joints:
+            j = joints[0]
+            if np.linalg.norm(model.jnt_pos[j]) > 1e-9:
+                raise ValueError(f"joint {model.joint(j).name} is offset from its body origin")
+            kind[k] = {int(mujoco.mjtJoint.mjJNT_HINGE): 1, int(mujoco.mjtJoint.mjJNT_SLIDE): 2}[int(model.jnt_type[j])]
+            axis[k] = model.jnt_axis[j]
+            if j in arm:
+                arm_index[k] = arm[j]
+            else:
+                fixed_value[k] = fixed.get(j, 0.0)
+    m9 = np.zeros(9)
+    mujoco.mju_quat2Mat(m9, model.site_quat[site.id])
+    limits = robot.joint_limits(model)
+    return Chain(tuple(model.body(b).name for b in chain), pos, rot, kind, axis, arm_index, fixed_value,
+                 model.site_pos[site.id].copy(), m9.reshape(3, 3), limits[:, 0], limits[:, 1])
+
+
+def _axis_rotation(axis, angle):
+    """Rodrigues rotation matrix about a unit ``axis`` by ``angle`` (rad)."""
+    x, y, z = axis[0], axis[1], axis[2]
+    c, s = jnp.cos(angle), jnp.sin(angle)
+    C = 1.0 - c
+    return jnp.array([[c + x * x * C, x * y * C - z * s, x * z * C + y * s],
+                      [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
+                      [z * x * C - y * s, z * y * C + x * s, c + z * z * C]])
+
+
+class FkResult(NamedTuple):
+    body_pos: jax.Array  # (K, 3) world position of each chain body frame
+    body_rot: jax.Array  # (K, 3, 3)
+    ee_pos: jax.Array  # (3,)
+    ee_rot: jax.Array  # (3, 3)
+
+
+def forward_kinematics(chain: Chain, q: jax.Array) -> FkResult:
+    """World poses of the chain's bodies and of the end-effector site for arm joints ``q`` (n,)."""
+    p = jnp.zeros(3)
+    R = jnp.eye(3)
+    ps, Rs = [], []
+    for k in range(len(chain.names)):
+        p = p + R @ chain.body_pos[k]
+        R = R @ chain.body_rot[k]
+        if chain.joint_kind[k]:
+            value = q[chain.arm_index[k]] if chain.arm_index[k] >= 0 else chain.fixed_value[k]
+            if chain.joint_kind[k] == 1:
+                R = R @ _axis_rotation(chain.joint_axis[k], value)
+            else:
+                p = p + R @ (chain.joint_axis[k] * value)
+        ps.append(p)
+        Rs.append(R)
+    return FkResult(jnp.stack(ps), jnp.stack(Rs), p + R @ chain.site_pos, R @ chain.site_rot)
+
+
+def jacobian(chain: Chain, q: jax.Array, fk: FkResult | None = None) -> jax.Array:
+    """(6, n) geometric Jacobian of the end-effector site (linear rows first) for hinge arm joints."""
+    fk = forward_kinematics(chain, q) if fk is None else fk
+    n = len(chain.lower)
+    cols = [None] * n
+    for k in range(len(chain.names)):
+        i = int(chain.arm_index[k])
+        if i < 0:
+            continue
+        a = fk.body_rot[k] @ chain.joint_axis[k]
+        if chain.joint_kind[k] == 1:
+            cols[i] = jnp.concatenate([jnp.cross(a, fk.ee_pos - fk.body_pos[k]), a])
+        else:
+            cols[i] = jnp.concatenate([a, jnp.zeros(3)])
+    return jnp.stack(cols, axis=1)
+
+
+def manipulability(chain: Chain, q: jax.Array) -> jax.Array:
+    """Yoshikawa manipulability sqrt(det(J J^T)) of the end effector at ``q`` (0 at singularities)."""
+    J = jacobian(chain, q)
+    return jnp.sqrt(jnp.maximum(jnp.linalg.det(J @ J.T), 0.0))
+
+
+def pose_error(ee_pos, ee_rot, target_pos, target_rot):
+    """6-vector (position error m, rotation error rad as an axis-angle-like vector)."""
+    e_rot = 0.5 * (jnp.cross(ee_rot[:, 0], target_rot[:, 0]) + jnp.cross(ee_rot[:, 1], target_rot[:, 1]) + jnp.cross(ee_rot[:, 2], target_rot[:, 2]))
+    return jnp.concatenate([target_pos - ee_pos, e_rot])
+
+
+def rotation_angle(Ra, Rb):
+    """Angle (rad) of the relative rotation Ra^T Rb."""
+    c = (jnp.trace(Ra.T @ Rb) - 1.0) / 2.0
+    return jnp.arccos(jnp.clip(c, -1.0, 1.0))
+
+
+class IkResult(NamedTuple):
+    q: jax.Array  # (n,) best solution over restarts
+    pos_err: jax.Array  # m
+    rot_err: jax.Array  # rad
+    converged: jax.Array  # bool
+
+
+def solve_ik(chain: Chain, target_pos, target_rot, q_init, iterations: int = 60, damping: float = 0.02,
+             max_step: float = 0.4, pos_tol: float = 0.002, rot_tol: float = np.radians(2.0)) -> IkResult:
+    """Damped least squares from each row of ``q_init`` (R, n); joint limits by clipping.
+
+    Returns the converged solution closest to the first seed's posture (or the smallest error).
+    """
+    lower, upper = jnp.asarray(chain.lower), jnp.asarray(chain.upper)
+
+    def one(q0):
+        def body(_, q):
+            fk = forward_kinematics(chain, q)
+            e = pose_error(fk.ee_pos, fk.ee_rot, target_pos, target_rot)
+            J = jacobian(chain, q, fk)
+            A = J @ J.T + damping**2 * jnp.eye(6)
+            dq = J.T @ jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(A), e)
+            dq = dq * jnp.minimum(1.0, max_step / (jnp.max(jnp.abs(dq)) + 1e-12))
+            return jnp.clip(q + dq, lower, upper)
+
+        q = jax.lax.fori_loop(0, iterations, body, q0)
+        fk = forward_kinematics(chain, q)
+        return q, jnp.linalg.norm(target_pos - fk.ee_pos), rotation_angle(fk.ee_rot, target_rot)
+
+    qs, pe, re = jax.vmap(one)(q_init)
+    ok = (pe <= pos_tol) & (re <= rot_tol)
+    score = jnp.where(ok, 0.0, 1e3) + pe / pos_tol + re / rot_tol
+    best = jnp.argmin(score)
+    return IkResult(qs[best], pe[best], re[best], ok[best])
+
+
+def top_down_rotation(yaw):
+    """End-effector rotation for a top-down grasp: approach -z, closing direction at ``yaw``."""
+    c, s = jnp.cos(yaw), jnp.sin(yaw)
+    x = jnp.array([0.0, 0.0, -1.0])
+    y = jnp.array([c, s, 0.0])
+    return jnp.stack([x, y, jnp.cross(x, y)], axis=1)
+
+
+def reach_sphere(chain: Chain, samples: int = 20000, seed: int = 0) -> tuple[np.ndarray, float]:
+    """(centre, radius): the first arm joint's world position and the largest distance from it to
+    the end effector over random configurations (+1 cm). Targets outside cannot be reached."""
+    first = min(k for k in range(len(chain.names)) if chain.arm_index[k] >= 0)
+    qs = np.random.default_rng(seed).uniform(chain.lower, chain.upper, size=(samples, len(chain.lower)))
+    fk = jax.jit(jax.vmap(lambda q: forward_kinematics(chain, q)))(jnp.asarray(qs, jnp.float32))
+    centre = np.asarray(fk.body_pos[0, first])
+    radius = float(np.max(np.linalg.norm(np.asarray(fk.ee_pos) - centre, axis=1))) + 0.01
+    return centre, radius

@@ -1,0 +1,61 @@
+"""Reference images of a scene set: RGB, depth and segmentation PNGs per scene from the robot's head
+camera (or any camera), a camera JSON per image and a contact sheet.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..assets.objects import load_object
+
+
+def render_stage(scene_file: str | Path, out_dir: str | Path, camera=None, width: int = 640, height: int = 480, hfov_deg: float = 60.0,
+                 source: str = "proxy", ycb_root: str | None = None) -> list[str]:
+    """RGB, depth and segmentation PNGs per scene from the robot's head camera (arm stowed, head
+    turned to look at the objects' centroid) or from ``camera`` (a ``render.CameraSpec``), a
+    ``scene_<id>_camera.json`` with the intrinsics, the camera-to-world pose (OpenCV axes) and the
+    head angles (to set the real robot's head the same), plus ``contact_sheet.png``."""
+    from PIL import Image
+
+    from ..assets.robots import default_qpos, get_robot
+    from ..world.camera import aim_head, fetch_head_camera
+    from ..world.compose import PlacedObject, compose_world
+    from ..world.render import render, save_pngs
+    from .files import load_scenes
+
+    scenes, _ = load_scenes(scene_file)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written, thumbs = [], []
+    for s in scenes:
+        robot = get_robot(s.robot)
+        placed = [PlacedObject(load_object(o.object_id, s.source if s.source in ("proxy", "ycb") else source, ycb_root), o.pose) for o in s.objects]
+        world = compose_world(robot, placed, s.table)
+        data = world.initial_data()
+        data.qpos[:] = default_qpos(robot, world.model, arm_q=robot.stow)
+        import mujoco
+
+        mujoco.mj_forward(world.model, data)
+        head = None
+        if camera is None and robot.head_camera:
+            head = aim_head(world, data, np.mean([o.pose[:3] for o in s.objects], axis=0))
+        cam = camera if camera is not None else fetch_head_camera(world, data, width, height, hfov_deg)
+        res = render(world, data, cam)
+        paths = save_pngs(res, out_dir / f"scene_{s.scene_id:03d}")
+        cam_file = out_dir / f"scene_{s.scene_id:03d}_camera.json"
+        cam_file.write_text(json.dumps({"width": cam.width, "height": cam.height, "fx": cam.fx, "fy": cam.fy, "cx": cam.cx, "cy": cam.cy,
+                                        "camera_to_world": np.round(cam.pose, 6).tolist(), "axes": "OpenCV (x right, y down, z forward)",
+                                        "head_pan_tilt_rad": None if head is None else [round(head[0], 4), round(head[1], 4)]}, indent=1))
+        written += [str(p) for p in paths.values()] + [str(cam_file)]
+        thumbs.append(Image.fromarray(res.rgb).resize((320, 240)))
+    if thumbs:
+        cols = 5
+        rows_n = -(-len(thumbs) // cols)
+        sheet = Image.new("RGB", (cols * 320, rows_n * 240), (255, 255, 255))
+        for i, t in enumerate(thumbs):
+            sheet.paste(t, ((i % cols) * 320, (i // cols) * 240))
+        sheet.save(out_dir / "contact_sheet.png")
+        written.append(str(out_dir / "contact_sheet.png"))
+    return written

@@ -1,0 +1,203 @@
+"""The scene-generation job: streamed, resumable candidate screening, OMPL filter, selection,
+the SceneReplica-20 replica and reference images. Every stage reads and writes files under one
+output directory, so a run can be stopped and resumed, and stages rerun on their own.
+
+Files (``out/``):
+- ``reach_<robot>.npz/.json``: the reach map used (computed once).
+- ``progress.jsonl``: one line per finished chunk (filter counts); ``survivors.jsonl``: one line
+  per candidate that passed footprints, reach and settle. Both are appended and flushed per chunk;
+  ``--resume`` skips finished chunks (chunk c is sampled from ``fold_in(seed, c)``, so a resumed run
+  produces exactly the survivors of an uninterrupted one).
+- ``planned.jsonl``: the OMPL verdict per survivor (appended per scene, resumable).
+- ``scenes_selected.json``, ``selection_summary.json``, ``scenes_replica.json``, ``images/``.
+"""
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from .. import __version__
+from ..assets.catalogue import object_ids
+from ..assets.objects import load_object
+from ..common.errors import SrMjxError
+from ..common.jsonl import append_jsonl, read_jsonl
+from ..reach.map import ReachConfig, ReachMap, compute_reach_map
+from ..world.table import TableSpec
+from .config import JobConfig
+from .files import Scene, SceneObject, near_to_far, random_order, save_scenes
+from .grasp_pool import ensure_grasp_sets
+from .sampler import (
+    REJECT_FOOTPRINT,
+    REJECT_REACH,
+    SamplerConfig,
+    build_tables,
+    sample_candidates,
+)
+from .settle import SettleConfig, SettleWorld, settle_candidates
+
+
+def load_or_compute_reach(out: Path, robot: str, table: TableSpec, resolution: float) -> ReachMap:
+    stem = out / f"reach_{robot}"
+    if stem.with_suffix(".npz").is_file():
+        rmap = ReachMap.load(stem)
+        if rmap.config.resolution == resolution and rmap.table == table:
+            return rmap
+    rmap = compute_reach_map(robot, table, ReachConfig(resolution=resolution))
+    rmap.save(stem)
+    return rmap
+
+
+class Screener:
+    """Objects, sampler tables and the settle world for one job (built once)."""
+
+    def __init__(self, cfg: JobConfig, out: Path, table: TableSpec = TableSpec(), sampler: SamplerConfig = SamplerConfig(),
+                 settle: SettleConfig = SettleConfig()):
+        self.cfg, self.out, self.table = cfg, out, table
+        self.ids = object_ids()
+        self.models = [load_object(o, cfg.source, cfg.ycb_root) for o in self.ids]
+        self.reach = load_or_compute_reach(out, cfg.robot, table, cfg.reach_resolution)
+        self.sampler_cfg, self.settle_cfg = sampler, settle
+        self.grasp_dir, self.graspable = ensure_grasp_sets(cfg, out, models=self.models)
+        mask = [self.graspable[o] if cfg.graspable_poses_only else None for o in self.ids]
+        self.tables = build_tables(self.models, self.reach, sampler, pose_masks=mask)
+        self.settle_world = SettleWorld(self.models, table)
+
+    def screen_chunk(self, key, batch: int, fixed_objects=None, n_keep: int | None = None) -> tuple[list[dict], dict]:
+        """Sample ``batch`` candidates (one compiled shape), keep the first ``n_keep`` (default all)
+        and filter them; survivors as dict rows and per-filter counts."""
+        t0 = time.perf_counter()
+        c = sample_candidates(self.tables, self.sampler_cfg, key, batch, fixed_objects)
+        t_sample = time.perf_counter() - t0
+        n_keep = batch if n_keep is None else min(int(n_keep), batch)
+        reject = c.reject[:n_keep]
+        counts = {"sampled": n_keep, "rejected_footprint": int((reject == REJECT_FOOTPRINT).sum()),
+                  "rejected_reach": int((reject == REJECT_REACH).sum())}
+        v = np.flatnonzero(c.valid[:n_keep])
+        t0 = time.perf_counter()
+        ok, final, reasons = settle_candidates(self.settle_world, c.objects[v], c.poses[v], c.yaws[v], c.xy[v], self.settle_cfg) if len(v) else (np.zeros(0, bool), None, [])
+        t_settle = time.perf_counter() - t0
+        counts.update({"rejected_settle": int((~ok).sum()), "passed_settle": int(ok.sum()),
+                       "sample_s": round(t_sample, 3), "settle_s": round(t_settle, 3)})
+        rows = []
+        res = self.reach.config.resolution
+        for k in np.flatnonzero(ok):
+            b = v[k]
+            objs = [self.ids[o] for o in c.objects[b]]
+            xy = c.xy[b]
+            cells = np.round((xy - [self.reach.xs[0], self.reach.ys[0]]) / res).astype(int).tolist()
+            rows.append({"index": int(b), "objects": objs, "stable_poses": c.poses[b].tolist(), "yaws": c.yaws[b].tolist(),
+                         "poses": final[k].tolist(), "cells": cells})
+        return rows, counts
+
+
+def generate(cfg: JobConfig, out: str | Path, resume: bool = False, progress: bool = True, stop_after_chunks: int | None = None) -> dict:
+    """Stream ``cfg.n_candidates`` candidates through footprints, reach and settle, appending
+    survivors to ``survivors.jsonl``. Returns the summed filter counts."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    prog_path, surv_path = out / "progress.jsonl", out / "survivors.jsonl"
+    header = {"job": asdict(cfg), "sr_mjx": __version__}
+    if not resume:
+        for p in (prog_path, surv_path, out / "planned.jsonl"):
+            p.unlink(missing_ok=True)
+        (out / "job.json").write_text(json.dumps(header, indent=1))
+    else:
+        old = json.loads((out / "job.json").read_text()) if (out / "job.json").is_file() else None
+        if old and old["job"] != asdict(cfg):
+            raise SrMjxError(f"--resume with different settings than the run in {str(out)!r}: {old['job']} vs {asdict(cfg)}")
+        (out / "job.json").write_text(json.dumps(header, indent=1))
+    done = {r["chunk"] for r in read_jsonl(prog_path)}
+    # drop survivors of a chunk that crashed before its progress line was written
+    kept = [r for r in read_jsonl(surv_path) if r["chunk"] in done]
+    surv_path.write_text("".join(json.dumps(r) + "\n" for r in kept))
+    screener = Screener(cfg, out)
+    n_chunks = -(-cfg.n_candidates // cfg.chunk)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=cfg.n_candidates, unit="cand", desc="screen", initial=min(len(done) * cfg.chunk, cfg.n_candidates))
+    base = jax.random.PRNGKey(cfg.seed)
+    ran = 0
+    for c in range(n_chunks):
+        if c in done:
+            continue
+        batch = min(cfg.chunk, cfg.n_candidates - c * cfg.chunk)
+        rows, counts = screener.screen_chunk(jax.random.fold_in(base, c), cfg.chunk, n_keep=batch)  # fixed compiled shape
+        for r in rows:
+            r["chunk"] = c
+        append_jsonl(surv_path, rows)
+        append_jsonl(prog_path, [{"chunk": c, **counts, "survivors": len(rows)}])
+        if bar is not None:
+            bar.update(batch)
+        ran += 1
+        if stop_after_chunks is not None and ran >= stop_after_chunks:
+            break
+    if bar is not None:
+        bar.close()
+    return summed_counts(out)
+
+
+def summed_counts(out: Path) -> dict:
+    total: dict[str, float] = {}
+    for r in read_jsonl(Path(out) / "progress.jsonl"):
+        for k, v in r.items():
+            if k != "chunk":
+                total[k] = total.get(k, 0) + v
+    return total
+
+
+def survivor_scene(row: dict, scene_id: int, cfg: JobConfig, table: TableSpec, filters: list[str]) -> Scene:
+    objs = row["objects"]
+    poses = row["poses"]
+    xy = np.array([p[:2] for p in poses])
+    seed = (cfg.seed * 1_000_003 + row["chunk"] * 10_007 + row["index"]) % 2**63  # replica chunks are negative
+    return Scene(scene_id, cfg.robot, table, [SceneObject(o, p, int(s), c) for o, p, s, c in zip(objs, poses, row["stable_poses"], row["cells"])],
+                 near_to_far(objs, xy), random_order(objs, seed), cfg.seed, cfg.source, filters,
+                 {"chunk": row["chunk"], "index": row["index"]})
+
+
+def select_stage(cfg: JobConfig, out: str | Path, n: int = 20, count_range=(5, 7), seed: int = 0, require_plan: bool = True) -> dict:
+    """Select ``n`` scenes from the survivors (those with an OMPL plan when ``require_plan``);
+    writes ``scenes_selected.json`` and ``selection_summary.json``."""
+    from .select import select_scenes
+
+    out = Path(out)
+    table = TableSpec()
+    rows = read_jsonl(out / "survivors.jsonl")
+    filters = ["footprint", "reach", "settle"]
+    if require_plan:
+        verdict = {(r["chunk"], r["index"]): r for r in read_jsonl(out / "planned.jsonl")}
+        rows = [r for r in rows if verdict.get((r["chunk"], r["index"]), {}).get("feasible")]
+        filters.append("ompl")
+    if len(rows) < n:
+        raise SrMjxError(f"only {len(rows)} candidate scenes passed every filter in {str(out)!r}; need {n} (generate more candidates)")
+    objs, poses = [r["objects"] for r in rows], [r["stable_poses"] for r in rows]
+    lo, hi = count_range
+    used, note = (lo, hi), None
+    while True:  # relax the lower count bound only as far as the pool forces, and say so
+        try:
+            sel = select_scenes(objs, poses, object_ids(), n, used, seed)
+            break
+        except SrMjxError:
+            if used[0] == 0 and used[1] >= n:
+                raise
+            used = (used[0] - 1, used[1]) if used[0] > 0 else (0, used[1] + 1)
+    if used != (lo, hi):
+        from collections import Counter
+
+        avail = Counter(o for r in objs for o in r)
+        scarce = {o: avail.get(o, 0) for o in object_ids() if avail.get(o, 0) < lo}
+        note = (f"count range {count_range} is infeasible for this pool; used {used}. Objects in fewer than {lo} passing scenes: {scarce}"
+                if scarce else f"count range {count_range} is infeasible for this pool; used {used}")
+    scenes = [survivor_scene(rows[i], k, cfg, table, filters) for k, i in enumerate(sel.chosen)]
+    summary = {"filters": summed_counts(out), "planned": len(read_jsonl(out / "planned.jsonl")), "pool": len(rows),
+               "count_range_requested": list(count_range), "count_range_used": list(used), "note": note, **sel.summary()}
+    save_scenes(out / "scenes_selected.json", scenes, {"job": asdict(cfg), "selection": sel.summary()})
+    (out / "selection_summary.json").write_text(json.dumps(summary, indent=1))
+    return summary

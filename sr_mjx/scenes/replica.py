@@ -1,0 +1,75 @@
+"""The SceneReplica-20 replica: for each published scene, candidates with exactly its object list,
+screened by the job's filters, the most faithful to the published near-to-far order kept with
+both published pick orders.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from ..common.errors import SrMjxError
+from ..world.table import TableSpec
+from .config import JobConfig
+from .files import near_to_far, save_scenes
+from .job import Screener, survivor_scene
+from .plan_filter import plan_survivor
+
+
+def order_disagreement(order: list[str], reference: list[str]) -> int:
+    """Kendall tau distance: object pairs whose order in ``order`` differs from ``reference``."""
+    rank = {o: i for i, o in enumerate(order)}
+    ref = [rank[o] for o in reference]
+    return sum(ref[i] > ref[j] for i in range(len(ref)) for j in range(i + 1, len(ref)))
+
+
+def replica_stage(cfg: JobConfig, out: str | Path, reference: str | Path, batch: int = 256, max_batches: int = 20, plan: bool = True) -> dict:
+    """The SceneReplica-20 replica: for each published scene, candidates with exactly its object
+    list, screened by the same filters (footprints, reach, settle, OMPL when ``plan``). Settled
+    survivors are tried in order of agreement between their own near-to-far order and the
+    published one (Kendall tau), the first that passes is kept with both published pick orders;
+    the remaining disagreement is recorded per scene. Writes ``scenes_replica.json``."""
+    out = Path(out)
+    try:
+        ref = json.loads(Path(reference).read_text())["scenes"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise SrMjxError(f"cannot read the SceneReplica scene list {str(reference)!r} ({type(exc).__name__}: {exc}); pass --reference FILE") from exc
+    screener = Screener(cfg, out)
+    gdir = str(screener.grasp_dir)
+    table = TableSpec()
+    scenes, report = [], []
+    for s in ref:
+        objs = list(s["nearest_first"])
+        fixed = np.array([screener.ids.index(o) for o in objs], np.int32)
+        found, tried = None, 0
+        for b in range(max_batches):
+            key = jax.random.fold_in(jax.random.PRNGKey(cfg.seed + 7919), int(s["scene_id"]) * 1000 + b)
+            rows, counts = screener.screen_chunk(key, batch, fixed)
+            tried += batch
+            # most faithful first: fewest pairs whose distance order contradicts the published one
+            rows.sort(key=lambda r: order_disagreement(near_to_far(r["objects"], np.array([p[:2] for p in r["poses"]])), objs))
+            for r in rows:
+                r["chunk"] = -int(s["scene_id"]) * 1000 - b
+                if plan:
+                    verdict = plan_survivor((r, cfg.robot, cfg.source, table.to_dict(), gdir, 24, cfg.ycb_root))
+                    if not verdict["feasible"]:
+                        continue
+                found = r
+                break
+            if found:
+                break
+        if found is None:
+            report.append({"scene_id": s["scene_id"], "found": False, "candidates": tried})
+            continue
+        sc = survivor_scene(found, int(s["scene_id"]), cfg, table, ["footprint", "reach", "settle"] + (["ompl"] if plan else []))
+        own = sc.order_near_to_far
+        swapped = order_disagreement(own, objs)
+        sc.order_near_to_far, sc.order_random = list(s["nearest_first"]), list(s["random"])
+        sc.meta.update({"published_orders": True, "own_near_to_far": own, "order_disagreement_pairs": swapped})
+        scenes.append(sc)
+        report.append({"scene_id": s["scene_id"], "found": True, "candidates": tried, "order_disagreement_pairs": swapped})
+    save_scenes(out / "scenes_replica.json", scenes, {"job": asdict(cfg), "replica_of": str(reference), "report": report})
+    return {"scenes": len(scenes), "of": len(ref), "report": report}

@@ -1,0 +1,227 @@
+"""Batched scene-candidate sampling in pure JAX (PRNG keys, padding and masks; no Python loop per
+candidate).
+
+One candidate: ``N_OBJECTS`` distinct objects (random, or given), for each a stable pose drawn by
+its probability (or uniformly over the kept poses) and a yaw uniform in [0, 2 pi). The first is
+placed on a reachable grid cell near the front edge; each next one on a cell near an object already
+placed (SceneReplica's breadth-first spread: an anchor among the placed objects, a random direction,
+a distance between 0.6 and 1 times the sum of the two footprint radii plus ``spread`` m, snapped to
+the grid), accepted when its footprint lies on the table, its cell is reachable and its footprint
+clears every placed footprint by ``clearance`` m (exact separating-axis test). ``tries`` spots are
+drawn per object; a candidate with an object that found no spot is rejected, and the filter that
+rejected it is reported (footprint: no spot on the table free of overlap; reach: free spots but
+none reachable).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..assets.objects import ObjectModel
+from ..reach.map import ReachMap
+from .footprints import (
+    MAX_VERTICES,
+    footprint_polygon,
+    polygons_overlap,
+    transform_polygon,
+)
+
+N_OBJECTS = 5
+
+
+MAX_POSES = 8
+
+
+REJECT_NONE, REJECT_FOOTPRINT, REJECT_REACH = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class SamplerConfig:
+    clearance: float = 0.01  # m between footprints
+    spread: float = 0.05  # m of extra distance to the anchor
+    tries: int = 12
+    front_band: float = 0.12  # m: first object's cell within this of the nearest reachable x
+    min_reach_fraction: float = 0.5  # of yaws reachable at the lowest height
+    table_margin: float = 0.02  # m: footprints this far inside the table edges
+    pose_sampling: str = "probability"  # or "uniform"
+
+
+class SamplerTables(NamedTuple):
+    """Static arrays the sampler reads (all numpy, float32)."""
+
+    footprints: np.ndarray  # (n_obj, MAX_POSES, MAX_VERTICES, 2)
+    pose_logits: np.ndarray  # (n_obj, MAX_POSES), -inf for padding
+    radius: np.ndarray  # (n_obj, MAX_POSES)
+    cells: np.ndarray  # (M, 2) reachable cell centres
+    front_cells: np.ndarray  # (F, 2) reachable cells in the front band
+    reach_frac: np.ndarray  # (nx, ny)
+    grid: np.ndarray  # (x0, y0, resolution)
+    table_box: np.ndarray  # (xmin, xmax, ymin, ymax) inner bounds for footprints
+    object_logits: np.ndarray  # (n_obj,) 0, or -inf for an object that is never chosen
+
+
+def build_tables(models: list[ObjectModel], reach_map: ReachMap, cfg: SamplerConfig, pose_masks=None) -> SamplerTables:
+    """Sampler tables for ``models``. ``pose_masks``: per model None or a bool mask over its stable
+    poses; only poses marked True are drawn (probabilities renormalised over them). An object whose
+    mask allows no pose is never chosen; fewer than ``N_OBJECTS`` choosable objects is an error."""
+    n = len(models)
+    excluded: list[int] = []
+    fp = np.zeros((n, MAX_POSES, MAX_VERTICES, 2), np.float32)
+    logits = np.full((n, MAX_POSES), -np.inf, np.float32)
+    radius = np.zeros((n, MAX_POSES), np.float32)
+    for i, m in enumerate(models):
+        k = min(len(m.stable_poses), MAX_POSES)
+        probs = m.stable_poses.probabilities[:k] if cfg.pose_sampling == "probability" else np.ones(k)
+        if pose_masks is not None and pose_masks[i] is not None:
+            allowed = np.asarray(pose_masks[i], bool)[:k]
+            if allowed.any():
+                probs = np.where(allowed, probs, 0.0)
+            else:  # no allowed pose: the object is never chosen (its pose table stays valid)
+                excluded.append(i)
+        probs = probs / probs.sum()
+        for p in range(k):
+            fp[i, p] = footprint_polygon(m, p)
+            radius[i, p] = np.linalg.norm(fp[i, p], axis=1).max()
+        for p in range(k, MAX_POSES):
+            fp[i, p] = fp[i, 0]
+        with np.errstate(divide="ignore"):
+            logits[i, :k] = np.log(probs)
+    if n - len(excluded) < N_OBJECTS:
+        from ..common.errors import SrMjxError
+
+        names = [models[i].object_id for i in excluded]
+        raise SrMjxError(f"only {n - len(excluded)} objects have an allowed stable pose (excluded: {names}); a scene needs {N_OBJECTS}")
+    object_logits = np.zeros(n, np.float32)
+    object_logits[excluded] = -np.inf
+    frac = reach_map.fraction()[..., 0].astype(np.float32)
+    X, Y = np.meshgrid(reach_map.xs, reach_map.ys, indexing="ij")
+    ok = frac >= cfg.min_reach_fraction
+    cells = np.stack([X[ok], Y[ok]], axis=1).astype(np.float32)
+    if len(cells) == 0:
+        from ..common.errors import SrMjxError
+
+        raise SrMjxError("the reach map has no reachable cell: no scene can be placed")
+    front = cells[:, 0] <= cells[:, 0].min() + cfg.front_band
+    t = reach_map.table
+    box = np.array([t.centre_x - t.size_x / 2 + cfg.table_margin, t.centre_x + t.size_x / 2 - cfg.table_margin,
+                    t.centre_y - t.size_y / 2 + cfg.table_margin, t.centre_y + t.size_y / 2 - cfg.table_margin], np.float32)
+    grid = np.array([reach_map.xs[0], reach_map.ys[0], reach_map.config.resolution], np.float32)
+    return SamplerTables(fp, logits, radius, cells, cells[front], frac, grid, box, object_logits)
+
+
+class Candidates(NamedTuple):
+    objects: jax.Array  # (B, N) indices into the model list
+    poses: jax.Array  # (B, N) stable-pose indices
+    yaws: jax.Array  # (B, N) rad
+    xy: jax.Array  # (B, N, 2) m
+    valid: jax.Array  # (B,)
+    reject: jax.Array  # (B,) REJECT_* code
+
+
+def _reach_lookup(t: SamplerTables, xy):
+    x0, y0, res = t.grid[0], t.grid[1], t.grid[2]
+    ix = jnp.round((xy[..., 0] - x0) / res).astype(jnp.int32)
+    iy = jnp.round((xy[..., 1] - y0) / res).astype(jnp.int32)
+    nx, ny = t.reach_frac.shape
+    inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
+    return jnp.where(inside, jnp.asarray(t.reach_frac)[jnp.clip(ix, 0, nx - 1), jnp.clip(iy, 0, ny - 1)], 0.0)
+
+
+def _on_table(t: SamplerTables, poly):
+    b = t.table_box
+    return (poly[:, 0].min() >= b[0]) & (poly[:, 0].max() <= b[1]) & (poly[:, 1].min() >= b[2]) & (poly[:, 1].max() <= b[3])
+
+
+def sample_candidate(t: SamplerTables, cfg: SamplerConfig, key, fixed_objects=None):
+    """One candidate (pure JAX). ``fixed_objects`` (N,) int array or None for a random choice."""
+    n_obj = t.footprints.shape[0]
+    k_obj, k_pose, k_yaw, k_first, k_place = jax.random.split(key, 5)
+    if fixed_objects is None:  # N distinct objects among the choosable ones (Gumbel top-k)
+        g = jax.random.gumbel(k_obj, (n_obj,)) + jnp.asarray(t.object_logits)
+        objs = jnp.argsort(-g)[:N_OBJECTS]
+    else:
+        objs = fixed_objects
+    poses = jax.random.categorical(k_pose, jnp.asarray(t.pose_logits)[objs], axis=-1)
+    yaws = jax.random.uniform(k_yaw, (N_OBJECTS,), maxval=2 * jnp.pi)
+    polys = jnp.asarray(t.footprints)[objs, poses]  # (N, K, 2) at yaw 0, origin
+    radii = jnp.asarray(t.radius)[objs, poses]
+    res = t.grid[2]
+    origin = t.grid[:2]
+
+    first = jax.random.randint(k_first, (cfg.tries,), 0, len(t.front_cells))
+    xy_try0 = jnp.asarray(t.front_cells)[first]
+    placed_poly = jnp.zeros((N_OBJECTS, MAX_VERTICES, 2))
+    xy = jnp.zeros((N_OBJECTS, 2))
+    ok_all = jnp.array(True)
+    reject = jnp.array(REJECT_NONE)
+
+    def choose(xy_tries, poly0, yaw, placed_poly, n_placed):
+        polys_t = jax.vmap(lambda p: transform_polygon(poly0, p, yaw))(xy_tries)
+        on_table = jax.vmap(lambda p: _on_table(t, p))(polys_t)
+
+        if n_placed == 0:
+            free = on_table
+        else:  # n_placed is static: compare with the placed footprints only
+            def clear(p):
+                return ~jnp.any(jax.vmap(lambda q: polygons_overlap(p, q, cfg.clearance))(placed_poly[:n_placed]))
+
+            free = on_table & jax.vmap(clear)(polys_t)
+        reach_ok = _reach_lookup(t, xy_tries) >= cfg.min_reach_fraction
+        good = free & reach_ok
+        idx = jnp.argmax(good)
+        code = jnp.where(jnp.any(good), REJECT_NONE, jnp.where(jnp.any(free), REJECT_REACH, REJECT_FOOTPRINT))
+        return xy_tries[idx], polys_t[idx], jnp.any(good), code
+
+    p0, poly0, ok0, code0 = choose(xy_try0, polys[0], yaws[0], placed_poly, 0)
+    xy = xy.at[0].set(p0)
+    placed_poly = placed_poly.at[0].set(poly0)
+    ok_all = ok0
+    reject = code0
+    keys = jax.random.split(k_place, N_OBJECTS)
+    for i in range(1, N_OBJECTS):  # static unroll over the 5 objects
+        ka, kt, kd = jax.random.split(keys[i], 3)
+        anchor = jax.random.randint(ka, (cfg.tries,), 0, i)
+        theta = jax.random.uniform(kt, (cfg.tries,), maxval=2 * jnp.pi)
+        rsum = radii[i] + radii[anchor]
+        dist = jax.random.uniform(kd, (cfg.tries,), minval=0.6, maxval=1.0) * rsum + jax.random.uniform(kd, (cfg.tries,), maxval=cfg.spread)
+        raw = xy[anchor] + dist[:, None] * jnp.stack([jnp.cos(theta), jnp.sin(theta)], axis=1)
+        snapped = jnp.round((raw - origin) / res) * res + origin
+        pi, polyi, oki, codei = choose(snapped, polys[i], yaws[i], placed_poly, i)
+        xy = xy.at[i].set(pi)
+        placed_poly = placed_poly.at[i].set(polyi)
+        reject = jnp.where(ok_all & ~oki, codei, reject)
+        ok_all = ok_all & oki
+    return objs, poses, yaws, xy, ok_all, reject
+
+
+@lru_cache(maxsize=8)
+def _batched(cfg: SamplerConfig, tables_id: int, fixed: bool):
+    from ..common.cache import enable_jax_compilation_cache
+
+    enable_jax_compilation_cache()
+    tables = _TABLES[tables_id]
+    if fixed:
+        fn = lambda keys, objs: jax.vmap(lambda k, o: sample_candidate(tables, cfg, k, o))(keys, objs)  # noqa: E731
+    else:
+        fn = lambda keys: jax.vmap(lambda k: sample_candidate(tables, cfg, k))(keys)  # noqa: E731
+    return jax.jit(fn)
+
+
+_TABLES: dict[int, SamplerTables] = {}
+
+
+def sample_candidates(tables: SamplerTables, cfg: SamplerConfig, key, batch: int, fixed_objects: np.ndarray | None = None) -> Candidates:
+    """``batch`` candidates from ``key`` (jit + vmap, compiled once per tables/config/batch)."""
+    _TABLES.setdefault(id(tables), tables)
+    keys = jax.random.split(key, batch)
+    if fixed_objects is None:
+        out = _batched(cfg, id(tables), False)(keys)
+    else:
+        objs = jnp.broadcast_to(jnp.asarray(fixed_objects, jnp.int32), (batch, N_OBJECTS))
+        out = _batched(cfg, id(tables), True)(keys, objs)
+    return Candidates(*[np.asarray(o) for o in out])

@@ -1,0 +1,123 @@
+"""Batched drop-and-settle check of scene candidates (native MuJoCo rollout threads by default).
+
+One model holds the table and one instance of every catalogue object; for each candidate the
+chosen objects are put at their sampled poses, ``DROP_HEIGHT`` above contact, and the others are
+parked ``PARK_Z`` m up, far from everything and from each other: they fall freely during the
+settle (1.2 m in 0.5 s) and cost no contacts. One model serves every candidate on both backends
+(per-candidate model copies with weightless parked objects took 15 GB for one 4,096-candidate
+chunk of the YCB scans). After ``SETTLE_S`` seconds a candidate passes when every
+placed object moved at most ``max_shift`` m (from its resting pose), turned at most
+``max_turn_deg``, is still on the table top, is at rest (linear speed below ``max_rest_speed``
+m/s and angular below ``max_rest_spin`` rad/s at the end: an object still rocking or sliding
+has not settled), and no two objects interpenetrate by more than ``max_penetration`` m.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ..assets.objects import ObjectModel
+from ..world.compose import PlacedObject, compose_world, resting_pose
+from ..world.sim import full_physics_states, native_rollout_states, rollout, split_state
+from ..world.table import TableSpec
+
+DROP_HEIGHT = 0.005
+
+
+SETTLE_S = 0.5
+
+
+PARK_Z = 10.0  # m: parked objects fall freely for 1.4 s before they could reach the floor
+
+
+@dataclass(frozen=True)
+class SettleConfig:
+    max_shift: float = 0.01  # m
+    max_turn_deg: float = 5.0
+    max_penetration: float = 0.005  # m
+    max_rest_speed: float = 0.02  # m/s at the end of the settle
+    max_rest_spin: float = 0.3  # rad/s at the end of the settle
+    seconds: float = SETTLE_S
+    backend: str = "native"
+
+
+class SettleWorld:
+    """The shared model of table + all objects, and the bookkeeping to load a candidate into it."""
+
+    def __init__(self, models: list[ObjectModel], table: TableSpec, variant: str = "native"):
+        self.models = models
+        self.table = table
+        parked = [PlacedObject(m, (3.0 + 0.5 * k, 3.0, PARK_Z, 0.0, 0.0, 0.0, 1.0)) for k, m in enumerate(models)]
+        self.world = compose_world(None, parked, table, variant=variant)
+        self.slices = self.world.object_qpos_slices()
+        m = self.world.model
+        dof = [int(m.jnt_dofadr[m.body_jntadr[m.body(n).id]]) for n in self.world.object_bodies]
+        self.vel_slices = [slice(a, a + 6) for a in dof]  # free-joint velocity of each object
+        self.qpos_parked = self.world.model.qpos0.copy()
+        self.body_ids = np.array([self.world.model.body(n).id for n in self.world.object_bodies])
+
+    def candidate_qpos(self, obj_idx, pose_idx, yaws, xy) -> tuple[np.ndarray, np.ndarray]:
+        """qpos of one candidate (dropped) and the resting target poses (N, 7) of its objects."""
+        q = self.qpos_parked.copy()
+        targets = []
+        for o, p, yaw, (x, y) in zip(obj_idx, pose_idx, yaws, xy):
+            pose = np.array(resting_pose(self.models[o], int(p), float(x), float(y), float(yaw), self.table))
+            targets.append(pose)
+            s = self.slices[o]
+            q[s] = np.r_[pose[:2], pose[2] + DROP_HEIGHT, pose[6], pose[3:6]]
+        return q, np.array(targets)
+
+
+def _angle_between(qa_wxyz: np.ndarray, qb_wxyz: np.ndarray) -> np.ndarray:
+    d = np.abs(np.sum(qa_wxyz * qb_wxyz, axis=-1)) / (np.linalg.norm(qa_wxyz, axis=-1) * np.linalg.norm(qb_wxyz, axis=-1))
+    return np.degrees(2 * np.arccos(np.clip(d, -1, 1)))
+
+
+def settle_candidates(sw: SettleWorld, objects, poses, yaws, xy, cfg: SettleConfig = SettleConfig()):
+    """(passed (B,), final object poses (B, N, 7) as [x y z qx qy qz qw], reasons (B,) str)."""
+    m = sw.world.model
+    B, N = objects.shape
+    qpos = np.empty((B, m.nq))
+    targets = np.empty((B, N, 7))
+    for b in range(B):
+        qpos[b], targets[b] = sw.candidate_qpos(objects[b], poses[b], yaws[b], xy[b])
+    nstep = int(round(cfg.seconds / m.opt.timestep))
+    if cfg.backend == "native":
+        states = native_rollout_states(m, full_physics_states(m, qpos), np.zeros((B, nstep, m.nu)))
+        q_end, v_end = split_state(m, states[:, -1])
+    else:
+        q_end, v_end = rollout(sw.world, qpos, np.zeros((B, m.nv)), np.zeros((B, m.nu)), nstep, backend=cfg.backend)
+    final = np.empty((B, N, 7))
+    passed = np.ones(B, bool)
+    reasons = np.array(["ok"] * B, dtype=object)
+    data = mujoco.MjData(m)
+    top = sw.table
+    for b in range(B):
+        for i, o in enumerate(objects[b]):
+            s = sw.slices[o]
+            qo = q_end[b, s]
+            final[b, i] = np.r_[qo[:3], qo[4:7], qo[3]]
+        shift = np.linalg.norm(final[b, :, :3] - targets[b, :, :3], axis=1)
+        turn = _angle_between(final[b][:, [6, 3, 4, 5]], targets[b][:, [6, 3, 4, 5]])
+        on_table = top.contains_xy(final[b, :, :2]) & (final[b, :, 2] > top.top_z)
+        vel = np.array([v_end[b, sw.vel_slices[o]] for o in objects[b]])  # (N, 6): linear then angular
+        speed, spin = np.linalg.norm(vel[:, :3], axis=1).max(), np.linalg.norm(vel[:, 3:], axis=1).max()
+        if not np.all(on_table):
+            passed[b], reasons[b] = False, "fell off the table"
+        elif np.any(shift > cfg.max_shift):
+            passed[b], reasons[b] = False, f"moved {shift.max() * 100:.1f} cm"
+        elif np.any(turn > cfg.max_turn_deg):
+            passed[b], reasons[b] = False, f"turned {turn.max():.1f} deg"
+        elif speed > cfg.max_rest_speed or spin > cfg.max_rest_spin:
+            passed[b], reasons[b] = False, f"not at rest ({speed * 100:.1f} cm/s, {spin:.2f} rad/s)"
+        else:
+            data.qpos[:] = q_end[b]
+            mujoco.mj_forward(m, data)
+            bodies = {m.body(sw.world.object_bodies[o]).id for o in objects[b]}
+            depth = [-c.dist for c in data.contact[: data.ncon]
+                     if m.geom_bodyid[c.geom1] in bodies and m.geom_bodyid[c.geom2] in bodies and m.geom_bodyid[c.geom1] != m.geom_bodyid[c.geom2]]
+            if depth and max(depth) > cfg.max_penetration:
+                passed[b], reasons[b] = False, f"objects interpenetrate by {max(depth) * 1000:.1f} mm"
+    return passed, final, reasons

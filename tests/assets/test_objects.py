@@ -1,0 +1,86 @@
+import numpy as np
+import pytest
+
+from sr_mjx.assets.catalogue import object_ids
+from sr_mjx.assets.objects import (
+    MAX_HULL_VERTICES,
+    find_ycb_mesh,
+    load_mesh,
+    load_object,
+)
+from sr_mjx.common.errors import MeshError, YcbRootError
+
+
+@pytest.mark.parametrize("object_id", object_ids())
+def test_proxy_loads_centred_with_bounded_hulls(object_id):
+    """Every built-in proxy loads centred on its bounding box, with small convex parts and poses."""
+    m = load_object(object_id, "proxy")
+    assert m.source == "proxy"
+    np.testing.assert_allclose(m.visual.bounds.mean(axis=0), 0.0, atol=1e-9)
+    assert all(n <= MAX_HULL_VERTICES for n in m.hull_vertex_counts)
+    assert len(m.stable_poses) >= 1
+    assert np.isclose(m.stable_poses.probabilities.sum(), 1.0)
+
+
+def test_ycb_object_loads_centred(ycb_root):
+    """A real scan is centred (it is not as scanned) and keeps its measured size."""
+    m = load_object("003_cracker_box", "ycb", ycb_root)
+    assert m.source == "ycb" and m.mesh_path.endswith("google_16k/textured.obj")
+    np.testing.assert_allclose(m.visual.bounds.mean(axis=0), 0.0, atol=1e-9)
+    np.testing.assert_allclose(m.extents, [0.0718, 0.164, 0.2134], atol=1e-3)
+    assert m.hull_vertex_counts[0] <= MAX_HULL_VERTICES
+
+
+def test_proxy_matches_ycb_size(ycb_root):
+    """Proxies are built in the scan's axes: their extents match the real object within 1.5 cm."""
+    for oid in ("003_cracker_box", "005_tomato_soup_can", "025_mug"):
+        real = load_object(oid, "ycb", ycb_root).extents
+        proxy = load_object(oid, "proxy").extents
+        np.testing.assert_allclose(proxy, real, atol=0.015)
+
+
+def test_auto_source_uses_environment(monkeypatch, ycb_root):
+    """With SR_MJX_YCB_ROOT set, the 'auto' source reads the real meshes."""
+    monkeypatch.setenv("SR_MJX_YCB_ROOT", str(ycb_root))
+    assert load_object("007_tuna_fish_can").source == "ycb"
+    monkeypatch.delenv("SR_MJX_YCB_ROOT")
+    assert load_object("007_tuna_fish_can").source == "proxy"
+
+
+def test_missing_ycb_directory_is_named(tmp_path):
+    """A YCB root that does not exist raises YcbRootError naming the path."""
+    with pytest.raises(YcbRootError, match="does-not-exist"):
+        load_object("003_cracker_box", "ycb", tmp_path / "does-not-exist")
+
+
+def test_missing_object_in_ycb_directory(tmp_path):
+    """A YCB root without the object's folder names the object and the layout looked for."""
+    with pytest.raises(YcbRootError, match="004_sugar_box.*google_16k"):
+        find_ycb_mesh("004_sugar_box", tmp_path)
+
+
+def test_malformed_mesh_gives_mesh_error(tmp_path):
+    """A mesh file with garbage or NaN vertices raises MeshError naming the file."""
+    bad = tmp_path / "003_cracker_box" / "google_16k"
+    bad.mkdir(parents=True)
+    (bad / "textured.obj").write_text("v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    with pytest.raises(MeshError, match="textured.obj"):
+        load_object("003_cracker_box", "ycb", tmp_path)
+    (bad / "textured.obj").write_text("this is not an obj file\n")
+    with pytest.raises(MeshError, match="textured.obj"):
+        load_mesh(bad / "textured.obj")
+
+
+def test_geometry_cache_is_reused(tmp_path, monkeypatch):
+    """Collision parts and stable poses are written to the cache once and read back identically."""
+    from sr_mjx.assets import objects
+
+    monkeypatch.setenv("SR_MJX_CACHE_DIR", str(tmp_path))
+    objects._load_cached.cache_clear()
+    first = load_object("009_gelatin_box", "proxy")
+    files = list((tmp_path / "geometry").glob("009_gelatin_box-proxy-*.npz"))
+    assert len(files) == 1
+    objects._load_cached.cache_clear()
+    second = load_object("009_gelatin_box", "proxy")
+    np.testing.assert_array_equal(first.stable_poses.transforms, second.stable_poses.transforms)
+    objects._load_cached.cache_clear()

@@ -1,0 +1,66 @@
+import mujoco
+import numpy as np
+import pytest
+
+from sr_mjx.assets.robots import (
+    EE_SITE,
+    FETCH,
+    PANDA,
+    ROBOTS,
+    default_ctrl,
+    default_qpos,
+    get_robot,
+    robot_model,
+)
+from sr_mjx.common.errors import UnknownRobotError
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_robot_compiles_with_fixed_base_and_actuators(name):
+    """Each robot compiles with no mocap, no free base joint and a position actuator per joint."""
+    spec = get_robot(name)
+    m = robot_model(name)
+    assert m.nmocap == 0 and m.neq == 0
+    assert mujoco.mjtJoint.mjJNT_FREE not in set(m.jnt_type)
+    assert m.nu == len(spec.arm_joints) + len(spec.fixed_joints) + 2
+    assert spec.joint_limits(m).shape == (7, 2)
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_home_is_held_above_the_table_pointing_down(name):
+    """At home the actuators hold the arm still (< 5 mm over 2 s) with the gripper above the table
+    top, approach axis pointing down."""
+    spec = get_robot(name)
+    m = robot_model(name)
+    d = mujoco.MjData(m)
+    d.qpos[:] = default_qpos(spec, m)
+    d.ctrl[:] = default_ctrl(spec, m)
+    mujoco.mj_forward(m, d)
+    x0 = d.site(EE_SITE).xpos.copy()
+    mujoco.mj_step(m, d, nstep=1000)
+    assert np.linalg.norm(d.site(EE_SITE).xpos - x0) < 0.005
+    assert x0[2] > 0.75 + 0.15
+    approach = d.site(EE_SITE).xmat.reshape(3, 3)[:, 0]
+    assert approach[2] < -0.99
+
+
+def test_fetch_stands_at_origin_facing_x():
+    """Fetch's base is at the world origin and its arm reaches forward along +x."""
+    m = robot_model("fetch")
+    d = mujoco.MjData(m)
+    d.qpos[:] = default_qpos(FETCH, m, arm_q=np.zeros(7))
+    mujoco.mj_forward(m, d)
+    np.testing.assert_allclose(d.body("robot0:base_link").xpos, 0.0, atol=1e-9)
+    assert d.site(EE_SITE).xpos[0] > 0.8 and abs(d.site(EE_SITE).xpos[1]) < 0.05
+
+
+def test_gripper_opening_matches_spec():
+    """Open fingers leave the specified maximum opening between the Panda's finger pads (+-1 cm)."""
+    assert PANDA.gripper_max_opening == pytest.approx(2 * PANDA.gripper_open_q)
+    assert FETCH.gripper_max_opening == pytest.approx(2 * FETCH.gripper_open_q)
+
+
+def test_unknown_robot_error_lists_robots():
+    """An unknown robot name raises UnknownRobotError naming the choices."""
+    with pytest.raises(UnknownRobotError, match="fetch.*panda"):
+        get_robot("ur5")

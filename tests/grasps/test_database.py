@@ -1,0 +1,104 @@
+import numpy as np
+import pytest
+
+import sr_mjx.grasps.database as grasp_db
+from sr_mjx.assets.objects import load_object
+from sr_mjx.common.errors import SrMjxError
+from sr_mjx.grasps.database import (
+    geometry_digest,
+    graspable_poses,
+    load_or_build,
+    set_filename,
+)
+from sr_mjx.grasps.grasp_set import GraspSet
+
+
+@pytest.fixture(scope="module")
+def sugar():
+    return load_object("004_sugar_box", "proxy")
+
+
+def _fake_set(model, rates_per_pose, topdown=None):
+    n = len(rates_per_pose[0])
+    scores = {f"success_rate_pose{k}": np.asarray(r, float) for k, r in enumerate(rates_per_pose)}
+    scores["success_rate"] = np.mean(list(scores.values()), axis=0)
+    from sr_mjx.grasps.trials import PROTOCOL
+
+    meta = {"geometry_digest": geometry_digest(model), "scoring": {"n_perturb": 10, "protocol": PROTOCOL}}
+    if topdown is not None:
+        meta["topdown_success_pose"] = topdown
+    return GraspSet(model.object_id, "fetch", model.source, np.tile(np.eye(4), (n, 1, 1)), np.full(n, 0.05), 0, scores, meta)
+
+
+def test_digest_changes_with_the_geometry(sugar):
+    """The digest is stable for the same model and changes when the stable poses change."""
+    import dataclasses
+
+    from sr_mjx.assets.stable_poses import StablePoses
+
+    sp = sugar.stable_poses
+    moved = StablePoses(sp.transforms + 1e-3, sp.probabilities, sp.tilt_deg)
+    assert geometry_digest(sugar) == geometry_digest(sugar)
+    assert geometry_digest(dataclasses.replace(sugar, stable_poses=moved)) != geometry_digest(sugar)
+
+
+def test_graspable_poses_need_a_grasp_or_the_topdown_grasp_to_work(sugar):
+    """Pose 0: one grasp at 0.8 -> graspable; pose 1: grasps at 0.2, top-down 0.9 -> graspable;
+    pose 2: nothing reaches MIN_SUCCESS (0.3) -> not graspable."""
+    gs = _fake_set(sugar, [[0.8, 0.0], [0.2, 0.1], [0.2, 0.1]], topdown=[0.0, 0.9, 0.1])
+    assert graspable_poses(gs, 3).tolist() == [True, True, False]
+
+
+def test_unscored_set_is_an_error(sugar):
+    gs = _fake_set(sugar, [[0.5]])
+    del gs.meta["scoring"]
+    with pytest.raises(SrMjxError, match="not scored"):
+        graspable_poses(gs, 1)
+
+
+def test_load_or_build_reuses_a_matching_builtin_and_rebuilds_a_stale_one(sugar, tmp_path, monkeypatch):
+    """A built-in set with the model's digest is copied to the job's directory; one with another
+    digest, or scored by an older trial protocol, is ignored and the set is rebuilt."""
+    builtin = tmp_path / "builtin"
+    good = _fake_set(sugar, [[0.7, 0.6]])
+    good.save(builtin / "proxy" / set_filename("fetch", sugar.object_id))
+    built = []
+    monkeypatch.setattr(grasp_db, "build_scored_set", lambda m, g, *a, **k: built.append(1) or _fake_set(m, [[0.1]]))
+    gs, path = load_or_build(sugar, "fetch", tmp_path / "job1", search=(builtin,))
+    assert not built and path.is_file() and np.allclose(gs.scores["success_rate"], good.scores["success_rate"])
+    stale = _fake_set(sugar, [[0.7, 0.6]])
+    stale.meta["geometry_digest"] = "0" * 16
+    stale.save(builtin / "proxy" / set_filename("fetch", sugar.object_id))
+    gs, _ = load_or_build(sugar, "fetch", tmp_path / "job2", search=(builtin,))
+    assert built == [1] and len(gs) == 1
+    old_protocol = _fake_set(sugar, [[0.7, 0.6]])
+    old_protocol.meta["scoring"]["protocol"] = 1
+    old_protocol.save(builtin / "proxy" / set_filename("fetch", sugar.object_id))
+    load_or_build(sugar, "fetch", tmp_path / "job3", search=(builtin,))
+    assert built == [1, 1]
+
+
+@pytest.mark.parametrize("gripper", ["fetch", "panda"])
+def test_builtin_proxy_sets_match_the_shipped_proxies(gripper):
+    """Every built-in proxy grasp set matches the proxy geometry and the current trial protocol
+    (so the scene job reuses it instead of rebuilding); with Fetch every object has a graspable
+    stable pose."""
+    from sr_mjx.assets.catalogue import object_ids
+
+    for oid in object_ids():
+        model = load_object(oid, "proxy")
+        gs = GraspSet.load(grasp_db.BUILTIN_DIR / "proxy" / set_filename(gripper, oid))
+        assert grasp_db.matches(gs, model, gripper), oid
+        if gripper == "fetch":
+            assert graspable_poses(gs, len(model.stable_poses)).any(), oid
+
+
+def test_builtin_ycb_sets_match_the_shared_scans(ycb_root):
+    """With the YCB scans present, the built-in YCB sets match them (both grippers)."""
+    from sr_mjx.assets.catalogue import object_ids
+
+    for oid in object_ids():
+        model = load_object(oid, "ycb", ycb_root)
+        for gripper in ("fetch", "panda"):
+            gs = GraspSet.load(grasp_db.BUILTIN_DIR / "ycb" / set_filename(gripper, oid))
+            assert grasp_db.matches(gs, model, gripper), (oid, gripper)

@@ -1,0 +1,135 @@
+import numpy as np
+import pytest
+
+from sr_mjx.assets.gripper import FETCH_GRIPPER
+from sr_mjx.assets.objects import load_object
+from sr_mjx.common.errors import SrMjxError
+from sr_mjx.grasps.sampling import generate_grasp_set
+from sr_mjx.grasps.topdown import topdown_grasp
+from sr_mjx.grasps.trial_world import build_trial_world, object_world_pose
+from sr_mjx.grasps.trials import OUTCOMES, make_trials, run_trials, score_grasp_set
+
+
+def _standing_pose(obj):
+    ext = [np.ptp((obj.visual.vertices @ T[:3, :3].T)[:, :2], axis=0).min() for T in obj.stable_poses.transforms]
+    return int(np.argmin(ext))
+
+
+@pytest.fixture(scope="module")
+def sugar():
+    obj = load_object("004_sugar_box", "proxy")
+    k = _standing_pose(obj)
+    return obj, k, build_trial_world(FETCH_GRIPPER, obj, k)
+
+
+def _topdown_obj(tw, obj):
+    T = object_world_pose(tw)
+    g = topdown_grasp(obj.visual.vertices @ T[:3, :3].T + T[:3, 3], 0.75, FETCH_GRIPPER)
+    assert g.ok
+    return np.linalg.inv(T) @ g.pose, T
+
+
+def test_box_grasped_across_short_side_succeeds(sugar):
+    """A top-down grasp across the sugar box's 4.9 cm side lifts it 25 cm: success."""
+    obj, k, tw = sugar
+    G, _ = _topdown_obj(tw, obj)
+    assert OUTCOMES[run_trials(tw, make_trials(tw, G[None]))[0]] == "success"
+
+
+def test_grasp_in_air_is_missed(sugar):
+    """The same grasp shifted 30 cm sideways closes on nothing: missed."""
+    obj, k, tw = sugar
+    G, T = _topdown_obj(tw, obj)
+    G[:3, 3] += T[:3, :3].T @ np.array([0.0, 0.3, 0.0])
+    assert OUTCOMES[run_trials(tw, make_trials(tw, G[None]))[0]] == "missed"
+
+
+def test_grasp_across_wide_side_fails():
+    """Closing across a side wider than the opening (cracker box lying flat, 16.4 cm) fails."""
+    obj = load_object("003_cracker_box", "proxy")
+    tw = build_trial_world(FETCH_GRIPPER, obj, 0)
+    T = object_world_pose(tw)
+    pts = obj.visual.vertices @ T[:3, :3].T + T[:3, 3]
+    g = topdown_grasp(pts, 0.75, FETCH_GRIPPER)
+    pose = g.pose.copy()  # same approach, closing turned 90 degrees: across the major (wide) axis
+    major = np.cross(pose[:3, 0], g.pose[:3, 1])
+    pose[:3, 1] = major
+    pose[:3, 2] = np.cross(pose[:3, 0], major)
+    out = OUTCOMES[run_trials(tw, make_trials(tw, (np.linalg.inv(T) @ pose)[None]))[0]]
+    assert out in ("table_collision", "slipped", "missed") and out != "success"
+
+
+def test_grasp_into_table_is_table_collision(sugar):
+    """A top-down grasp pushed 10 cm down into the table is classed table_collision."""
+    obj, k, tw = sugar
+    G, T = _topdown_obj(tw, obj)
+    G[:3, 3] += T[:3, :3].T @ np.array([0.0, 0.3, -0.1])
+    assert OUTCOMES[run_trials(tw, make_trials(tw, G[None]))[0]] == "table_collision"
+
+
+def test_backends_agree_on_fixed_batch():
+    """Native and MJX give the same outcome on >= 90 % of a fixed batch of 24 trials (same model)."""
+    obj = load_object("009_gelatin_box", "proxy")
+    gs = generate_grasp_set(obj, FETCH_GRIPPER, count=12, seed=3)
+    tw = build_trial_world(FETCH_GRIPPER, obj, 0, geometry="hull")
+    batch = make_trials(tw, gs.poses, 0.003, 0.03, 2, seed=1)
+    outs = {backend: run_trials(tw, batch, backend) for backend in ("native", "mjx")}
+    assert np.mean(outs["native"] == outs["mjx"]) >= 0.9
+
+
+def test_scores_are_stored_per_stable_pose(sugar):
+    """Scoring writes per-pose success rates, their probability-weighted mean and the settings."""
+    obj, k, tw = sugar
+    gs = generate_grasp_set(obj, FETCH_GRIPPER, count=6, seed=0)
+    out = score_grasp_set(gs, obj, FETCH_GRIPPER, n_perturb=3, stable_poses=[k, 0])
+    assert out.shape == (2, 6, 3)
+    rates = np.stack([gs.scores[f"success_rate_pose{j}"] for j in (k, 0)])
+    w = np.asarray(gs.meta["scoring"]["stable_pose_weights"])
+    assert np.allclose(gs.scores["success_rate"], w @ rates, atol=1e-4)
+    assert np.all((gs.scores["success_rate"] >= 0) & (gs.scores["success_rate"] <= 1))
+    assert gs.meta["scoring"]["n_perturb"] == 3 and gs.meta["scoring"]["stable_poses"] == [k, 0]
+
+
+def test_table_collision_trials_are_not_simulated(sugar, monkeypatch):
+    """A batch of grasps that all drive into the table never reaches the simulator."""
+    import sr_mjx.grasps.trials as trials
+
+    obj, k, tw = sugar
+    G, T = _topdown_obj(tw, obj)
+    G[:3, 3] += T[:3, :3].T @ np.array([0.0, 0.0, -0.1])
+    monkeypatch.setattr(trials, "run_native", lambda *a, **kw: pytest.fail("simulated a table-collision trial"))
+    out = run_trials(tw, make_trials(tw, np.stack([G, G])))
+    assert [OUTCOMES[o] for o in out] == ["table_collision"] * 2
+
+
+def test_unknown_backend(sugar):
+    """An unknown backend is an SrMjxError."""
+    obj, k, tw = sugar
+    with pytest.raises(SrMjxError):
+        run_trials(tw, make_trials(tw, np.eye(4)[None]), backend="warp")
+
+
+def test_hand_tracks_the_grasp_pose_when_closing_starts(sugar):
+    """With the velocity feed-forward servo the hand is within 3 mm of the commanded grasp
+    position when the fingers start to close (a plain position servo lagged ~2 cm)."""
+    from sr_mjx.grasps.trials import run_native
+
+    obj, k, tw = sugar
+    G, _ = _topdown_obj(tw, obj)
+    batch = make_trials(tw, G[None])
+    q = run_native(tw, batch)["approached"][0][0]
+    assert np.linalg.norm(q[tw.hand_qadr[:3]] - batch.grasp_world[0, :3, 3]) < 0.003
+
+
+def test_fingers_do_not_sink_into_their_stop():
+    """Closed on nothing, each finger rests within 1 mm of its closed stop (the full 60 N squeeze
+    must not push a light finger through MuJoCo's soft joint limit)."""
+    import mujoco
+
+    obj = load_object("009_gelatin_box", "proxy")
+    tw = build_trial_world(FETCH_GRIPPER, obj, 0)
+    m, d = tw.model, mujoco.MjData(tw.model)
+    d.qpos[tw.hand_qadr[:3]] = d.ctrl[:3] = [0.3, 0.3, 1.2]
+    d.ctrl[6:8] = -0.06
+    mujoco.mj_step(m, d, nstep=100)
+    assert np.all(d.qpos[tw.finger_qadr] > -0.001)

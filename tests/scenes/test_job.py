@@ -1,0 +1,46 @@
+"""The scene job: filter counts add up, a resumed run equals an uninterrupted one, same seed same files."""
+from sr_mjx.common.jsonl import read_jsonl
+from sr_mjx.scenes.files import load_scenes
+from sr_mjx.scenes.job import generate, select_stage
+
+from .helpers import CFG, job_dir
+
+
+def test_filter_counts_add_up(full_run):
+    """Every sampled candidate is counted once: rejected by one filter or surviving."""
+    d, c = full_run
+    assert c["sampled"] == CFG.n_candidates
+    assert c["rejected_footprint"] + c["rejected_reach"] + c["rejected_settle"] + c["survivors"] == c["sampled"]
+    assert c["passed_settle"] == c["survivors"] > 20
+
+
+def test_resumed_run_matches_uninterrupted(full_run, tmp_path, coarse_reach_dir):
+    """A run stopped after one chunk and resumed gives exactly the uninterrupted survivors."""
+    d, _ = full_run
+    r = job_dir(tmp_path, coarse_reach_dir, "resumed")
+    generate(CFG, r, progress=False, stop_after_chunks=1)
+    assert len(read_jsonl(r / "progress.jsonl")) == 1
+    with open(r / "survivors.jsonl", "a") as f:  # a crash mid-write leaves a torn line
+        f.write('{"chunk": 1, "index"')
+    generate(CFG, r, resume=True, progress=False)
+    key = lambda rows: sorted((x["chunk"], x["index"], tuple(x["objects"])) for x in rows)  # noqa: E731
+    assert key(read_jsonl(r / "survivors.jsonl")) == key(read_jsonl(d / "survivors.jsonl"))
+
+
+def test_same_seed_identical_scene_files(full_run, tmp_path, coarse_reach_dir):
+    """Two runs with the same seed write identical selected scene files."""
+    d, _ = full_run
+    other = job_dir(tmp_path, coarse_reach_dir, "again")
+    generate(CFG, other, progress=False)
+    a = select_stage(CFG, d, n=6, count_range=(0, 4), require_plan=False)
+    b = select_stage(CFG, other, n=6, count_range=(0, 4), require_plan=False)
+    assert a["score_nats"] == b["score_nats"]
+    assert (d / "scenes_selected.json").read_text() == (other / "scenes_selected.json").read_text()
+
+
+def test_selected_scenes_are_valid_files(full_run):
+    """The selected set loads through the validating loader (objects on the table, orders match)."""
+    d, _ = full_run
+    select_stage(CFG, d, n=6, count_range=(0, 4), require_plan=False)
+    scenes, header = load_scenes(d / "scenes_selected.json")
+    assert len(scenes) == 6 and all(len(s.objects) == 5 for s in scenes)

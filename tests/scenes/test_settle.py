@@ -1,0 +1,34 @@
+import numpy as np
+
+from sr_mjx.assets.catalogue import object_ids
+from sr_mjx.assets.objects import load_object
+from sr_mjx.scenes.settle import SettleWorld, settle_candidates
+from sr_mjx.world.table import TableSpec
+
+
+def test_separated_objects_pass_and_overlapping_fail():
+    """Five objects spread on the table settle; two dropped into each other do not."""
+    models = [load_object(o, "proxy") for o in object_ids()]
+    sw = SettleWorld(models, TableSpec())
+    objs = np.array([[0, 4, 6, 8, 13], [0, 1, 6, 8, 13]])
+    poses = np.zeros((2, 5), int)
+    yaws = np.zeros((2, 5))
+    xy = np.array([[[0.55, -0.3], [0.55, -0.1], [0.55, 0.1], [0.55, 0.3], [0.75, 0.0]],
+                   [[0.55, -0.3], [0.58, -0.3], [0.55, 0.1], [0.55, 0.3], [0.75, 0.0]]])
+    ok, final, reasons = settle_candidates(sw, objs, poses, yaws, xy)
+    assert ok[0], reasons[0]
+    assert not ok[1]
+
+
+def test_rest_check_rejects_objects_still_moving():
+    """With a rest-speed limit below any residual motion, a scene that settles otherwise is
+    rejected as 'not at rest' (the check reads the objects' free-joint velocities)."""
+    from sr_mjx.scenes.settle import SettleConfig
+
+    models = [load_object(o, "proxy") for o in object_ids()]
+    sw = SettleWorld(models, TableSpec())
+    objs = np.array([[0, 4, 6, 8, 13]])
+    xy = np.array([[[0.55, -0.3], [0.55, -0.1], [0.55, 0.1], [0.55, 0.3], [0.75, 0.0]]])
+    ok, _, reasons = settle_candidates(sw, objs, np.zeros((1, 5), int), np.zeros((1, 5)), xy,
+                                       SettleConfig(seconds=0.02, max_shift=1.0, max_turn_deg=90.0, max_rest_speed=1e-6))
+    assert not ok[0] and reasons[0].startswith("not at rest"), reasons[0]
