@@ -12,14 +12,15 @@ import sys
 from .. import __version__
 from ..common.errors import SrMjxError
 from . import grasps, info, plan, reach, scenes
+from .common import Parser
 
 GROUPS = (info, reach, plan, grasps, scenes)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="sr-mjx", description="SceneReplica-style tabletop benchmarks in MuJoCo / MJX.")
+    parser = Parser(prog="sr-mjx", description="SceneReplica-style tabletop benchmarks in MuJoCo / MJX.")
     parser.add_argument("--version", action="version", version=f"sr_mjx {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=Parser)
     for group in GROUPS:
         group.register(sub)
     return parser
@@ -29,9 +30,12 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         result = args.func(args)
-    except SrMjxError as exc:
-        print(f"sr-mjx: error: {exc}", file=sys.stderr)
+    except (SrMjxError, OSError) as exc:  # bad input or an unusable file system: one line, no traceback
+        print(f"sr-mjx: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("sr-mjx: interrupted", file=sys.stderr)
+        return 130
     if getattr(args, "json", False):
         json.dump(result, sys.stdout, indent=1)
         print()

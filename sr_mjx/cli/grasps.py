@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common.errors import SrMjxError
-from .common import add_json, add_parser, add_source_args
+from .common import SEED, add_json, add_parser, add_source_args, integer
 
 
 def _objects_and_gripper(p) -> None:
@@ -37,7 +37,7 @@ def register(sub) -> None:
         p = add_parser(g, name, help)
         _objects_and_gripper(p)
         for flag, default, text in ints:
-            p.add_argument(flag, type=int, default=default, help=text)
+            p.add_argument(flag, type=SEED if flag == "--seed" else integer(1, 100_000), default=default, help=text)
         if name == "score":
             p.add_argument("--backend", default="native", choices=["native", "mjx"], help="physics backend of the trials")
         if has_out:
@@ -50,10 +50,20 @@ def cmd_grasps(args) -> dict:
     from ..assets.catalogue import object_ids, resolve_object_id
     from ..assets.gripper import get_gripper
     from ..assets.objects import load_object
+    from ..common.files import check_writable_dir
     from ..grasps.database import set_filename
 
     ids = object_ids() if args.objects == "all" else [resolve_object_id(o) for o in args.objects.split(",")]
+    if hasattr(args, "out"):
+        check_writable_dir(args.out, "grasp-set directory (--out)")
     gripper = get_gripper(args.gripper)
+    models = {oid: load_object(oid, args.source, args.ycb_root) for oid in ids}
+    paths = {oid: Path(getattr(args, "out", "out/grasps")) / m.source / set_filename(gripper.name, oid) for oid, m in models.items()}
+    if args.action == "plot":
+        missing = [str(p) for p in paths.values() if not p.is_file()]
+        if missing:
+            raise SrMjxError(f"no grasp set at {missing[0]!r}{f' (and {len(missing) - 1} more)' if len(missing) > 1 else ''}; "
+                             "run `sr-mjx grasps generate` or `score` first")
     results = {}
     iterator = ids
     if not args.json:
@@ -61,9 +71,7 @@ def cmd_grasps(args) -> dict:
 
         iterator = tqdm(ids, desc=f"grasps {args.action}", unit="object")
     for oid in iterator:
-        obj = load_object(oid, args.source, args.ycb_root)
-        path = Path(getattr(args, "out", "out/grasps")) / obj.source / set_filename(gripper.name, oid)
-        results[oid] = ACTIONS[args.action](args, obj, gripper, path)
+        results[oid] = ACTIONS[args.action](args, models[oid], gripper, paths[oid])
     if not args.json:
         for oid, r in results.items():
             print(oid, r)
@@ -99,8 +107,6 @@ def _plot(args, obj, gripper, path) -> dict:
     from ..grasps.figures import save_grasp_figure
     from ..grasps.grasp_set import GraspSet
 
-    if not path.is_file():
-        raise SrMjxError(f"no grasp set at {str(path)!r}; run `sr-mjx grasps generate` or `score` first")
     gs = GraspSet.load(path)
     score = "success_rate_best_pose" if "success_rate_best_pose" in gs.scores else None
     return {"figure": str(save_grasp_figure(obj, gs, path.with_suffix(".png"), **({"score": score} if score else {})))}

@@ -5,7 +5,7 @@ import time
 
 import numpy as np
 
-from .common import add_json, add_parser, add_source_args
+from .common import add_json, add_parser, add_source_args, integer
 
 DEFAULT_OBJECTS = "003_cracker_box,005_tomato_soup_can,024_bowl,035_power_drill,011_banana"
 
@@ -21,8 +21,8 @@ def register(sub) -> None:
     p.add_argument("--robot", default="fetch", choices=["fetch", "panda", "none"], help="robot in the world, or none")
     p.add_argument("--objects", default=DEFAULT_OBJECTS, help="comma-separated object ids, placed in a row 22 cm apart")
     p.add_argument("--backend", default="native", choices=["native", "mjx"], help="native MuJoCo threads (the CPU default) or MJX")
-    p.add_argument("--batch", type=int, default=16, help="world copies stepped together")
-    p.add_argument("--steps", type=int, default=250, help="physics steps of 2 ms")
+    p.add_argument("--batch", type=integer(1, 100_000), default=16, help="world copies stepped together")
+    p.add_argument("--steps", type=integer(1, 10**7), default=250, help="physics steps of 2 ms")
     add_json(p)
     p.set_defaults(func=cmd_world)
 

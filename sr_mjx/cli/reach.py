@@ -1,7 +1,9 @@
 """``sr-mjx reach``: the reachability map of the table top (batched IK + capsule collision in JAX)."""
 from __future__ import annotations
 
-from .common import add_json, add_parser, add_robot
+from pathlib import Path
+
+from .common import SEED, add_json, add_parser, add_robot, integer, number
 
 
 def register(sub) -> None:
@@ -10,11 +12,11 @@ def register(sub) -> None:
     d = ReachConfig()
     p = add_parser(sub, "reach", "reachability map of the table top (batched IK + capsule collision in JAX): .npz + .json, optional PNG")
     add_robot(p)
-    p.add_argument("--resolution", type=float, default=d.resolution, help="cell size, m")
-    p.add_argument("--yaws", type=int, default=d.n_yaws, help="gripper closing-direction yaws per cell and height, over [0, pi)")
-    p.add_argument("--restarts", type=int, default=d.restarts, help="IK seeds for the first yaw of a cell (the first seed is the home posture)")
-    p.add_argument("--iterations", type=int, default=d.iterations, help="damped-least-squares iterations for the first yaw of a cell")
-    p.add_argument("--seed", type=int, default=d.seed, help="seed of the random IK restarts")
+    p.add_argument("--resolution", type=number(0.0, 0.2, "m"), default=d.resolution, help="cell size, m")
+    p.add_argument("--yaws", type=integer(1, 360), default=d.n_yaws, help="gripper closing-direction yaws per cell and height, over [0, pi)")
+    p.add_argument("--restarts", type=integer(1, 1000), default=d.restarts, help="IK seeds for the first yaw of a cell (the first seed is the home posture)")
+    p.add_argument("--iterations", type=integer(1, 10_000), default=d.iterations, help="damped-least-squares iterations for the first yaw of a cell")
+    p.add_argument("--seed", type=SEED, default=d.seed, help="seed of the random IK restarts")
     p.add_argument("--out", default="out/reach_fetch", help="output path stem (writes STEM.npz and STEM.json)")
     p.add_argument("--plot", default=None, metavar="PNG", help="also draw the map as a PNG heat map at this path")
     add_json(p)
@@ -22,8 +24,12 @@ def register(sub) -> None:
 
 
 def cmd_reach(args) -> dict:
+    from ..common.files import check_writable_file
     from ..reach.map import ReachConfig, compute_reach_map
 
+    check_writable_file(Path(args.out).with_suffix(".npz"), "reach-map file (--out)")
+    if args.plot:
+        check_writable_file(args.plot, "plot (--plot)")
     cfg = ReachConfig(resolution=args.resolution, n_yaws=args.yaws, restarts=args.restarts, iterations=args.iterations, seed=args.seed)
     rmap = compute_reach_map(args.robot, config=cfg, progress=not args.json)
     out = {"robot": args.robot, **rmap.meta, "file": str(rmap.save(args.out))}

@@ -7,7 +7,8 @@ import os
 from dataclasses import replace
 from pathlib import Path
 
-from .common import add_json, add_parser, add_robot
+from ..common.errors import SrMjxError
+from .common import SEED, add_json, add_parser, add_robot, integer
 
 REFERENCE = Path(__file__).resolve().parents[3] / "shared" / "reference" / "scenereplica_20_scenes.json"
 
@@ -19,24 +20,24 @@ def _out(p) -> None:
 def _screening(p) -> None:
     add_robot(p)
     p.add_argument("--ycb-root", default=None, metavar="DIR", help="real YCB meshes (or set SR_MJX_YCB_ROOT); unset: the built-in proxies")
-    p.add_argument("--seed", type=int, default=0, help="job seed: candidate chunk c is drawn from fold_in(seed, c)")
+    p.add_argument("--seed", type=SEED, default=0, help="job seed: candidate chunk c is drawn from fold_in(seed, c)")
 
 
 def _generate_args(p) -> None:
-    p.add_argument("--candidates", type=int, default=10000, help="scene candidates to sample and screen")
-    p.add_argument("--chunk", type=int, default=4096, help="candidates per compiled batch (and per resumable chunk)")
+    p.add_argument("--candidates", type=integer(1, 10**9), default=10000, help="scene candidates to sample and screen")
+    p.add_argument("--chunk", type=integer(1, 65536), default=4096, help="candidates per compiled batch (and per resumable chunk)")
     p.add_argument("--resume", action="store_true", help="continue an interrupted job in --out with the same settings")
 
 
 def _plan_args(p) -> None:
-    p.add_argument("--max-planned", type=int, default=800, help="settled survivors sent to the OMPL filter, in order")
-    p.add_argument("--workers", type=int, default=0, help="OMPL worker processes (0: one per core)")
+    p.add_argument("--max-planned", type=integer(0, 10**9), default=800, help="settled survivors sent to the OMPL filter, in order")
+    p.add_argument("--workers", type=integer(0, 256), default=0, help="OMPL worker processes (0: one per core)")
 
 
 def _select_args(p) -> None:
-    p.add_argument("--n", type=int, default=20, help="scenes to select")
-    p.add_argument("--min-count", type=int, default=5, help="fewest scenes each object appears in")
-    p.add_argument("--max-count", type=int, default=7, help="most scenes each object appears in")
+    p.add_argument("--n", type=integer(1, 10_000), default=20, help="scenes to select")
+    p.add_argument("--min-count", type=integer(0, 10_000), default=5, help="fewest scenes each object appears in")
+    p.add_argument("--max-count", type=integer(1, 10_000), default=7, help="most scenes each object appears in")
     p.add_argument("--no-plan", action="store_true", help="select among settled survivors without the OMPL filter")
 
 
@@ -79,6 +80,12 @@ def _new_job(args):
                      **({"max_planned": args.max_planned, "plan_workers": args.workers} if hasattr(args, "max_planned") else {}))
 
 
+def _out_dir(args) -> Path:
+    from ..common.files import check_writable_dir
+
+    return check_writable_dir(args.out, "job directory (--out)")
+
+
 def _done(args, result: dict) -> dict:
     if not args.json:
         print(json.dumps(result, indent=1))
@@ -88,7 +95,7 @@ def _done(args, result: dict) -> dict:
 def cmd_generate(args) -> dict:
     from ..scenes.job import generate
 
-    return _done(args, {"generate": generate(_new_job(args), Path(args.out), resume=args.resume, progress=not args.json)})
+    return _done(args, {"generate": generate(_new_job(args), _out_dir(args), resume=args.resume, progress=not args.json)})
 
 
 def cmd_plan(args) -> dict:
@@ -96,7 +103,7 @@ def cmd_plan(args) -> dict:
     from ..scenes.plan_filter import plan_stage
 
     cfg = replace(load_job_config(args.out), max_planned=args.max_planned, plan_workers=args.workers)
-    return _done(args, {"plan": plan_stage(cfg, Path(args.out), progress=not args.json)})
+    return _done(args, {"plan": plan_stage(cfg, _out_dir(args), progress=not args.json)})
 
 
 def _select(cfg, args) -> dict:
@@ -112,11 +119,13 @@ def cmd_select(args) -> dict:
 
 
 def cmd_render(args) -> dict:
+    from ..common.files import check_writable_dir
     from ..scenes.config import load_job_config
     from ..scenes.images import render_stage
 
     out = Path(args.out)
     cfg = load_job_config(out) if (out / "job.json").is_file() else None
+    check_writable_dir(args.images or out / "images", "image directory")
     ycb_root = args.ycb_root or (cfg.ycb_root if cfg else None) or os.environ.get("SR_MJX_YCB_ROOT")
     files = render_stage(args.scenes or out / "scenes_selected.json", args.images or out / "images",
                          source=cfg.source if cfg else "proxy", ycb_root=ycb_root)
@@ -125,9 +134,10 @@ def cmd_render(args) -> dict:
 
 def cmd_replica(args) -> dict:
     from ..scenes.images import render_stage
-    from ..scenes.replica import replica_stage
+    from ..scenes.replica import load_reference, replica_stage
 
-    cfg, out = _new_job(args), Path(args.out)
+    load_reference(args.reference)  # a bad reference fails before any work
+    cfg, out = _new_job(args), _out_dir(args)
     result = {"replica": replica_stage(cfg, out, args.reference, plan=not args.no_plan)}
     result["render"] = len(render_stage(out / "scenes_replica.json", out / "images_replica", source=cfg.source, ycb_root=cfg.ycb_root))
     return _done(args, result)
@@ -138,7 +148,9 @@ def cmd_run(args) -> dict:
     from ..scenes.job import generate
     from ..scenes.plan_filter import plan_stage
 
-    cfg, out = _new_job(args), Path(args.out)
+    if args.min_count > args.max_count:
+        raise SrMjxError(f"--min-count {args.min_count} is larger than --max-count {args.max_count}")
+    cfg, out = _new_job(args), _out_dir(args)
     result = {"generate": generate(cfg, out, resume=args.resume, progress=not args.json)}
     result["plan"] = plan_stage(cfg, out, progress=not args.json)
     result["select"] = _select(cfg, args)

@@ -40,8 +40,13 @@ class PlanningError(SrMjxError, ValueError):
     """A planning request that cannot be run as given (unknown planner or object, bad shapes)."""
 
 
-class SceneFileError(SrMjxError, ValueError):
-    """A scene file that is missing, truncated or malformed."""
+class FileFormatError(SrMjxError, ValueError):
+    """A project file that is missing, truncated, malformed or physically impossible; the message
+    names the file, the field and the problem."""
+
+
+class SceneFileError(FileFormatError):
+    """A scene file that is missing, truncated, malformed or describes an impossible scene."""
 
 
 class RenderError(SrMjxError, ValueError):

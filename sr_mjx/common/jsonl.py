@@ -1,29 +1,68 @@
-"""JSONL files for long runs: rows appended and fsynced one batch at a time, read back with a
-torn last line (a crash mid-write) ignored.
+"""JSONL files for long runs: rows appended and fsynced one batch at a time (``files.append_text``),
+read back strictly.
+
+Reading rules:
+- a torn last line (a crash in the middle of an append: no final newline, or not JSON) is dropped
+  with a warning, and ``repair=True`` cuts it off the file before more rows are appended;
+- a bad line anywhere else is an error naming the file and the line: it cannot come from a crash,
+  so the file was damaged or written by something else;
+- each row is checked by the caller's ``parse_row(Field)`` (its error names file and line too).
 """
 from __future__ import annotations
 
 import json
-import os
+import warnings
 from pathlib import Path
+from typing import Callable
+
+from .errors import FileFormatError
+from .files import append_text, atomic_write_text, parse_json, read_text
+from .validate import Field
 
 
 def append_jsonl(path: Path, rows: list[dict]) -> None:
-    with path.open("a") as f:
-        for r in rows:
-            f.write(json.dumps(r) + "\n")
-        f.flush()
-        os.fsync(f.fileno())
+    """Append ``rows`` as JSON lines in one fsynced write (NaN and infinities refused)."""
+    if not rows:
+        return
+    try:
+        text = "".join(json.dumps(r, allow_nan=False) + "\n" for r in rows)
+    except ValueError as exc:
+        raise FileFormatError(f"{str(path)!r}: refusing to write a non-finite number ({exc})") from exc
+    append_text(path, text)
 
 
-def read_jsonl(path: Path) -> list[dict]:
-    """Rows of a JSONL file; a torn last line (crash mid-write) is ignored."""
+def read_jsonl(path: Path, parse_row: Callable[[Field], object] | None = None, repair: bool = False) -> list:
+    """The rows of a JSONL file (``[]`` when it does not exist), each passed through ``parse_row``
+    when given. See the module docstring for torn and bad lines."""
+    path = Path(path)
     if not path.is_file():
         return []
+    text = read_text(path, "JSONL file")
+    lines = text.split("\n")
+    complete, tail = lines[:-1], lines[-1]  # text ends with "\n" when the last append finished
     rows = []
-    for line in path.read_text().splitlines():
+    for i, line in enumerate(complete):
+        where = f"{str(path)!r} line {i + 1}"
         try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:
-            break
+            value = parse_json(line, where)
+        except FileFormatError:
+            if i == len(complete) - 1 and not tail:
+                _torn(path, i + 1, "\n".join(complete[:-1]) + ("\n" if len(complete) > 1 else ""), repair)
+                break
+            raise
+        rows.append(parse_row(Field(value, where)) if parse_row else value)
+    if tail:
+        _torn(path, len(complete) + 1, text[: len(text) - len(tail)], repair)
     return rows
+
+
+def _torn(path: Path, line: int, keep: str, repair: bool) -> None:
+    warnings.warn(f"{path}: dropping torn last line {line} (a run stopped in the middle of writing it)", stacklevel=3)
+    if repair:
+        atomic_write_text(path, keep)
+
+
+def rewrite_jsonl(path: Path, rows: list[dict]) -> None:
+    """Replace the whole file by ``rows`` atomically (a crash leaves the old file or the new one)."""
+    atomic_write_text(path, "".join(json.dumps(r, allow_nan=False) + "\n" for r in rows))
+

@@ -7,7 +7,7 @@ x = approach, y = closing direction) in the object frame (``assets.objects``). F
 """
 from __future__ import annotations
 
-import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -15,8 +15,9 @@ import numpy as np
 import trimesh
 
 from .. import __version__
-from ..common.errors import SrMjxError
+from ..common.files import atomic_write_json, read_json
 from ..common.poses import pose_to_xyzquat, xyzquat_to_pose
+from ..common.validate import Field
 
 FORMAT_VERSION = 1
 
@@ -52,24 +53,63 @@ class GraspSet:
                 "pose_format": "[x, y, z, qx, qy, qz, qw]", "meta": self.meta, "grasps": grasps}
 
     def save(self, path: str | Path) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(self.to_dict(), indent=1))
-        tmp.replace(path)
-        return path
+        """Write the set as JSON, atomically."""
+        return atomic_write_json(path, self.to_dict())
 
     @classmethod
     def load(cls, path: str | Path) -> "GraspSet":
-        path = Path(path)
-        try:
-            d = json.loads(path.read_text())
-        except (OSError, ValueError) as exc:
-            raise SrMjxError(f"cannot read grasp set {str(path)!r}: {exc}") from exc
-        if d.get("format") != "sr_mjx.graspset" or "grasps" not in d:
-            raise SrMjxError(f"{str(path)!r} is not an sr_mjx grasp-set file")
-        grasps = d["grasps"]
-        poses = np.array([xyzquat_to_pose(g["pose"]) for g in grasps]).reshape(-1, 4, 4)
-        keys = [k for k in (grasps[0] if grasps else {}) if k not in ("pose", "width")]
-        scores = {k: np.array([g[k] for g in grasps]) for k in keys}
-        return cls(d["object_id"], d["gripper"], d["source"], poses, np.array([g["width"] for g in grasps]), d["seed"], scores, d.get("meta", {}))
+        """Read a grasp-set file; every field is checked (``FileFormatError`` names the file,
+        the field and the problem)."""
+        return parse_grasp_set(Field(read_json(path, "grasp-set file"), str(path)))
+
+
+TOP_KEYS = ("format", "format_version", "sr_mjx", "versions", "object_id", "gripper", "source", "seed", "frame", "pose_format", "meta", "grasps")
+RATE_SCORE = re.compile(r"success_rate(_pose\d+|_best_pose)?$")
+COUNT_SCORE = re.compile(r"n_(success|slipped|missed|table_collision|unstable)$")
+MAX_GRASPS = 100_000
+
+
+def parse_grasp_set(f: Field) -> GraspSet:
+    """A ``GraspSet`` from its JSON form (``GraspSet.to_dict``), strictly checked."""
+    from ..assets.catalogue import CATALOGUE
+    from ..assets.gripper import GRIPPERS
+
+    f.expect_format("sr_mjx.graspset", "grasp-set")
+    d = f.dict(required=TOP_KEYS)
+    d["format"].str(choices=("sr_mjx.graspset",))
+    d["format_version"].int(FORMAT_VERSION, FORMAT_VERSION)
+    for k in ("sr_mjx", "frame", "pose_format"):
+        d[k].str()
+    d["versions"].dict(optional=tuple(d["versions"].value) if isinstance(d["versions"].value, dict) else ())
+    meta = d["meta"]
+    if not isinstance(meta.value, dict):
+        meta.fail("expected an object")
+    m = meta.dict(optional=tuple(meta.value))
+    if "geometry_digest" in m:
+        m["geometry_digest"].str(max_len=64)
+    if "topdown_success_pose" in m:
+        [r.float(0.0, 1.0) for r in m["topdown_success_pose"].list(max_len=64)]
+    if "scoring" in m:
+        sc = m["scoring"]
+        if not isinstance(sc.value, dict):
+            sc.fail("expected an object")
+        sd = sc.dict(required=("protocol",), optional=tuple(sc.value))
+        sd["protocol"].int(0, 10**6)
+    grasps = d["grasps"].list(max_len=MAX_GRASPS)
+    keys = sorted(grasps[0].value) if grasps and isinstance(grasps[0].value, dict) else ["pose", "width"]
+    score_keys = [k for k in keys if k not in ("pose", "width")]
+    for k in score_keys:
+        if not (RATE_SCORE.match(k) or COUNT_SCORE.match(k)):
+            grasps[0].fail(f"unknown score {k!r}")
+    poses, widths, scores = [], [], {k: [] for k in score_keys}
+    for g in grasps:
+        gd = g.dict(required=("pose", "width", *score_keys))
+        poses.append(xyzquat_to_pose(gd["pose"].pose()))
+        if np.abs(poses[-1][:3, 3]).max() > 1.0:
+            gd["pose"].fail("grasp position is more than 1 m from the object's centre")
+        widths.append(gd["width"].float(0.0, 0.5, unit="m"))
+        for k in score_keys:
+            scores[k].append(gd[k].float(0.0, 1.0) if RATE_SCORE.match(k) else float(gd[k].int(0, 10**9)))
+    return GraspSet(d["object_id"].str(choices=CATALOGUE), d["gripper"].str(choices=GRIPPERS), d["source"].str(choices=("proxy", "ycb")),
+                    np.array(poses).reshape(-1, 4, 4), np.array(widths), d["seed"].int(0, 2**63 - 1),
+                    {k: np.array(v) for k, v in scores.items()}, dict(meta.value))

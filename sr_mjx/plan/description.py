@@ -3,14 +3,15 @@ pose), so worker processes can build their own planning world.
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..assets.robots import get_robot
 from ..common.errors import PlanningError
+from ..common.files import read_json
+from ..common.validate import Field
 from ..world.compose import PlacedObject, World, compose_world
-from ..world.table import TableSpec
+from ..world.table import TableSpec, parse_table
 
 
 @dataclass
@@ -40,16 +41,21 @@ class WorldDescription:
                 "objects": [{"object_id": o, "source": s, "pose": list(map(float, p))} for o, s, p in self.objects]}
 
     @classmethod
-    def from_dict(cls, d: dict) -> "WorldDescription":
-        try:
-            objects = [(o["object_id"], o.get("source", "auto"), tuple(float(v) for v in o["pose"])) for o in d.get("objects", [])]
-            return cls(str(d["robot"]), dict(d.get("table", {})), objects)
-        except (KeyError, TypeError, ValueError) as exc:
-            raise PlanningError(f"scene must have 'robot' and objects with 'object_id' and 'pose'; {exc!r}") from exc
+    def from_dict(cls, d, where: str = "world description") -> "WorldDescription":
+        """From the JSON form (``to_dict``), strictly checked: known robot, a full table, catalogue
+        objects with a source and a pose with a unit quaternion."""
+        from ..assets.catalogue import CATALOGUE
+        from ..assets.robots import ROBOTS
+
+        f = Field(d, where).dict(required=("robot", "table", "objects"))
+        table = parse_table(f["table"])
+        objects = []
+        for o in f["objects"].list(max_len=64):
+            od = o.dict(required=("object_id", "pose"), optional=("source",))
+            source = od["source"].str(choices=("auto", "proxy", "ycb")) if "source" in od else "auto"
+            objects.append((od["object_id"].str(choices=CATALOGUE), source, tuple(od["pose"].pose().tolist())))
+        return cls(f["robot"].str(choices=ROBOTS), table.to_dict(), objects)
 
     @classmethod
     def load(cls, path: str | Path) -> "WorldDescription":
-        try:
-            return cls.from_dict(json.loads(Path(path).read_text()))
-        except (OSError, json.JSONDecodeError) as exc:
-            raise PlanningError(f"cannot read scene file {str(path)!r}: {exc}") from exc
+        return cls.from_dict(read_json(path, "scene file"), str(path))

@@ -4,7 +4,6 @@ radians, seconds.
 """
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import dataclass, field
@@ -14,6 +13,8 @@ import numpy as np
 
 from ..assets.robots import RobotSpec, get_robot
 from ..common.errors import PlanningError
+from ..common.files import atomic_write_json, read_json
+from ..common.validate import Field
 from ..world.table import TableSpec
 from .cartesian import CartesianResult
 from .checker import Attachment, resting_contacts
@@ -30,7 +31,7 @@ from .poses import (
     standoff_pose,
     top_down_pose,
 )
-from .trajectory import hold
+from .trajectory import TRAJECTORY_KEYS, hold, parse_trajectory
 
 LIFT = 0.25  # m straight up after closing
 
@@ -165,10 +166,45 @@ class PickResult:
                 "stages": [{"name": k, **v.to_dict()} for k, v in self.stages.items()]}
 
     def save(self, path: str | Path, robot: RobotSpec | None = None) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.to_dict(robot)))
-        return path
+        """Write the pick plan as JSON (``to_dict``), atomically."""
+        return atomic_write_json(path, self.to_dict(robot), indent=None)
+
+    @classmethod
+    def load(cls, path: str | Path) -> "PickResult":
+        """Read a pick-plan file, every field checked (stages in execution order, each a trajectory)."""
+        return parse_pick_plan(Field(read_json(path, "pick-plan file"), str(path)))
+
+
+PICK_KEYS = ("format", "format_version", "robot", "object", "success", "reason", "failed_stage", "grasp_index", "grasp_world",
+             "lift_height_m", "seconds", "stages")
+
+
+def parse_pick_plan(f: Field) -> PickResult:
+    """A ``PickResult`` from its JSON form, strictly checked."""
+    from ..assets.robots import ROBOTS
+
+    f.expect_format("sr_mjx.pick_plan", "pick-plan")
+    d = f.dict(required=PICK_KEYS)
+    d["format"].str(choices=("sr_mjx.pick_plan",))
+    d["format_version"].int(1, 1)
+    d["robot"].optional("str", choices=ROBOTS)
+    stages = {}
+    for e in d["stages"].list(max_len=len(STAGES)):
+        name = e.dict(required=("name",), optional=TRAJECTORY_KEYS)["name"].str(choices=STAGES)
+        if name in stages or (stages and STAGES.index(name) < STAGES.index(list(stages)[-1])):
+            e.fail(f"stage {name!r} repeats or comes out of order (order: {list(STAGES)})")
+        stages[name] = parse_trajectory(e, extra_keys=("name",))
+    success = d["success"].bool()
+    failed = d["failed_stage"].optional("str", choices=STAGES)
+    if success and (failed is not None or list(stages) != list(STAGES)):
+        d["success"].fail(f"a successful pick has every stage {list(STAGES)} and no failed stage")
+    grasp = None if d["grasp_world"].value is None else d["grasp_world"].matrix(4, 4, 4)
+    if grasp is not None and (not np.allclose(grasp[3], [0, 0, 0, 1]) or not np.allclose(grasp[:3, :3].T @ grasp[:3, :3], np.eye(3), atol=1e-4)
+                              or np.abs(grasp[:3, 3]).max() > 10.0):
+        d["grasp_world"].fail("expected a rigid transform (orthonormal rotation, last row [0 0 0 1], position within 10 m)")
+    seconds = {k: v.float(0.0, 1e7, unit="s") for k, v in d["seconds"].dict(optional=("standoff+approach",) + STAGES).items()}
+    return PickResult(success, d["reason"].str(max_len=100_000), failed, stages, d["object"].str(max_len=200),
+                      d["grasp_index"].optional("int", 0, 10**9), grasp, d["lift_height_m"].float(-10.0, 10.0, unit="m"), seconds)
 
 
 def plan_pick(planner: WorldPlanner, object_name: str, grasps_world, start_q=None, dropoff=None,

@@ -4,7 +4,6 @@ Radians, seconds.
 """
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,13 +11,11 @@ from pathlib import Path
 import numpy as np
 
 from ..common.errors import PlanningError
+from ..common.files import atomic_write_json, read_json
+from ..common.validate import Field
 
 MAX_VELOCITY = 1.0  # rad/s per joint (trajectory timing)
-
-
 MAX_ACCELERATION = 2.0  # rad/s^2 per joint
-
-
 TRAJECTORY_DT = 0.02  # s between trajectory samples
 
 
@@ -44,20 +41,41 @@ class Trajectory:
                 "times": np.round(self.times, 6).tolist(), "q": np.round(self.q, 6).tolist()}
 
     @classmethod
-    def from_dict(cls, d: dict) -> "Trajectory":
-        return cls(np.asarray(d["times"], float), np.asarray(d["q"], float).reshape(len(d["times"]), -1),
-                   tuple(d.get("joint_names", ())), d.get("gripper_q"))
+    def from_dict(cls, d, where: str = "trajectory") -> "Trajectory":
+        """A trajectory from its JSON form (``to_dict``), strictly checked."""
+        return parse_trajectory(Field(d, where))
 
     def save(self, path: str | Path) -> Path:
-        """Write the trajectory as JSON (see ``to_dict``)."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.to_dict()))
-        return path
+        """Write the trajectory as JSON (see ``to_dict``), atomically."""
+        return atomic_write_json(path, self.to_dict(), indent=None)
 
     @classmethod
     def load(cls, path: str | Path) -> "Trajectory":
-        return cls.from_dict(json.loads(Path(path).read_text()))
+        return parse_trajectory(Field(read_json(path, "trajectory file"), str(path)))
+
+
+TRAJECTORY_KEYS = ("format", "format_version", "units", "joint_names", "gripper_q", "times", "q")
+
+
+def parse_trajectory(f: Field, extra_keys=()) -> Trajectory:
+    """A ``Trajectory`` from ``f`` (exactly ``TRAJECTORY_KEYS`` and ``extra_keys``): times from 0 s,
+    non-decreasing and finite; q finite with one column per joint name; gripper_q null or within
+    +-0.1 m."""
+    f.expect_format("sr_mjx.trajectory", "trajectory")
+    d = f.dict(required=TRAJECTORY_KEYS + tuple(extra_keys))
+    d["format"].str(choices=("sr_mjx.trajectory",))
+    d["format_version"].int(1, 1)
+    for key, unit in (("times", "s"), ("q", "rad"), ("gripper_q", "m")):
+        d["units"].dict(required=("times", "q", "gripper_q"))[key].str(choices=(unit,))
+    names = tuple(n.str(max_len=200) for n in d["joint_names"].list(max_len=64))
+    times = d["times"].vector(len(d["times"].list(min_len=1, max_len=10**6)), 0.0, 1e6)
+    if times[0] != 0.0 or np.any(np.diff(times) < 0):
+        d["times"].fail("times must start at 0 s and never decrease")
+    rows = d["q"].list(length=len(times))
+    q = d["q"].matrix(len(names) if names else len(rows[0].list(min_len=1, max_len=64)), min_rows=len(times), max_rows=len(times))
+    if np.abs(q).max(initial=0.0) > 100.0:
+        d["q"].fail("joint values beyond 100 rad")
+    return Trajectory(times, q, names, d["gripper_q"].optional("float", -0.1, 0.1, unit="m"))
 
 
 def _trapezoid(length: float, vmax: float, amax: float):

@@ -8,7 +8,7 @@ converges within ``pos_tol`` m and ``rot_tol`` rad and the arm clears the table 
 """
 from __future__ import annotations
 
-import json
+import io
 import time
 from dataclasses import asdict, dataclass, field
 from functools import lru_cache
@@ -23,6 +23,7 @@ from .. import __version__
 from ..assets.robots import get_robot
 from ..common.cache import enable_jax_compilation_cache
 from ..common.errors import SrMjxError
+from ..common.files import atomic_write_bytes, atomic_write_json
 from ..world.table import TableSpec
 from .arm_collision import build_arm_capsules, collision_margin
 from .kinematics import (
@@ -138,29 +139,22 @@ class ReachMap:
                 "versions": {"jax": jax.__version__}, **self.meta}
 
     def save(self, path: str | Path) -> Path:
-        """Write ``<path>.npz`` (arrays) and ``<path>.json`` (header); returns the npz path."""
+        """Write ``<path>.npz`` (arrays) and ``<path>.json`` (header), each atomically; returns the npz path."""
         path = Path(path).with_suffix("")
-        path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(path.with_suffix(".npz"), xs=self.xs, ys=self.ys, reachable=self.reachable, best_q=self.best_q,
+        buf = io.BytesIO()
+        np.savez_compressed(buf, xs=self.xs, ys=self.ys, reachable=self.reachable, best_q=self.best_q,
                             manipulability=self.manipulability, clearance=self.clearance)
-        path.with_suffix(".json").write_text(json.dumps(self.header(), indent=1))
+        atomic_write_bytes(path.with_suffix(".npz"), buf.getvalue())
+        atomic_write_json(path.with_suffix(".json"), self.header())
         return path.with_suffix(".npz")
 
     @classmethod
     def load(cls, path: str | Path) -> "ReachMap":
-        path = Path(path).with_suffix("")
-        try:
-            header = json.loads(path.with_suffix(".json").read_text())
-            arrays = np.load(path.with_suffix(".npz"))
-        except (OSError, ValueError) as exc:
-            raise SrMjxError(f"cannot read reach map {str(path)!r}.npz/.json: {exc}") from exc
-        if header.get("format") != "sr_mjx.reachmap":
-            raise SrMjxError(f"{str(path)!r}.json is not an sr_mjx reach map header")
-        cfg = header["config"]
-        cfg["heights"] = tuple(cfg["heights"])
-        meta = {k: v for k, v in header.items() if k not in ("format", "format_version", "sr_mjx", "robot", "table", "config", "grid", "thresholds", "versions")}
-        return cls(header["robot"], TableSpec(**header["table"]), ReachConfig(**cfg), arrays["xs"], arrays["ys"],
-                   arrays["reachable"], arrays["best_q"], arrays["manipulability"], arrays["clearance"], meta)
+        """Read ``<path>.json`` and ``<path>.npz``; every header field and array is checked
+        (``FileFormatError`` names the file, the field and the problem)."""
+        from .map_file import load_reach_map
+
+        return load_reach_map(path)
 
     def plot(self, path: str | Path, height_index: int = 0) -> Path:
         """PNG heat map of the fraction of reachable yaws, with the table outline and robot base."""
@@ -367,3 +361,4 @@ def reach_hook_plan(reach_map: ReachMap, plan_fn) -> np.ndarray:
     for ix, iy in zip(*np.nonzero(np.all(np.isfinite(reach_map.best_q), axis=-1))):
         out[ix, iy] = bool(plan_fn(reach_map.best_q[ix, iy]))
     return out
+

@@ -3,11 +3,12 @@ resolution and how many settled survivors go to the OMPL filter. Recorded in eve
 a job, and compared on ``--resume``."""
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..common.errors import SrMjxError
+from ..common.errors import FileFormatError, SrMjxError
+from ..common.files import read_json
+from ..common.validate import Field
 
 
 @dataclass(frozen=True)
@@ -23,14 +24,32 @@ class JobConfig:
     plan_workers: int = 0  # 0: one per core
     graspable_poses_only: bool = True  # sample only stable poses with a grasp that works in trials (grasp_db)
 
+    def __post_init__(self):
+        bad = [f"{k}={getattr(self, k)!r}" for k, ok in (
+            ("n_candidates", self.n_candidates >= 1), ("chunk", 1 <= self.chunk <= 2**20), ("seed", self.seed >= 0),
+            ("reach_resolution", 0.001 <= self.reach_resolution <= 0.5), ("max_planned", self.max_planned >= 0),
+            ("plan_workers", self.plan_workers >= 0), ("source", self.source in ("proxy", "ycb"))) if not ok]
+        if bad:
+            raise SrMjxError(f"invalid job settings: {', '.join(bad)} (counts >= 1, chunk <= 2**20, resolution 1 mm .. 50 cm)")
+
+
+def parse_job_config(f: Field) -> JobConfig:
+    """A ``JobConfig`` from its JSON form (exactly its fields, typed and ranged)."""
+    from ..assets.robots import ROBOTS
+
+    d = f.dict(required=tuple(JobConfig.__dataclass_fields__))
+    return JobConfig(robot=d["robot"].str(choices=ROBOTS), source=d["source"].str(choices=("proxy", "ycb")),
+                     ycb_root=d["ycb_root"].optional("str"), n_candidates=d["n_candidates"].int(1, 10**9),
+                     chunk=d["chunk"].int(1, 2**20), seed=d["seed"].int(0, 2**31 - 1),
+                     reach_resolution=d["reach_resolution"].float(0.001, 0.5, unit="m"), max_planned=d["max_planned"].int(0, 10**9),
+                     plan_workers=d["plan_workers"].int(0, 1024), graspable_poses_only=d["graspable_poses_only"].bool())
+
 
 def load_job_config(out) -> JobConfig:
     """The settings of the job in directory ``out`` (its ``job.json``, written by ``generate``)."""
     path = Path(out) / "job.json"
-    try:
-        header = json.loads(path.read_text())
-        return JobConfig(**header["job"])
-    except FileNotFoundError:
-        raise SrMjxError(f"no job in {str(out)!r} ({path.name} is missing): run `sr-mjx scenes generate --out {out}` first") from None
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise SrMjxError(f"{str(path)!r} is not a job file of this version ({type(exc).__name__}: {exc})") from exc
+    if not path.is_file():
+        raise FileFormatError(f"no job in {str(out)!r} ({path.name} is missing): run `sr-mjx scenes generate --out {out}` first")
+    top = Field(read_json(path, "job file"), str(path)).dict(required=("job", "sr_mjx"))
+    top["sr_mjx"].str(max_len=100)
+    return parse_job_config(top["job"])

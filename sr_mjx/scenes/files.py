@@ -7,19 +7,18 @@ the seed, the filters it passed, the geometry source and the package version.
 """
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
-from ..assets.catalogue import CATALOGUE
 from ..common.errors import SceneFileError
+from ..common.files import atomic_write_json, read_json
+from ..common.validate import Field
 from ..world.table import TableSpec
 
 FORMAT = "sr_mjx.scenes"
-
 
 FORMAT_VERSION = 1
 
@@ -51,29 +50,13 @@ class Scene:
         return d
 
     @classmethod
-    def from_dict(cls, d: dict, where: str = "scene") -> "Scene":
-        try:
-            objects = [SceneObject(str(o["object_id"]), [float(v) for v in o["pose"]], int(o["stable_pose"]), [int(c) for c in o["cell"]]) for o in d["objects"]]
-            scene = cls(int(d["scene_id"]), str(d["robot"]), TableSpec(**d["table"]), objects, list(d["order_near_to_far"]),
-                        list(d["order_random"]), int(d["seed"]), str(d.get("source", "proxy")), list(d.get("filters_passed", [])), dict(d.get("meta", {})))
-        except (KeyError, TypeError, ValueError) as exc:
-            raise SceneFileError(f"{where}: malformed scene ({type(exc).__name__}: {exc})") from exc
-        scene.validate(where)
-        return scene
+    def from_dict(cls, d, where: str = "scene", check_physics: bool = True, ycb_root=None, grid_resolution: float = 0.01) -> "Scene":
+        """Parse and validate one scene (``scene_checks``); ``where`` names it in errors."""
+        from .scene_checks import check_scene, parse_scene
 
-    def validate(self, where: str = "scene") -> None:
-        ids = [o.object_id for o in self.objects]
-        for o in self.objects:
-            if o.object_id not in CATALOGUE:
-                raise SceneFileError(f"{where}: unknown object {o.object_id!r}")
-            p = np.asarray(o.pose)
-            if p.shape != (7,) or not np.all(np.isfinite(p)) or abs(np.linalg.norm(p[3:]) - 1) > 1e-3:
-                raise SceneFileError(f"{where}: pose of {o.object_id} must be 7 finite numbers with a unit quaternion, got {o.pose}")
-            if not self.table.contains_xy(p[:2]):
-                raise SceneFileError(f"{where}: {o.object_id} at {p[:2].round(3).tolist()} is off the table")
-        for name, order in (("order_near_to_far", self.order_near_to_far), ("order_random", self.order_random)):
-            if sorted(order) != sorted(ids):
-                raise SceneFileError(f"{where}: {name} {order} does not list the scene's objects {ids}")
+        scene = parse_scene(Field(d, where, error=SceneFileError), cls, SceneObject)
+        check_scene(scene, where, physics=check_physics, ycb_root=ycb_root, grid_resolution=grid_resolution)
+        return scene
 
     def object_poses(self) -> dict[str, list[float]]:
         return {o.object_id: o.pose for o in self.objects}
@@ -89,32 +72,47 @@ def random_order(object_ids: list[str], seed: int) -> list[str]:
 
 
 def save_scenes(path: str | Path, scenes: list[Scene], header: dict | None = None) -> Path:
-    """Write a scene set atomically (temp file + rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """Write a scene set atomically (temporary file, fsync, rename)."""
     doc = {"format": FORMAT, "format_version": FORMAT_VERSION, "sr_mjx": __version__, **(header or {}),
            "pose_format": "[x, y, z, qx, qy, qz, qw], world = robot base frame on the floor",
            "scenes": [s.to_dict() for s in scenes]}
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(doc, indent=1))
-    tmp.replace(path)
-    return path
+    return atomic_write_json(path, doc)
 
 
-def load_scenes(path: str | Path) -> tuple[list[Scene], dict]:
-    """Read and validate a scene set (or a single-scene file); clear errors for bad files."""
+HEADER_KEYS = ("format", "format_version", "sr_mjx", "pose_format", "job", "selection", "replica_of", "report")
+
+
+def load_scenes(path: str | Path, check_physics: bool = True, ycb_root=None) -> tuple[list[Scene], dict]:
+    """Read and validate a scene set (or a single-scene file). Every field is checked for type and
+    range, and each scene for physics (``scene_checks.check_scene``): a file that fails raises
+    ``SceneFileError`` naming the file, the scene and the problem."""
     path = Path(path)
-    if not path.is_file():
-        raise SceneFileError(f"scene file {str(path)!r} does not exist")
-    try:
-        doc = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise SceneFileError(f"{str(path)!r} is not valid JSON (truncated?): {exc}") from exc
-    if not isinstance(doc, dict):
-        raise SceneFileError(f"{str(path)!r} must hold a JSON object")
-    if "scenes" not in doc and "objects" in doc:  # one scene
-        return [Scene.from_dict(doc, str(path))], {}
-    if doc.get("format") != FORMAT:
-        raise SceneFileError(f"{str(path)!r} is not an sr_mjx scene file (format {doc.get('format')!r})")
+    doc = read_json(path, "scene file", SceneFileError)
+    where = str(path)
+    if isinstance(doc, dict) and "scenes" not in doc and "objects" in doc:  # one scene
+        return [Scene.from_dict(doc, where, check_physics, ycb_root)], {}
+    top = Field(doc, where, error=SceneFileError)
+    top.expect_format(FORMAT, "scene")
+    top = top.dict(required=("format", "format_version", "scenes"),
+                                                       optional=tuple(k for k in HEADER_KEYS if k not in ("format", "format_version")))
+    top["format"].str(choices=(FORMAT,))
+    top["format_version"].int(FORMAT_VERSION, FORMAT_VERSION)
+    for key in ("sr_mjx", "pose_format", "replica_of"):
+        if key in top:
+            top[key].str()
+    resolution = 0.01
+    if "job" in top:
+        from .config import parse_job_config
+
+        resolution = parse_job_config(top["job"]).reach_resolution
+    for key in ("selection", "report"):
+        if key in top and not isinstance(top[key].value, (dict, list)):
+            top[key].fail("expected an object or a list")
+    entries = top["scenes"].list(min_len=1, max_len=100_000)
+    scenes = [Scene.from_dict(e.value, f"{where}: scenes[{i}]", check_physics, ycb_root, resolution) for i, e in enumerate(entries)]
+    ids = [s.scene_id for s in scenes]
+    if len(set(ids)) != len(ids):
+        dup = sorted({i for i in ids if ids.count(i) > 1})
+        raise SceneFileError(f"{where}: scene_id {dup[:5]} used by more than one scene (their images would overwrite each other)")
     header = {k: v for k, v in doc.items() if k != "scenes"}
-    return [Scene.from_dict(d, f"{path}: scene {i}") for i, d in enumerate(doc["scenes"])], header
+    return scenes, header

@@ -3,12 +3,12 @@ camera (or any camera), a camera JSON per image and a contact sheet.
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from ..assets.objects import load_object
+from ..common.files import atomic_write_json
 
 
 def render_stage(scene_file: str | Path, out_dir: str | Path, camera=None, width: int = 640, height: int = 480, hfov_deg: float = 60.0,
@@ -45,9 +45,9 @@ def render_stage(scene_file: str | Path, out_dir: str | Path, camera=None, width
         res = render(world, data, cam)
         paths = save_pngs(res, out_dir / f"scene_{s.scene_id:03d}")
         cam_file = out_dir / f"scene_{s.scene_id:03d}_camera.json"
-        cam_file.write_text(json.dumps({"width": cam.width, "height": cam.height, "fx": cam.fx, "fy": cam.fy, "cx": cam.cx, "cy": cam.cy,
-                                        "camera_to_world": np.round(cam.pose, 6).tolist(), "axes": "OpenCV (x right, y down, z forward)",
-                                        "head_pan_tilt_rad": None if head is None else [round(head[0], 4), round(head[1], 4)]}, indent=1))
+        atomic_write_json(cam_file, {"width": cam.width, "height": cam.height, "fx": cam.fx, "fy": cam.fy, "cx": cam.cx, "cy": cam.cy,
+                                     "camera_to_world": np.round(cam.pose, 6).tolist(), "axes": "OpenCV (x right, y down, z forward)",
+                                     "head_pan_tilt_rad": None if head is None else [round(head[0], 4), round(head[1], 4)]})
         written += [str(p) for p in paths.values()] + [str(cam_file)]
         thumbs.append(Image.fromarray(res.rgb).resize((320, 240)))
     if thumbs:

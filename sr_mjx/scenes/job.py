@@ -13,7 +13,6 @@ Files (``out/``):
 """
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -24,13 +23,16 @@ import numpy as np
 from .. import __version__
 from ..assets.catalogue import object_ids
 from ..assets.objects import load_object
+from ..assets.robots import get_robot
 from ..common.errors import SrMjxError
-from ..common.jsonl import append_jsonl, read_jsonl
+from ..common.files import atomic_write_json, check_writable_dir
+from ..common.jsonl import append_jsonl, read_jsonl, rewrite_jsonl
 from ..reach.map import ReachConfig, ReachMap, compute_reach_map
 from ..world.table import TableSpec
-from .config import JobConfig
+from .config import JobConfig, load_job_config
 from .files import Scene, SceneObject, near_to_far, random_order, save_scenes
 from .grasp_pool import ensure_grasp_sets
+from .rows import parse_planned_row, parse_progress_row, parse_survivor_row
 from .sampler import (
     REJECT_FOOTPRINT,
     REJECT_REACH,
@@ -98,23 +100,24 @@ class Screener:
 def generate(cfg: JobConfig, out: str | Path, resume: bool = False, progress: bool = True, stop_after_chunks: int | None = None) -> dict:
     """Stream ``cfg.n_candidates`` candidates through footprints, reach and settle, appending
     survivors to ``survivors.jsonl``. Returns the summed filter counts."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    prog_path, surv_path = out / "progress.jsonl", out / "survivors.jsonl"
+    out = check_writable_dir(out, "job directory")
+    prog_path, surv_path, job_path = out / "progress.jsonl", out / "survivors.jsonl", out / "job.json"
     header = {"job": asdict(cfg), "sr_mjx": __version__}
-    if not resume:
+    if resume and job_path.is_file():
+        old = load_job_config(out)
+        if old != cfg:
+            diff = {k: (getattr(old, k), getattr(cfg, k)) for k in asdict(cfg) if getattr(old, k) != getattr(cfg, k)}
+            raise SrMjxError(f"--resume with other settings than the run in {str(out)!r} (recorded, asked): {diff}")
+    else:
         for p in (prog_path, surv_path, out / "planned.jsonl"):
             p.unlink(missing_ok=True)
-        (out / "job.json").write_text(json.dumps(header, indent=1))
-    else:
-        old = json.loads((out / "job.json").read_text()) if (out / "job.json").is_file() else None
-        if old and old["job"] != asdict(cfg):
-            raise SrMjxError(f"--resume with different settings than the run in {str(out)!r}: {old['job']} vs {asdict(cfg)}")
-        (out / "job.json").write_text(json.dumps(header, indent=1))
-    done = {r["chunk"] for r in read_jsonl(prog_path)}
-    # drop survivors of a chunk that crashed before its progress line was written
-    kept = [r for r in read_jsonl(surv_path) if r["chunk"] in done]
-    surv_path.write_text("".join(json.dumps(r) + "\n" for r in kept))
+        atomic_write_json(job_path, header)
+    done = {r["chunk"] for r in read_jsonl(prog_path, parse_progress_row, repair=True)}
+    # drop survivors of a chunk that stopped before its progress line was written
+    rows = read_jsonl(surv_path, parse_survivor_row, repair=True)
+    kept = [r for r in rows if r["chunk"] in done]
+    if len(kept) != len(rows):
+        rewrite_jsonl(surv_path, kept)
     screener = Screener(cfg, out)
     n_chunks = -(-cfg.n_candidates // cfg.chunk)
     bar = None
@@ -145,7 +148,7 @@ def generate(cfg: JobConfig, out: str | Path, resume: bool = False, progress: bo
 
 def summed_counts(out: Path) -> dict:
     total: dict[str, float] = {}
-    for r in read_jsonl(Path(out) / "progress.jsonl"):
+    for r in read_jsonl(Path(out) / "progress.jsonl", parse_progress_row):
         for k, v in r.items():
             if k != "chunk":
                 total[k] = total.get(k, 0) + v
@@ -158,7 +161,7 @@ def survivor_scene(row: dict, scene_id: int, cfg: JobConfig, table: TableSpec, f
     xy = np.array([p[:2] for p in poses])
     seed = (cfg.seed * 1_000_003 + row["chunk"] * 10_007 + row["index"]) % 2**63  # replica chunks are negative
     return Scene(scene_id, cfg.robot, table, [SceneObject(o, p, int(s), c) for o, p, s, c in zip(objs, poses, row["stable_poses"], row["cells"])],
-                 near_to_far(objs, xy), random_order(objs, seed), cfg.seed, cfg.source, filters,
+                 near_to_far(objs, xy, get_robot(cfg.robot).base_pos[:2]), random_order(objs, seed), cfg.seed, cfg.source, filters,
                  {"chunk": row["chunk"], "index": row["index"]})
 
 
@@ -168,11 +171,13 @@ def select_stage(cfg: JobConfig, out: str | Path, n: int = 20, count_range=(5, 7
     from .select import select_scenes
 
     out = Path(out)
+    if n < 1 or count_range[0] > count_range[1] or count_range[0] < 0:
+        raise SrMjxError(f"select {n} scenes with object counts in {list(count_range)}: need n >= 1 and 0 <= min <= max")
     table = TableSpec()
-    rows = read_jsonl(out / "survivors.jsonl")
+    rows = read_jsonl(out / "survivors.jsonl", parse_survivor_row)
     filters = ["footprint", "reach", "settle"]
     if require_plan:
-        verdict = {(r["chunk"], r["index"]): r for r in read_jsonl(out / "planned.jsonl")}
+        verdict = {(r["chunk"], r["index"]): r for r in read_jsonl(out / "planned.jsonl", parse_planned_row)}
         rows = [r for r in rows if verdict.get((r["chunk"], r["index"]), {}).get("feasible")]
         filters.append("ompl")
     if len(rows) < n:
@@ -196,8 +201,8 @@ def select_stage(cfg: JobConfig, out: str | Path, n: int = 20, count_range=(5, 7
         note = (f"count range {count_range} is infeasible for this pool; used {used}. Objects in fewer than {lo} passing scenes: {scarce}"
                 if scarce else f"count range {count_range} is infeasible for this pool; used {used}")
     scenes = [survivor_scene(rows[i], k, cfg, table, filters) for k, i in enumerate(sel.chosen)]
-    summary = {"filters": summed_counts(out), "planned": len(read_jsonl(out / "planned.jsonl")), "pool": len(rows),
+    summary = {"filters": summed_counts(out), "planned": len(read_jsonl(out / "planned.jsonl", parse_planned_row)), "pool": len(rows),
                "count_range_requested": list(count_range), "count_range_used": list(used), "note": note, **sel.summary()}
     save_scenes(out / "scenes_selected.json", scenes, {"job": asdict(cfg), "selection": sel.summary()})
-    (out / "selection_summary.json").write_text(json.dumps(summary, indent=1))
+    atomic_write_json(out / "selection_summary.json", summary)
     return summary

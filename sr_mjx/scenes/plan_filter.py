@@ -15,8 +15,14 @@ from ..common.jsonl import append_jsonl, read_jsonl
 from ..world.table import TableSpec
 from .config import JobConfig
 from .grasp_pool import ensure_grasp_sets, grasp_set_poses, scene_grasps
+from .rows import parse_planned_row, parse_survivor_row
 
 _PLAN_OPTIONS = {"time_limit": 0.5}
+
+
+def scene_seed(row: dict) -> int:
+    """A planning seed of its own for each survivor (chunk, index)."""
+    return (int(row["chunk"]) * 1_000_003 + int(row["index"])) % (2**31 - 1)
 
 
 def plan_survivor(args) -> dict:
@@ -26,11 +32,15 @@ def plan_survivor(args) -> dict:
     row, robot, source, table, gdir, max_grasps, ycb_root = args
     from ..common.poses import xyzquat_to_pose
     from ..plan.description import WorldDescription
+    from ..plan.ompl_space import seed_ompl
     from ..plan.pick import first_feasible_grasp, top_down_grasps
     from ..plan.planner import WorldPlanner
 
     t0 = time.perf_counter()
     desc = WorldDescription(robot, table, [(o, source, tuple(p)) for o, p in zip(row["objects"], row["poses"])], ycb_root)
+    # OMPL's generator is process-wide: seed it per scene, so a verdict never depends on which
+    # worker planned which scenes before (resumed and parallel runs give the same verdicts)
+    seed_ompl(scene_seed(row), force=True)
     planner = WorldPlanner.from_description(desc, **_PLAN_OPTIONS)
     result = {"chunk": row["chunk"], "index": row["index"], "feasible": True, "objects": {}}
     for name in row["objects"]:
@@ -64,8 +74,8 @@ def plan_stage(cfg: JobConfig, out: str | Path, progress: bool = True) -> dict:
 
     out = Path(out)
     path = out / "planned.jsonl"
-    done = {(r["chunk"], r["index"]) for r in read_jsonl(path)}
-    rows = read_jsonl(out / "survivors.jsonl")[: cfg.max_planned]
+    done = {(r["chunk"], r["index"]) for r in read_jsonl(path, parse_planned_row, repair=True)}
+    rows = read_jsonl(out / "survivors.jsonl", parse_survivor_row)[: cfg.max_planned]
     todo = [r for r in rows if (r["chunk"], r["index"]) not in done]
     table = TableSpec().to_dict()
     workers = cfg.plan_workers or os.cpu_count() or 1
@@ -100,5 +110,5 @@ def plan_stage(cfg: JobConfig, out: str | Path, progress: bool = True) -> dict:
                 pool.join()
     if bar is not None:
         bar.close()
-    verdicts = read_jsonl(path)
+    verdicts = read_jsonl(path, parse_planned_row)
     return {"planned": len(verdicts), "feasible": sum(v["feasible"] for v in verdicts), "seconds": round(time.perf_counter() - t0, 2)}

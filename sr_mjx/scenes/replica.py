@@ -4,14 +4,16 @@ both published pick orders.
 """
 from __future__ import annotations
 
-import json
 from dataclasses import asdict
 from pathlib import Path
 
 import jax
 import numpy as np
 
-from ..common.errors import SrMjxError
+from ..assets.catalogue import CATALOGUE
+from ..assets.robots import get_robot
+from ..common.files import read_json
+from ..common.validate import Field
 from ..world.table import TableSpec
 from .config import JobConfig
 from .files import near_to_far, save_scenes
@@ -26,6 +28,26 @@ def order_disagreement(order: list[str], reference: list[str]) -> int:
     return sum(ref[i] > ref[j] for i in range(len(ref)) for j in range(i + 1, len(ref)))
 
 
+def load_reference(path: str | Path) -> list[dict]:
+    """The published scene list: ``{"scenes": [{"scene_id", "nearest_first", "random"}]}`` with
+    5 distinct catalogue objects per scene, both orders listing the same objects, distinct ids."""
+    top = Field(read_json(path, "SceneReplica scene list (pass --reference FILE)"), str(path)).dict(required=("scenes",), optional=("description",))
+    if "description" in top:
+        top["description"].str(max_len=100_000)
+    out = []
+    for e in top["scenes"].list(min_len=1, max_len=1000):
+        d = e.dict(required=("scene_id", "nearest_first", "random"))
+        near = [o.str(choices=CATALOGUE) for o in d["nearest_first"].list(min_len=1, max_len=16)]
+        rand = [o.str(choices=CATALOGUE) for o in d["random"].list(min_len=1, max_len=16)]
+        if len(set(near)) != len(near) or sorted(near) != sorted(rand):
+            e.fail("nearest_first and random must list the same distinct objects")
+        out.append({"scene_id": d["scene_id"].int(0, 10**6), "nearest_first": near, "random": rand})
+    ids = [s["scene_id"] for s in out]
+    if len(set(ids)) != len(ids):
+        top["scenes"].fail("scene_id repeats")
+    return out
+
+
 def replica_stage(cfg: JobConfig, out: str | Path, reference: str | Path, batch: int = 256, max_batches: int = 20, plan: bool = True) -> dict:
     """The SceneReplica-20 replica: for each published scene, candidates with exactly its object
     list, screened by the same filters (footprints, reach, settle, OMPL when ``plan``). Settled
@@ -33,10 +55,7 @@ def replica_stage(cfg: JobConfig, out: str | Path, reference: str | Path, batch:
     published one (Kendall tau), the first that passes is kept with both published pick orders;
     the remaining disagreement is recorded per scene. Writes ``scenes_replica.json``."""
     out = Path(out)
-    try:
-        ref = json.loads(Path(reference).read_text())["scenes"]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise SrMjxError(f"cannot read the SceneReplica scene list {str(reference)!r} ({type(exc).__name__}: {exc}); pass --reference FILE") from exc
+    ref = load_reference(reference)
     screener = Screener(cfg, out)
     gdir = str(screener.grasp_dir)
     table = TableSpec()
@@ -50,7 +69,7 @@ def replica_stage(cfg: JobConfig, out: str | Path, reference: str | Path, batch:
             rows, counts = screener.screen_chunk(key, batch, fixed)
             tried += batch
             # most faithful first: fewest pairs whose distance order contradicts the published one
-            rows.sort(key=lambda r: order_disagreement(near_to_far(r["objects"], np.array([p[:2] for p in r["poses"]])), objs))
+            rows.sort(key=lambda r: order_disagreement(near_to_far(r["objects"], np.array([p[:2] for p in r["poses"]]), get_robot(cfg.robot).base_pos[:2]), objs))
             for r in rows:
                 r["chunk"] = -int(s["scene_id"]) * 1000 - b
                 if plan:

@@ -48,6 +48,17 @@ class TableSpec:
         return {k: getattr(self, k) for k in ("centre_x", "centre_y", "height", "size_x", "size_y", "thickness")}
 
 
+TABLE_LIMITS = {"centre_x": (-5.0, 5.0), "centre_y": (-5.0, 5.0), "height": (0.05, 3.0), "size_x": (0.05, 5.0),
+                "size_y": (0.05, 5.0), "thickness": (0.001, 1.0)}  # m, what a file may say
+
+
+def parse_table(f) -> TableSpec:
+    """A ``TableSpec`` from a file's table object (``common.validate.Field``): exactly its six
+    fields, in metres, within ``TABLE_LIMITS`` (no defaults for missing fields)."""
+    t = f.dict(required=tuple(TABLE_LIMITS))
+    return TableSpec(**{k: t[k].float(*TABLE_LIMITS[k], unit="m") for k in TABLE_LIMITS})
+
+
 def add_table(spec: mujoco.MjSpec, table: TableSpec, legs: bool = True) -> None:
     """Table top (box) and four legs as static world geoms."""
     top = spec.worldbody.add_geom()

@@ -1,5 +1,7 @@
 import json
 
+import pytest
+
 from sr_mjx.cli import main
 
 
@@ -36,3 +38,67 @@ def test_grasps_generate_then_plot(capsys, tmp_path):
     assert (tmp_path / "proxy" / "fetch_gripper-009_gelatin_box.png").is_file()
     assert main(["grasps", "plot", "--objects", "025_mug", "--out", str(tmp_path), "--json"]) == 2
     assert "025_mug" in capsys.readouterr().err
+
+
+def _run_bad(argv, capsys) -> str:
+    """Run the CLI; return its stderr after asserting exit status 2, one line and no traceback."""
+    import pytest as _pytest
+
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse's usage errors
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2, (argv, code, err)
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "Traceback" not in err, (argv, err)
+    _pytest.importorskip("json")
+    return lines[0]
+
+
+BAD_INPUTS = {
+    "unknown command": ["fly"],
+    "unknown option": ["info", "--colour", "red"],
+    "unknown robot": ["reach", "--robot", "ur5"],
+    "huge resolution": ["reach", "--resolution", "5"],
+    "negative resolution": ["reach", "--resolution", "-0.01"],
+    "nan resolution": ["reach", "--resolution", "nan"],
+    "text resolution": ["reach", "--resolution", "fine"],
+    "zero yaws": ["reach", "--yaws", "0"],
+    "unwritable reach out": ["reach", "--out", "{file}/sub/map"],
+    "unwritable reach plot": ["reach", "--plot", "{file}/sub/map.png"],
+    "missing scene": ["plan", "--scene", "{tmp}/none.json", "--object", "003"],
+    "scene is a list": ["plan", "--scene", "{list}", "--object", "003"],
+    "scene not json": ["plan", "--scene", "{garbage}", "--object", "003"],
+    "zero time limit": ["plan", "--scene", "{list}", "--object", "003", "--time-limit", "0"],
+    "unwritable plan out": ["plan", "--scene", "{list}", "--object", "003", "--out", "{file}/x/plan.json"],
+    "select without a job": ["scenes", "select", "--out", "{tmp}/nojob"],
+    "plan without a job": ["scenes", "plan", "--out", "{tmp}/nojob"],
+    "zero candidates": ["scenes", "generate", "--candidates", "0"],
+    "zero chunk": ["scenes", "generate", "--chunk", "0"],
+    "unwritable job dir": ["scenes", "generate", "--out", "{file}/job"],
+    "counts reversed": ["scenes", "run", "--min-count", "7", "--max-count", "5", "--out", "{tmp}/run"],
+    "missing reference": ["scenes", "replica", "--reference", "{tmp}/none.json", "--out", "{tmp}/rep"],
+    "bad reference": ["scenes", "replica", "--reference", "{list}", "--out", "{tmp}/rep"],
+    "render a bad scene file": ["scenes", "render", "--scenes", "{garbage}", "--out", "{tmp}/r"],
+    "grasp plot without a set": ["grasps", "plot", "--objects", "025_mug", "--out", "{tmp}/g"],
+    "unknown grasp object": ["grasps", "generate", "--objects", "999_ghost"],
+    "zero grasp count": ["grasps", "generate", "--count", "0"],
+    "missing ycb root": ["info", "--ycb-root", "{tmp}/no_ycb"],
+    "unknown world object": ["world", "--objects", "999_ghost"],
+    "zero batch": ["world", "--batch", "0"],
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_INPUTS))
+def test_bad_input_is_one_line_and_exit_2(case, capsys, tmp_path):
+    """Bad input of any kind gives exit status 2 and one line on stderr, before any long work."""
+    (tmp_path / "file").write_text("not a directory")
+    (tmp_path / "list.json").write_text("[1, 2]")
+    (tmp_path / "garbage.json").write_bytes(b"\xff\x00{")
+    subs = {"{tmp}": str(tmp_path), "{file}": str(tmp_path / "file"), "{list}": str(tmp_path / "list.json"),
+            "{garbage}": str(tmp_path / "garbage.json")}
+    argv = [a for a in BAD_INPUTS[case]]
+    for k, v in subs.items():
+        argv = [a.replace(k, v) for a in argv]
+    _run_bad(argv, capsys)

@@ -30,3 +30,22 @@ def scene_hulls(scene):
         xy = pts[:, :2]
         hulls.append(xy[ConvexHull(xy).vertices])
     return hulls
+
+
+def valid_scene(scene_id: int = 3):
+    """A physically valid two-object scene: a cracker box and a tuna can resting in stable poses
+    on the default table, their cells on the 1 cm reach grid, orders from their positions."""
+    from sr_mjx.assets.objects import load_object
+    from sr_mjx.scenes.files import Scene, SceneObject, near_to_far, random_order
+    from sr_mjx.world.compose import resting_pose
+    from sr_mjx.world.table import TableSpec
+
+    table = TableSpec()
+    x0, y0 = table.centre_x - table.size_x / 2 + 0.02, table.centre_y - table.size_y / 2 + 0.02
+    objs = []
+    for oid, pose_index, x, y, yaw in (("003_cracker_box", 0, 0.62, 0.12, 0.3), ("007_tuna_fish_can", 0, 0.55, -0.15, 1.0)):
+        pose = list(resting_pose(load_object(oid, "proxy"), pose_index, x, y, yaw, table))
+        objs.append(SceneObject(oid, pose, pose_index, [int(round((pose[0] - x0) / 0.01)), int(round((pose[1] - y0) / 0.01))]))
+    ids = [o.object_id for o in objs]
+    xy = np.array([o.pose[:2] for o in objs])
+    return Scene(scene_id, "fetch", table, objs, near_to_far(ids, xy), random_order(ids, 0), seed=7)

@@ -1,0 +1,59 @@
+"""The rows of the scene job's JSONL files, checked on every read (``common.jsonl.read_jsonl``):
+
+- ``progress.jsonl``: one row per finished chunk, its filter counts and stage seconds;
+- ``survivors.jsonl``: one row per candidate that passed footprints, reach and settle;
+- ``planned.jsonl``: the OMPL verdict of one survivor.
+
+A row with a missing, unknown or mistyped field is an error naming the file and the line.
+"""
+from __future__ import annotations
+
+from ..assets.catalogue import CATALOGUE
+from ..common.validate import Field
+
+COUNT_KEYS = ("sampled", "rejected_footprint", "rejected_reach", "rejected_settle", "passed_settle", "survivors")
+SECONDS_KEYS = ("sample_s", "settle_s")
+MAX_OBJECTS = 16
+
+
+def parse_progress_row(f: Field) -> dict:
+    d = f.dict(required=("chunk",) + COUNT_KEYS + SECONDS_KEYS)
+    row = {"chunk": d["chunk"].int(0, 10**9)}
+    row.update({k: d[k].int(0, 10**9) for k in COUNT_KEYS})
+    row.update({k: d[k].float(0.0, 1e7, unit="s") for k in SECONDS_KEYS})
+    if row["rejected_footprint"] + row["rejected_reach"] + row["rejected_settle"] + row["passed_settle"] != row["sampled"]:
+        f.fail("the filter counts do not add up to 'sampled'")
+    if row["survivors"] != row["passed_settle"]:
+        f.fail("'survivors' differs from 'passed_settle'")
+    return row
+
+
+def parse_survivor_row(f: Field) -> dict:
+    d = f.dict(required=("chunk", "index", "objects", "stable_poses", "yaws", "poses", "cells"))
+    objects = [o.str(choices=CATALOGUE) for o in d["objects"].list(min_len=1, max_len=MAX_OBJECTS)]
+    n = len(objects)
+    if len(set(objects)) != n:
+        d["objects"].fail("an object appears more than once")
+    return {"chunk": d["chunk"].int(0, 10**9), "index": d["index"].int(0, 2**31), "objects": objects,
+            "stable_poses": [p.int(0, 63) for p in d["stable_poses"].list(length=n)],
+            "yaws": [y.float(-10.0, 10.0, unit="rad") for y in d["yaws"].list(length=n)],
+            "poses": [p.pose().tolist() for p in d["poses"].list(length=n)],
+            "cells": [[c.int(0, 100_000) for c in cell.list(length=2)] for cell in d["cells"].list(length=n)]}
+
+
+def parse_planned_row(f: Field) -> dict:
+    d = f.dict(required=("chunk", "index", "feasible", "objects", "seconds"))
+    objects = d["objects"]
+    if not isinstance(objects.value, dict) or not objects.value or not all(k in CATALOGUE for k in objects.value):
+        objects.fail("expected a non-empty object keyed by object ids")
+    verdicts = {}
+    for k, v in objects.dict(optional=tuple(objects.value)).items():
+        vd = v.dict(required=("feasible", "reason"), optional=("seconds",))
+        verdicts[k] = {"feasible": vd["feasible"].bool(), "reason": vd["reason"].str(max_len=100_000)}
+        if "seconds" in vd:
+            verdicts[k]["seconds"] = vd["seconds"].float(0.0, 1e7, unit="s")
+    feasible = d["feasible"].bool()
+    if feasible and not all(v["feasible"] for v in verdicts.values()):
+        d["feasible"].fail("the scene is marked feasible but one of its objects is not")
+    return {"chunk": d["chunk"].int(-10**9, 10**9), "index": d["index"].int(0, 2**31), "feasible": feasible,
+            "objects": verdicts, "seconds": d["seconds"].float(0.0, 1e7, unit="s")}
