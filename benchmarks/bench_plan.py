@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from sr_mjx.plan.description import WorldDescription
+from sr_mjx.plan.grasp_choice import first_feasible_grasp
 from sr_mjx.plan.parallel import PlanQuery, plan_many
-from sr_mjx.plan.pick import first_feasible_grasp
 from sr_mjx.plan.planner import WorldPlanner
 from sr_mjx.plan.poses import standoff_pose, top_down_pose
 from sr_mjx.world.table import TableSpec

@@ -183,7 +183,9 @@ def _pick_doc():
     from sr_mjx.plan.trajectory import hold
 
     stages = {s: hold([0.1, 0.2], 1.0, ("a", "b"), 0.0) for s in STAGES}
-    return PickResult(True, "", None, stages, "003_cracker_box", 2, np.eye(4), 0.25, {"lift": 0.01}).to_dict()
+    return PickResult(True, "", None, stages, "003_cracker_box", grasp_index=2, grasp=np.eye(4), grasp_reached=np.eye(4),
+                      ee_T_object=np.eye(4), lift_height=0.25, attempts=[{"index": 2, "failed_stage": None, "reason": ""}],
+                      seconds={"lift": 0.01}).to_dict()
 
 
 def _job_doc():
@@ -213,7 +215,7 @@ def _reach_header(tmp: Path):
     cfg = ReachConfig(resolution=0.1)
     xs, ys = np.array([0.42, 0.52, 0.62]), np.array([-0.58, -0.48])
     m = ReachMap("fetch", TableSpec(), cfg, xs, ys, np.zeros((3, 2, 3, 8), bool), np.full((3, 2, 7), np.nan, np.float32),
-                 np.zeros((3, 2), np.float32), np.zeros((3, 2), np.float32), {"targets": 144})
+                 np.zeros((3, 2), np.float32), np.full((3, 2), -1, np.int8), np.full((3, 2), -1, np.int8), {"targets": 144})
     m.save(tmp / "reach")
     return json.loads((tmp / "reach.json").read_text())
 
@@ -235,7 +237,8 @@ def _loader(name):
 
 
 FREE = {"scene set": [("scenes", "*", "meta")], "grasp set": [("meta",), ("versions",)], "reach-map header": [("targets",), ("versions",)]}
-NULLABLE = {"trajectory": [("gripper_q",)], "pick plan": [("robot",), ("failed_stage",), ("grasp_index",), ("grasp_world",), ("stages", "*", "gripper_q")],
+NULLABLE = {"trajectory": [("gripper_q",)], "pick plan": [("robot",), ("failed_stage",), ("grasp_index",), ("grasp_world",), ("grasp_reached",),
+                          ("ee_T_object",), ("stages", "*", "gripper_q"), ("attempts", "*", "failed_stage")],
             "job config": [("job", "ycb_root")]}
 OPTIONAL = {"scene set": [("sr_mjx",), ("pose_format",), ("job",), ("selection",), ("replica_of",), ("report",)],
             "world description": [("objects", "*", "source")], "SceneReplica scene list": [("description",)], "pick plan": [("seconds", "*")],
@@ -383,7 +386,7 @@ def damaged_npz(draw, good: bytes):
         a = arrays[key]
         arrays[key] = np.resize(a, (a.shape[0] + draw(st.integers(1, 3)),) + a.shape[1:])
     else:
-        arrays[key] = arrays[key].astype(np.int32) if arrays[key].dtype != np.int32 else arrays[key].astype(np.complex64)
+        arrays[key] = arrays[key].astype(np.float64) if arrays[key].dtype.kind in "ib" else arrays[key].astype(np.int32)
     buf = io.BytesIO()
     np.savez(buf, **arrays)
     return buf.getvalue()

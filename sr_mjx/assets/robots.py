@@ -39,6 +39,25 @@ def gym_assets_dir() -> str:
 
 
 @dataclass(frozen=True)
+class DropoffBin:
+    """An open box on the floor beside the robot where picked objects are dropped (world frame,
+    metres): its centre, outer size along x and y, wall height; the gripper opens ``release_height``
+    above the table top over its centre."""
+
+    centre_x: float
+    centre_y: float
+    size_x: float = 0.30
+    size_y: float = 0.30
+    wall_height: float = 0.35
+    release_height: float = 0.20
+
+    def contains(self, xyz) -> bool:
+        """Whether a point (an object's centre, at rest) lies inside the bin."""
+        x, y, z = (float(v) for v in xyz)
+        return abs(x - self.centre_x) <= self.size_x / 2 and abs(y - self.centre_y) <= self.size_y / 2 and z <= self.wall_height
+
+
+@dataclass(frozen=True)
 class RobotSpec:
     """Everything sr_mjx needs to know about one robot arm.
 
@@ -62,6 +81,7 @@ class RobotSpec:
     build: Callable[["RobotSpec"], mujoco.MjSpec] = field(repr=False, compare=False)
     head_camera: str | None = None
     unlimited_range: float = np.pi  # range used for joints without limits in the MJCF
+    dropoff: DropoffBin | None = None
 
     @property
     def ee_site(self) -> str:
@@ -193,18 +213,26 @@ FETCH = RobotSpec(
         f"robot0:{j}_joint"
         for j in ("shoulder_pan", "shoulder_lift", "upperarm_roll", "elbow_flex", "forearm_roll", "wrist_flex", "wrist_roll")
     ),
-    fixed_joints={"robot0:torso_lift_joint": 0.30, "robot0:head_pan_joint": 0.0, "robot0:head_tilt_joint": 0.75},
+    # SceneReplica's real runs raise the torso to 0.4 m, past this joint's upper limit of 0.386 m (the
+    # real Fetch's too): it stands at the limit. The head looks at (0.45, 0, table top 0.75) as there.
+    fixed_joints={"robot0:torso_lift_joint": 0.3861, "robot0:head_pan_joint": -0.0414, "robot0:head_tilt_joint": 1.1925},
     gripper_joints=("robot0:r_gripper_finger_joint", "robot0:l_gripper_finger_joint"),
     gripper_open_q=0.05,
     gripper_closed_q=0.0,
     gripper_max_opening=0.10,
-    home=(0.272, -1.215, -0.449, 1.672, 0.167, 1.151, -0.221),  # gripper 0.23 m above the top, pointing down
-    stow=(1.32, 1.40, -0.2, 1.72, 0.0, 1.66, 0.0),
+    # Both clear of the robot itself and the table by >= 31 mm (15-19 mm for shoulder_lift / torso,
+    # as close in every posture): home has the gripper 0.35 m above the top over its near edge at
+    # (0.45, -0.1), pointing down, above the tallest object; stow hangs the arm beside the torso,
+    # out of the head camera's view. (Fetch's usual tuck puts shoulder_lift 25 mm into the raised
+    # torso of this model; with the head tilted to the table, no upright-roll home clears it.)
+    home=(0.549, -0.608, -1.842, 1.777, 0.918, 1.669, 0.225),
+    stow=(-0.018, 1.469, -0.989, 1.612, 0.281, 1.294, -0.058),
     base_pos=(0.0, 0.0, 0.0),
     arm_kp=2000.0,
     hand_bodies=("robot0:wrist_roll_link", "robot0:gripper_link", "robot0:r_gripper_finger_link", "robot0:l_gripper_finger_link"),
     build=_build_fetch,
     head_camera="head_camera_rgb",
+    dropoff=DropoffBin(0.20, -0.55),  # beside the robot, on its right, off the table (its near edge is at x = 0.4)
 )
 
 
@@ -223,6 +251,7 @@ PANDA = RobotSpec(
     arm_kp=1000.0,
     hand_bodies=("panda0_link7", "panda0_leftfinger", "panda0_rightfinger"),
     build=_build_panda,
+    dropoff=DropoffBin(0.25, -0.45),  # beside the pedestal, on its right, off the table
 )
 
 

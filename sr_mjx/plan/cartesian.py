@@ -31,12 +31,13 @@ class CartesianResult:
 
 
 def straight_lines(planner, starts, positions, rot, min_fraction: float = MIN_FRACTION,
-                   max_jump: float = MAX_JOINT_JUMP) -> list[CartesianResult]:
+                   max_jump: float = MAX_JOINT_JUMP, timed: bool = False) -> list[CartesianResult]:
     """Straight ee moves of ``planner``'s arm through waypoint ``positions`` (W, 3) m at
     orientation ``rot`` (3, 3), one per start configuration in ``starts`` (S, n), IK seeded from
     the previous waypoint (one batched JAX call). A waypoint is feasible when its IK converged, it
     is collision-free, no joint moves more than ``max_jump`` rad and the motion to it passes the
-    motion validator; the move keeps the feasible prefix."""
+    motion validator; the move keeps the feasible prefix. ``timed``: time the accepted lines
+    (else the caller times the one it takes: ``timed_line``)."""
     starts = np.asarray(starts, float).reshape(-1, planner.n)
     positions = np.asarray(positions, float).reshape(-1, 3)
     S, W = len(starts), len(positions)
@@ -65,6 +66,13 @@ def straight_lines(planner, starts, positions, rot, min_fraction: float = MIN_FR
         frac = (len(path) - 1) / max(W, 1)
         success = frac >= min_fraction - 1e-9
         path = np.array(path)
-        traj = planner.timed(path, stop_at_waypoints=False) if success else None
-        out.append(CartesianResult(success, frac, path, f"{frac:.0%} of the line feasible; {reason}" if reason else "", traj))
+        out.append(CartesianResult(success, frac, path, f"{frac:.0%} of the line feasible; {reason}" if reason else ""))
+        if timed and success:
+            timed_line(planner, out[-1])
     return out
+
+
+def timed_line(planner, line: CartesianResult) -> CartesianResult:
+    """Give an accepted line its trajectory (one smooth toppra trajectory through its waypoints)."""
+    line.trajectory = planner.timed(line.path, stop_at_waypoints=False)
+    return line

@@ -14,8 +14,8 @@ from ..assets import mjcf
 from ..assets.robots import EE_SITE, default_qpos
 from ..common.errors import PlanningError
 from ..common.poses import pose_matrix, quat_wxyz_from_matrix
+from ..world.collision_policy import CLEARANCE, planning_model, robot_pair_rules
 from ..world.compose import World
-from .planning_model import CLEARANCE, planning_model, robot_pair_rules
 
 
 @dataclass(frozen=True)
@@ -29,29 +29,17 @@ class Attachment:
 
 
 class CollisionChecker:
-    """Validity of arm configurations in a planning copy of a ``native`` world.
+    """Validity of arm configurations in a planning copy of a ``native`` world, under sr_mjx's one
+    collision policy (``world.collision_policy``: mesh robot, 5 mm clearance, every link pair but
+    parent/child and the fingers; objects and static geometry not against each other).
 
-    The copy differs from the world in collision bits, margins, exclusions and explicit pairs
-    only. A contact counts as a collision when it is closer than ``clearance`` m (every collision
-    geom gets ``margin = clearance / 2``: MuJoCo adds the margins of a pair). Allowed-contact
-    rules:
-
-    1. Robot self-collision is on (robot geoms get the ROBOT bit in their conaffinity). Robot body
-       pairs never checked (compiled as MuJoCo ``exclude`` pairs, listed in ``excluded_pairs``):
-       parent/child bodies (also below a body welded to the world, which MuJoCo's own parent
-       filter skips), ``ALWAYS_ALLOWED`` (the two fingers) and pairs whose convex hulls already
-       penetrate at ``robot.home``. Bodies welded together (the fixed base parts) never collide
-       in MuJoCo. Pairs closer than ``clearance`` at home without penetrating (listed in
-       ``zero_margin_pairs``) are checked for penetration only (explicit pairs, margin 0).
-    2. Objects and static geometry (table, floor) are not checked against each other (objects rest
-       on the table): only contacts that involve the robot, or a carried object, count.
-    3. Per stage (``configure``): ``ignored`` objects are removed from checking (contype and
-       conaffinity 0; the target during the approach and grasp, and after release); an
-       ``Attachment`` makes one object follow the ee site and collide with everything, its
-       contacts with ``robot.hand_bodies`` and ``extra_allowed`` pairs allowed.
-
-    ``method="kinematics"`` checks with ``mj_kinematics`` + ``mj_collision``; ``"forward"`` is
-    the naive baseline (``mj_forward`` per state).
+    Per stage (``configure``): ``ignored`` objects are removed from checking (contype and
+    conaffinity 0, for their geoms and their body; the target during the approach and grasp, and
+    after release); an ``Attachment`` makes one object follow the ee site and collide with
+    everything (geom and body affinities both raised: MuJoCo filters whole bodies by
+    ``body_conaffinity`` first), its contacts with ``robot.hand_bodies`` and ``extra_allowed``
+    pairs allowed. ``method="kinematics"`` checks with ``mj_kinematics`` + ``mj_collision``;
+    ``"forward"`` is the naive baseline (``mj_forward`` per state).
     """
 
     def __init__(self, world: World, clearance: float = CLEARANCE, method: str = "kinematics"):
@@ -64,8 +52,8 @@ class CollisionChecker:
         if not (np.isfinite(clearance) and clearance >= 0):
             raise PlanningError(f"clearance must be >= 0 m, got {clearance!r}")
         self.world, self.robot, self.clearance, self.method = world, world.robot, float(clearance), method
-        self.excluded_pairs, self.zero_margin_pairs = robot_pair_rules(world, self.clearance)
-        self.model = planning_model(world, self.clearance, self.excluded_pairs, self.zero_margin_pairs)
+        self.excluded_pairs = robot_pair_rules(world)
+        self.model = planning_model(world, self.clearance, self.excluded_pairs)
         m = self.model
         self.data = mujoco.MjData(m)
         self.data.qpos[:] = default_qpos(self.robot, m)
@@ -75,6 +63,7 @@ class CollisionChecker:
         self._site = m.site(EE_SITE).id
         self._index = tuple(range(len(self.robot.arm_joints)))
         self._contype0, self._conaff0 = m.geom_contype.copy(), m.geom_conaffinity.copy()
+        self._body_contype0, self._body_conaff0 = m.body_contype.copy(), m.body_conaffinity.copy()
         self.object_geoms = {name: self._body_geoms(name) for name in world.object_bodies}
         self.n_checks = 0
         self._allowed: set[int] = set()
@@ -89,6 +78,8 @@ class CollisionChecker:
         m = self.model
         m.geom_contype[:] = self._contype0
         m.geom_conaffinity[:] = self._conaff0
+        m.body_contype[:] = self._body_contype0
+        m.body_conaffinity[:] = self._body_conaff0
         self.data.qpos[:] = self._qpos_rest
         self._allowed, self._attached = set(), None
         ignored = tuple(ignored)
@@ -98,9 +89,12 @@ class CollisionChecker:
         for name in ignored:
             m.geom_contype[self.object_geoms[name]] = 0
             m.geom_conaffinity[self.object_geoms[name]] = 0
+            m.body_contype[m.body(name).id] = m.body_conaffinity[m.body(name).id] = 0
         if attachment is not None:
             geoms = self.object_geoms[attachment.body]
-            m.geom_conaffinity[geoms] = mjcf.ROBOT_BIT | mjcf.OBJECT_BIT | mjcf.STATIC_BIT
+            everything = mjcf.ROBOT_BIT | mjcf.OBJECT_BIT | mjcf.STATIC_BIT
+            m.geom_conaffinity[geoms] = everything
+            m.body_conaffinity[m.body(attachment.body).id] = everything
             pairs = [(attachment.body, h) for h in self.robot.hand_bodies] + list(attachment.extra_allowed)
             for a, b in pairs:
                 for ga in self._body_geoms(a):

@@ -32,7 +32,11 @@ _SEEDED = False
 
 
 def seed_ompl(seed: int, force: bool = False) -> None:
-    """Seed OMPL's process-wide random generator with ``seed + 1`` (once, unless ``force``)."""
+    """Seed OMPL's process-wide random generator with ``seed + 1`` (once, unless ``force``).
+
+    OMPL takes a seed only before its first random number (later seeds are ignored with an error
+    message), so OMPL's sampling is reproducible per process and query order, not per query: a
+    plan's outcome depends on it only when the plan takes close to its time limit."""
     global _SEEDED
     ou.setLogLevel(ou.LOG_WARN)
     if force or not _SEEDED:

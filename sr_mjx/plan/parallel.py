@@ -13,8 +13,8 @@ import numpy as np
 
 from ..common.errors import PlanningError
 from .description import WorldDescription
+from .grasp_choice import first_feasible_grasp
 from .ompl_space import seed_ompl
-from .pick import first_feasible_grasp
 from .planner import WorldPlanner
 
 

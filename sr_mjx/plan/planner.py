@@ -99,6 +99,11 @@ class WorldPlanner:
         seed_ompl(seed)
         self.space = JointSpace(self.limits, self.checker.valid_state, self.resolution)
 
+    def reseed(self, seed: int) -> None:
+        """Restart the generator of the IK seeds from ``seed``. (OMPL's own generator is
+        process-wide and takes a seed only before its first use: ``ompl_space.seed_ompl``.)"""
+        self.rng = np.random.default_rng(seed)
+
     @classmethod
     def from_description(cls, description: WorldDescription, **options) -> "WorldPlanner":
         return cls(description.build(), **options)
@@ -219,4 +224,4 @@ class WorldPlanner:
         """Move the ee ``distance`` m along world ``direction`` (3,) from its pose at ``start_q``,
         keeping its orientation, with IK waypoints every ``step`` m."""
         T0 = self.ee_pose(start_q)
-        return self.straight_lines(start_q, line_waypoints(T0[:3, 3], direction, distance, step), T0[:3, :3], min_fraction)[0]
+        return self.straight_lines(start_q, line_waypoints(T0[:3, 3], direction, distance, step), T0[:3, :3], min_fraction, timed=True)[0]

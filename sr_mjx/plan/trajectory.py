@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -78,47 +79,62 @@ def parse_trajectory(f: Field, extra_keys=()) -> Trajectory:
     return Trajectory(times, q, names, d["gripper_q"].optional("float", -0.1, 0.1, unit="m"))
 
 
-def _trapezoid(length: float, vmax: float, amax: float):
-    """Duration (s) and s(t) of a rest-to-rest trapezoidal (or triangular) profile over ``length``."""
-    if length <= vmax * vmax / amax:
-        ta = math.sqrt(length / amax)
-        vp = amax * ta
-    else:
-        ta, vp = vmax / amax, vmax
-    T = 2 * ta + (length - amax * ta * ta) / vp
+SAFETY = 0.95  # toppra is given this share of each limit: it holds them at its grid points, this covers the samples between
 
-    def s(t):
-        t = np.clip(t, 0.0, T)
-        return np.where(t < ta, 0.5 * amax * t * t,
-                        np.where(t <= T - ta, 0.5 * amax * ta * ta + vp * (t - ta), length - 0.5 * amax * (T - t) ** 2))
 
-    return T, s
+@lru_cache(maxsize=1)
+def _quiet_toppra() -> None:
+    """toppra logs every solve at INFO; once per process, keep only its warnings."""
+    import logging
+
+    logging.getLogger("toppra").setLevel(logging.WARNING)
+
+
+def _toppra(path: np.ndarray, vmax: float, amax: float):
+    """A toppra time-optimal, rest-to-rest joint trajectory through the waypoints ``path`` (K, n):
+    a cubic spline in the waypoints' chord length (a straight line for two waypoints)."""
+    import toppra
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    _quiet_toppra()
+    chord = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))]
+    n = path.shape[1]
+    spline = toppra.SplineInterpolator(chord / chord[-1], path)
+    limits = [constraint.JointVelocityConstraint(np.tile([-SAFETY * vmax, SAFETY * vmax], (n, 1))),
+              constraint.JointAccelerationConstraint(np.tile([-SAFETY * amax, SAFETY * amax], (n, 1)))]
+    grid = max(50, min(400, 4 * len(path)))
+    traj = algo.TOPPRA(limits, spline, gridpoints=np.linspace(0.0, 1.0, grid + 1), parametrizer="ParametrizeConstAccel").compute_trajectory(0, 0)
+    if traj is None:
+        raise PlanningError(f"toppra found no time parameterisation of a {len(path)}-waypoint path")
+    return traj
 
 
 def time_parameterize(path, max_velocity: float = MAX_VELOCITY, max_acceleration: float = MAX_ACCELERATION,
                       dt: float = TRAJECTORY_DT, stop_at_waypoints: bool = True, joint_names=(), gripper_q=None) -> Trajectory:
-    """Time a joint path (K, n) rad with per-joint velocity and acceleration limits.
+    """Time a joint path (K, n) rad under per-joint limits ``max_velocity`` rad/s and
+    ``max_acceleration`` rad/s^2 with toppra (time-optimal path parameterisation).
 
-    The path parameter s is the arc length in the joint max-norm, so |dq_j/dt| <= ds/dt on every
-    joint. ``stop_at_waypoints``: each segment is its own rest-to-rest trapezoidal profile (the
-    limits hold exactly on every joint; used for OMPL paths with corners). Otherwise the whole
-    polyline gets one trapezoidal profile (velocity limit exact; the acceleration limit holds along
-    the path, not through the small corners of a Cartesian waypoint path). Samples every ``dt`` s
-    plus the end of every profile.
+    ``stop_at_waypoints``: each segment is its own rest-to-rest straight line, so the timed
+    trajectory stays exactly on the path (OMPL paths, whose corners were collision-checked as
+    straight segments). Otherwise one rest-to-rest trajectory along a cubic spline through all
+    waypoints (the dense IK waypoints of a Cartesian move, where the spline and the polyline
+    coincide to well under a millimetre). Either way velocity and acceleration stay within the
+    limits at every sample; samples every ``dt`` s plus the end of every piece.
     """
     path = np.asarray(path, dtype=float)
-    if path.ndim != 2 or len(path) == 0:
-        raise PlanningError(f"path must be (K, n) joint values, got shape {path.shape}")
-    runs = [path[k:k + 2] for k in range(len(path) - 1)] if stop_at_waypoints else [path]
+    if path.ndim != 2 or len(path) == 0 or not np.all(np.isfinite(path)):
+        raise PlanningError(f"path must be (K, n) finite joint values, got shape {path.shape}")
+    keep = np.r_[True, np.abs(np.diff(path, axis=0)).max(axis=1) > 1e-9]  # repeated waypoints carry no motion
+    path = path[keep]
+    pieces = [path[k:k + 2] for k in range(len(path) - 1)] if stop_at_waypoints else ([path] if len(path) > 1 else [])
     times, qs, t0 = [np.zeros(1)], [path[:1]], 0.0
-    for run in runs:
-        seg = np.abs(np.diff(run, axis=0)).max(axis=1)
-        arc = np.concatenate([[0.0], np.cumsum(seg)])
-        if arc[-1] < 1e-12:
-            continue
-        T, s = _trapezoid(arc[-1], max_velocity, max_acceleration)
-        t = np.append(np.arange(dt, T, dt), T)
-        q = np.stack([np.interp(s(t), arc, run[:, j]) for j in range(run.shape[1])], axis=1)
+    for piece in pieces:
+        traj = _toppra(piece, max_velocity, max_acceleration)
+        T = float(traj.duration)
+        t = np.append(np.arange(dt, T - 1e-9, dt), T)
+        q = np.asarray(traj(t))
+        q[-1] = piece[-1]  # the exact end point
         times.append(t0 + t)
         qs.append(q)
         t0 += T

@@ -1,40 +1,41 @@
-"""Reachability maps of the table top: a grid of cells, top-down targets per cell, batched IK and
-capsule collision checks in JAX, and the ``ReachMap`` product (save / load / plot).
+"""Reachability maps of the table top: a grid of cells, top-down targets per cell, batched IK in
+JAX (``solve``), collision verdicts under sr_mjx's one collision policy (``world.collision_policy``,
+the planner's: mesh robot, 5 mm clearance) on MuJoCo's thread pool, and the ``ReachMap`` product
+(save / load / plot).
 
 A target is the end-effector site (grasp centre, x = approach) at ``height`` m above the table top,
-pointing straight down, with its closing direction at ``yaw``. A target is reachable when IK
-converges within ``pos_tol`` m and ``rot_tol`` rad and the arm clears the table and itself by
-``margin`` m in the capsule model (``arm_collision``).
+pointing straight down, with its closing direction at ``yaw``. It is reachable when IK converges
+within ``pos_tol`` m and ``rot_tol_deg`` deg and the solution is collision-free under that policy,
+so every stored solution is one the planner accepts.
 """
 from __future__ import annotations
 
 import io
 import time
 from dataclasses import asdict, dataclass, field
-from functools import lru_cache
 from pathlib import Path
-from typing import NamedTuple
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from .. import __version__
 from ..assets.robots import get_robot
-from ..common.cache import enable_jax_compilation_cache
 from ..common.errors import SrMjxError
 from ..common.files import atomic_write_bytes, atomic_write_json
+from ..world.collision_policy import CLEARANCE, ArmBatch
+from ..world.compose import compose_world
 from ..world.table import TableSpec
-from .arm_collision import build_arm_capsules, collision_margin
-from .kinematics import (
-    build_chain,
-    manipulability,
-    reach_sphere,
-    solve_ik,
-    top_down_rotation,
+from .kinematics import top_down_rotation
+from .solve import (
+    SolverKey,
+    restarts_solver,
+    robot_chain,
+    robot_reach_sphere,
+    run_chunks,
+    warm_solver,
 )
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: verdicts under the collision policy, best_height / best_yaw stored
 
 
 @dataclass(frozen=True)
@@ -47,15 +48,17 @@ class ReachConfig:
     restarts: int = 4  # "restarts": seeds per target (first = home); "warm": seeds for the first yaw
     iterations: int = 25  # "restarts": per seed; "warm": for the first yaw
     warm_iterations: int = 6  # "warm": for each further yaw
+    repair_restarts: int = 8  # random seeds for each target the first pass left unreachable (see compute_reach_map)
+    repair_iterations: int = 25
     pos_tol: float = 0.002  # m
     rot_tol_deg: float = 2.0
-    collision_margin: float = 0.0  # m
+    clearance: float = CLEARANCE  # m: the collision policy's (contacts closer are collisions)
     seed: int = 0
     chunk: int = 4096  # targets per compiled call
 
-    def solver_key(self) -> tuple:
+    def solver_key(self) -> SolverKey:
         """The fields that change the compiled solver (seed and grid do not)."""
-        return (self.n_yaws, self.restarts, self.iterations, self.warm_iterations, self.pos_tol, self.rot_tol_deg)
+        return SolverKey(self.n_yaws, self.restarts, self.iterations, self.warm_iterations, self.pos_tol, self.rot_tol_deg)
 
     def validate(self) -> None:
         if not (np.isfinite(self.resolution) and self.resolution > 0):
@@ -66,6 +69,8 @@ class ReachConfig:
             raise SrMjxError(f"unknown IK strategy {self.strategy!r}; expected 'warm' or 'restarts'")
         if not self.heights or min(self.heights) < 0:
             raise SrMjxError(f"heights must be non-negative metres above the table, got {self.heights!r}")
+        if self.resolution > 0.2:
+            raise SrMjxError(f"resolution {self.resolution} m would leave one or two cells on the table; use at most 0.2 m")
 
 
 def table_grid(table: TableSpec, resolution: float, edge_margin: float = 0.02, region=None):
@@ -85,15 +90,6 @@ def table_grid(table: TableSpec, resolution: float, edge_margin: float = 0.02, r
     return xs, ys
 
 
-class _KeyConfig(NamedTuple):
-    n_yaws: int
-    restarts: int
-    iterations: int
-    warm_iterations: int
-    pos_tol: float
-    rot_tol_deg: float
-
-
 @dataclass
 class ReachMap:
     """Per cell (ix, iy): reachable[ix, iy, height, yaw], best joint solution, and scores."""
@@ -106,8 +102,19 @@ class ReachMap:
     reachable: np.ndarray  # (nx, ny, nh, nyaw) bool
     best_q: np.ndarray  # (nx, ny, n_arm) at the lowest reachable height, best-manipulability yaw; NaN if none
     manipulability: np.ndarray  # (nx, ny) sqrt(det(J J^T)) of best_q; 0 if none
-    clearance: np.ndarray  # (nx, ny) collision margin of best_q (m)
+    best_height: np.ndarray  # (nx, ny) int8 index into config.heights of best_q's target; -1 if none
+    best_yaw: np.ndarray  # (nx, ny) int8 index into yaws of best_q's target; -1 if none
     meta: dict = field(default_factory=dict)
+
+    def best_target(self, ix: int, iy: int) -> np.ndarray:
+        """The 4x4 world ee pose of cell (ix, iy)'s stored solution ``best_q``."""
+        from ..common.poses import pose_matrix
+
+        h, w = int(self.best_height[ix, iy]), int(self.best_yaw[ix, iy])
+        if h < 0:
+            raise SrMjxError(f"cell ({ix}, {iy}) has no reachable target")
+        R = np.asarray(top_down_rotation(self.yaws[w]), float)
+        return pose_matrix([self.xs[ix], self.ys[iy], self.table.top_z + self.config.heights[h]], R)
 
     @property
     def yaws(self) -> np.ndarray:
@@ -135,7 +142,7 @@ class ReachMap:
                 "robot": self.robot, "table": self.table.to_dict(), "config": asdict(self.config),
                 "grid": {"nx": len(self.xs), "ny": len(self.ys), "x0": float(self.xs[0]), "y0": float(self.ys[0])},
                 "thresholds": {"pos_tol_m": self.config.pos_tol, "rot_tol_deg": self.config.rot_tol_deg,
-                               "collision_margin_m": self.config.collision_margin},
+                               "clearance_m": self.config.clearance},
                 "versions": {"jax": jax.__version__}, **self.meta}
 
     def save(self, path: str | Path) -> Path:
@@ -143,7 +150,7 @@ class ReachMap:
         path = Path(path).with_suffix("")
         buf = io.BytesIO()
         np.savez_compressed(buf, xs=self.xs, ys=self.ys, reachable=self.reachable, best_q=self.best_q,
-                            manipulability=self.manipulability, clearance=self.clearance)
+                            manipulability=self.manipulability, best_height=self.best_height, best_yaw=self.best_yaw)
         atomic_write_bytes(path.with_suffix(".npz"), buf.getvalue())
         atomic_write_json(path.with_suffix(".json"), self.header())
         return path.with_suffix(".npz")
@@ -165,106 +172,15 @@ class ReachMap:
                            title=f"{self.robot}: yaws reachable at {self.config.heights[height_index] * 100:.0f} cm")
 
 
-def _solver(robot_name: str, table: TableSpec, cfg: ReachConfig):
-    return _restarts_solver(robot_name, table, cfg.solver_key())
-
-
-@lru_cache(maxsize=4)
-def _chain_and_capsules(robot_name: str):
-    """The robot, its kinematic chain and its capsule model (built once per robot)."""
-    enable_jax_compilation_cache()
-    robot = get_robot(robot_name)
-    chain = build_chain(robot)
-    return robot, chain, build_arm_capsules(robot, chain)
-
-
-@lru_cache(maxsize=4)
-def _restarts_solver(robot_name: str, table: TableSpec, key: tuple):
-    """jit(vmap) of IK + collision + manipulability over targets (shared across chunks)."""
-    cfg = _KeyConfig(*key)
-    robot, chain, arm = _chain_and_capsules(robot_name)
-    rot_tol = np.radians(cfg.rot_tol_deg)
-
-    def one(pos, yaw, seeds):
-        R = top_down_rotation(yaw)
-        res = solve_ik(chain, pos, R, seeds, iterations=cfg.iterations, pos_tol=cfg.pos_tol, rot_tol=rot_tol)
-        margin = collision_margin(arm, chain, table, res.q)
-        return res.q, res.converged, margin, manipulability(chain, res.q), res.pos_err, res.rot_err
-
-    return jax.jit(jax.vmap(one, in_axes=(0, 0, 0))), chain
-
-
-def _warm_solver(robot_name: str, table: TableSpec, cfg: ReachConfig):
-    return _warm_solver_compiled(robot_name, table, cfg.solver_key())
-
-
-@lru_cache(maxsize=4)
-def _warm_solver_compiled(robot_name: str, table: TableSpec, key: tuple):
-    """jit(vmap) over (cell, height) items; inside, a scan over the yaws: yaw 0 from ``restarts``
-    seeds, every next yaw from [previous solution with the last joint turned by the yaw step,
-    home]. The last joint of both arms turns the gripper about its approach axis, so the warm
-    start is nearly exact and ``warm_iterations`` suffice."""
-    cfg = _KeyConfig(*key)
-    robot, chain, arm = _chain_and_capsules(robot_name)
-    rot_tol = np.radians(cfg.rot_tol_deg)
-    yaws = jnp.arange(cfg.n_yaws) * jnp.pi / cfg.n_yaws
-    # Turning the last joint by theta turns the gripper about its approach axis (ee x) by
-    # theta * (axis . x); a yaw step about world +z is a turn about the downward approach by -step.
-    last = int(np.flatnonzero(chain.arm_index == len(chain.lower) - 1)[0])
-    axis_in_ee = chain.site_rot.T @ chain.joint_axis[last] if last == len(chain.names) - 1 else None
-    along = float(axis_in_ee[0]) if axis_in_ee is not None else 1.0
-    step = -(jnp.pi / cfg.n_yaws) / (along if abs(along) > 0.5 else 1.0)
-    home = jnp.asarray(robot.home, jnp.float32)
-    lower, upper = jnp.asarray(chain.lower), jnp.asarray(chain.upper)
-
-    def item(pos, seeds):
-        first = solve_ik(chain, pos, top_down_rotation(yaws[0]), seeds, iterations=cfg.iterations, pos_tol=cfg.pos_tol, rot_tol=rot_tol)
-
-        def next_yaw(prev_q, yaw):
-            init = jnp.clip(jnp.stack([prev_q.at[-1].add(step), home]), lower, upper)
-            res = solve_ik(chain, pos, top_down_rotation(yaw), init, iterations=cfg.warm_iterations, pos_tol=cfg.pos_tol, rot_tol=rot_tol)
-            return res.q, res
-
-        _, rest = jax.lax.scan(next_yaw, first.q, yaws[1:])
-        q = jnp.concatenate([first.q[None], rest.q])
-        ok = jnp.concatenate([first.converged[None], rest.converged])
-        margin = jax.vmap(lambda qq: collision_margin(arm, chain, table, qq))(q)
-        return q, ok, margin, jax.vmap(lambda qq: manipulability(chain, qq))(q)
-
-    return jax.jit(jax.vmap(item)), chain
-
-
-@lru_cache(maxsize=4)
-def _reach_sphere(robot_name: str) -> tuple[np.ndarray, float]:
-    return reach_sphere(_chain_and_capsules(robot_name)[1])
-
-
-def _run_chunks(solver, inputs: list[np.ndarray], n: int, chunk: int, bar=None) -> tuple[list[np.ndarray], float]:
-    """Call ``solver`` on fixed-size chunks of ``inputs`` (padded with the last row)."""
-    outs: list[list[np.ndarray]] = []
-    t_first = None
-    for start in range(0, n, chunk):
-        idx = np.arange(start, min(start + chunk, n))
-        pad = chunk - len(idx)
-        args = [np.concatenate([a[idx], np.repeat(a[idx[-1:]], pad, 0)]) for a in inputs]
-        t1 = time.perf_counter()
-        res = jax.block_until_ready(solver(*args))
-        if t_first is None:
-            t_first = time.perf_counter() - t1
-        outs.append([np.asarray(r)[: len(idx)] for r in res])
-        if bar is not None:
-            bar.update(len(idx))
-    if not outs:
-        return [], 0.0
-    return [np.concatenate(parts) for parts in zip(*outs)], t_first or 0.0
-
-
 def compute_reach_map(robot_name: str, table: TableSpec = TableSpec(), config: ReachConfig = ReachConfig(), region=None,
                       progress: bool = False) -> ReachMap:
     """Solve every (cell, height, yaw) target in fixed-size chunks and assemble the map.
 
-    Targets whose position lies outside the arm's reach sphere (``kinematics.reach_sphere``) are
-    marked unreachable without solving.
+    Targets outside the arm's reach sphere are unreachable without solving. After the ``warm``
+    chains, failed yaws are re-solved from random restarts in every (cell, height) item where
+    another yaw converged, the cell converged at another height, or a neighbouring cell converged
+    at this height (a joint limit can break a whole warm chain). Every converged solution is then
+    checked for collision with the table and the robot itself under the collision policy.
     """
     config.validate()
     robot = get_robot(robot_name)
@@ -278,77 +194,102 @@ def compute_reach_map(robot_name: str, table: TableSpec = TableSpec(), config: R
     home = np.asarray(robot.home, dtype=np.float32)
     q = np.zeros((len(item_pos), nw, n_arm), np.float32)
     ok = np.zeros((len(item_pos), nw), bool)
-    margin = np.full((len(item_pos), nw), -1.0, np.float32)
     manip = np.zeros((len(item_pos), nw), np.float32)
     t0 = time.perf_counter()
-    if config.strategy == "warm":
-        solver, chain = _warm_solver(robot.name, table, config)
-    else:
-        solver, chain = _solver(robot.name, table, config)
-    centre, radius = _reach_sphere(robot.name)
+    _, chain = robot_chain(robot.name)
+    centre, radius = robot_reach_sphere(robot.name)
     inside = np.flatnonzero(np.linalg.norm(item_pos - centre, axis=1) <= radius)
+
+    def seeds(n, r):
+        out = rng.uniform(chain.lower, chain.upper, size=(n, r, n_arm)).astype(np.float32)
+        out[:, 0] = home
+        return out
+
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=len(inside) * (1 if config.strategy == "warm" else nw), unit="item", desc=f"reach {robot.name}")
+    checker = ArmBatch(compose_world(robot, [], table), config.clearance)
+    t_check = 0.0
     if config.strategy == "warm":
-        seeds = rng.uniform(chain.lower, chain.upper, size=(len(inside), config.restarts, n_arm)).astype(np.float32)
-        seeds[:, 0] = home
-        res, t_first = _run_chunks(solver, [item_pos[inside], seeds], len(inside), max(1, config.chunk // nw), bar)
+        solver, _ = warm_solver(robot.name, config.solver_key())
+        res, t_first = run_chunks(solver, [item_pos[inside], seeds(len(inside), config.restarts)], len(inside), max(1, config.chunk // nw), bar)
         if res:
-            q[inside], ok[inside], margin[inside], manip[inside] = res
-        # Fallback: in items where some yaws converged and others did not (a joint limit broke
-        # the warm chain), solve the failed yaws independently from random restarts.
-        partial = ok.any(axis=1) & ~ok.all(axis=1)
-        fi, fw = np.nonzero(partial[:, None] & ~ok)
-        if len(fi):
-            fsolver, _ = _solver(robot.name, table, config)
-            fseeds = rng.uniform(chain.lower, chain.upper, size=(len(fi), config.restarts, n_arm)).astype(np.float32)
-            fseeds[:, 0] = home
-            yaw_values = (fw * np.pi / nw).astype(np.float32)
-            fres, _ = _run_chunks(fsolver, [item_pos[fi], yaw_values, fseeds], len(fi), config.chunk)
-            fq, fok, fmargin, fmanip = fres[:4]
-            better = fok & ~ok[fi, fw]
-            q[fi[better], fw[better]], ok[fi[better], fw[better]] = fq[better], True
-            margin[fi[better], fw[better]], manip[fi[better], fw[better]] = fmargin[better], fmanip[better]
-        n_fallback = len(fi)
+            q[inside], ok[inside], manip[inside] = res
+        t1 = time.perf_counter()
+        valid = np.zeros_like(ok)
+        valid[ok] = checker.valid(q[ok])
+        t_check += time.perf_counter() - t1
     else:
-        n_fallback = 0
-        yaws = (np.arange(nw) * np.pi / nw).astype(np.float32)
-        pos = np.repeat(item_pos[inside], nw, axis=0)
-        yaw = np.tile(yaws, len(inside))
-        seeds = rng.uniform(chain.lower, chain.upper, size=(len(pos), config.restarts, n_arm)).astype(np.float32)
-        seeds[:, 0] = home
-        res, t_first = _run_chunks(solver, [pos, yaw, seeds], len(pos), config.chunk, bar)
-        if res:
-            rq, rok, rmargin, rmanip = res[:4]
-            q[inside], ok[inside] = rq.reshape(-1, nw, n_arm), rok.reshape(-1, nw)
-            margin[inside], manip[inside] = rmargin.reshape(-1, nw), rmanip.reshape(-1, nw)
+        valid, t_first = np.zeros_like(ok), 0.0
+    # Repair (and the whole of "restarts"): every target left unreachable in an item next to
+    # reachable ones, from random restarts; the first collision-free converged seed is kept.
+    todo = np.nonzero(_fallback_items(ok & valid, inside, (nx, ny, nh), config.strategy != "warm")[:, None] & ~(ok & valid))
+    n_repair = len(todo[0])
+    if n_repair:
+        key = config.solver_key()._replace(restarts=config.repair_restarts, iterations=config.repair_iterations)
+        rsolver, _ = restarts_solver(robot.name, key)
+        fi, fw = todo
+        res, t_r = run_chunks(rsolver, [item_pos[fi], (fw * np.pi / nw).astype(np.float32), seeds(len(fi), config.repair_restarts)],
+                              len(fi), max(1, config.chunk // config.repair_restarts))
+        t_first = t_first or t_r
+        rq, rok, rmanip = res
+        t1 = time.perf_counter()
+        rvalid = np.zeros_like(rok)
+        rvalid[rok] = checker.valid(rq[rok])
+        t_check += time.perf_counter() - t1
+        good = rok & rvalid
+        hit = good.any(axis=1)
+        pick = np.argmax(np.where(good, rmanip, -1.0), axis=1)
+        rows = np.flatnonzero(hit)
+        q[fi[rows], fw[rows]], manip[fi[rows], fw[rows]] = rq[rows, pick[rows]], rmanip[rows, pick[rows]]
+        ok[fi[rows], fw[rows]] = valid[fi[rows], fw[rows]] = True
     if bar is not None:
         bar.close()
-    total = time.perf_counter() - t0
-    shape = (nx, ny, nh, nw)
-    reachable = (ok & (margin > config.collision_margin)).reshape(shape)
-    q4 = q.reshape(shape + (n_arm,))
-    man4 = np.where(reachable, manip.reshape(shape), -1.0)
-    marg4 = margin.reshape(shape)
+    reachable = (ok & valid).reshape(nx, ny, nh, nw)
+    best_q, best_m, best_h, best_w = _best_solutions(reachable, q.reshape(nx, ny, nh, nw, n_arm), manip.reshape(nx, ny, nh, nw))
+    meta = {"targets": int(nx * ny * nh * nw), "targets_solved": int(len(inside) * nw), "repaired_targets": int(n_repair),
+            "strategy": config.strategy, "first_chunk_s_including_compile": round(t_first, 3),
+            "collision_check_s": round(t_check, 3), "total_s": round(time.perf_counter() - t0, 3),
+            "ik_converged": float(ok.mean()), "in_collision": float((ok & ~valid).mean()), "reachable": float(reachable.mean()),
+            "reach_sphere": {"centre": np.round(centre, 4).tolist(), "radius_m": round(radius, 4)}}
+    return ReachMap(robot.name, table, config, xs, ys, reachable, best_q, best_m, best_h, best_w, meta)
+
+
+def _fallback_items(ok: np.ndarray, inside: np.ndarray, shape: tuple[int, int, int], everywhere: bool = False) -> np.ndarray:
+    """(items,) which (cell, height) items get random restarts for their failed yaws: those inside
+    the reach sphere where some yaw succeeded, the cell succeeded at another height, or a
+    4-neighbour cell succeeded at this height (``everywhere``: every item inside the sphere)."""
+    nx, ny, nh = shape
+    if everywhere:
+        mask = np.zeros(nx * ny * nh, bool)
+        mask[inside] = True
+        return mask
+    conv = ok.any(axis=1).reshape(nx, ny, nh)
+    near = conv.any(axis=2, keepdims=True) | conv
+    pad = np.pad(conv, ((1, 1), (1, 1), (0, 0)))
+    near |= pad[:-2, 1:-1] | pad[2:, 1:-1] | pad[1:-1, :-2] | pad[1:-1, 2:]
+    mask = np.zeros(nx * ny * nh, bool)
+    mask[inside] = True
+    return near.reshape(-1) & mask & ~ok.all(axis=1)
+
+
+def _best_solutions(reachable, q5, manip4):
+    """Per cell: the solution at the lowest reachable height with the best manipulability, its
+    manipulability, and the height and yaw indices (-1 where the cell is unreachable)."""
+    nx, ny, nh, nw, n_arm = q5.shape
+    man4 = np.where(reachable, manip4, -1.0)
     best_q = np.full((nx, ny, n_arm), np.nan, np.float32)
     best_m = np.zeros((nx, ny), np.float32)
-    best_c = np.full((nx, ny), np.nan, np.float32)
-    any_h = reachable.any(axis=-1)  # (nx, ny, nh)
+    best_h = np.full((nx, ny), -1, np.int8)
+    best_w = np.full((nx, ny), -1, np.int8)
+    any_h = reachable.any(axis=-1)
     for h in reversed(range(nh)):  # the lowest reachable height wins
         ii, jj = np.nonzero(any_h[..., h])
-        yaw_i = np.argmax(man4[ii, jj, h, :], axis=-1)
-        best_q[ii, jj] = q4[ii, jj, h, yaw_i]
-        best_m[ii, jj] = man4[ii, jj, h, yaw_i]
-        best_c[ii, jj] = marg4[ii, jj, h, yaw_i]
-    n_targets = nx * ny * nh * nw
-    meta = {"targets": int(n_targets), "targets_solved": int(len(inside) * nw), "fallback_targets": int(n_fallback), "strategy": config.strategy,
-            "first_chunk_s_including_compile": round(t_first, 3), "total_s": round(total, 3),
-            "ik_converged": float(ok.mean()), "reachable": float(reachable.mean()),
-            "reach_sphere": {"centre": np.round(centre, 4).tolist(), "radius_m": round(radius, 4)}}
-    return ReachMap(robot.name, table, config, xs, ys, reachable, best_q, best_m, best_c, meta)
+        w = np.argmax(man4[ii, jj, h, :], axis=-1)
+        best_q[ii, jj], best_m[ii, jj], best_h[ii, jj], best_w[ii, jj] = q5[ii, jj, h, w], man4[ii, jj, h, w], h, w
+    return best_q, best_m, best_h, best_w
 
 
 def reach_hook_plan(reach_map: ReachMap, plan_fn) -> np.ndarray:

@@ -14,6 +14,7 @@ Files (``out/``):
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import asdict
 from pathlib import Path
 
@@ -24,7 +25,7 @@ from .. import __version__
 from ..assets.catalogue import object_ids
 from ..assets.objects import load_object
 from ..assets.robots import get_robot
-from ..common.errors import SrMjxError
+from ..common.errors import FileFormatError, SrMjxError
 from ..common.files import atomic_write_json, check_writable_dir
 from ..common.jsonl import append_jsonl, read_jsonl, rewrite_jsonl
 from ..reach.map import ReachConfig, ReachMap, compute_reach_map
@@ -44,11 +45,17 @@ from .settle import SettleConfig, SettleWorld, settle_candidates
 
 
 def load_or_compute_reach(out: Path, robot: str, table: TableSpec, resolution: float) -> ReachMap:
+    """The job's reach map: ``out/reach_<robot>`` when it was made for this table and resolution
+    by this version, else computed (and saved) again."""
     stem = out / f"reach_{robot}"
     if stem.with_suffix(".npz").is_file():
-        rmap = ReachMap.load(stem)
-        if rmap.config.resolution == resolution and rmap.table == table:
-            return rmap
+        try:
+            rmap = ReachMap.load(stem)
+        except FileFormatError as exc:
+            warnings.warn(f"recomputing the reach map: {exc}", stacklevel=2)
+        else:
+            if rmap.config == ReachConfig(resolution=resolution) and rmap.table == table:
+                return rmap
     rmap = compute_reach_map(robot, table, ReachConfig(resolution=resolution))
     rmap.save(stem)
     return rmap

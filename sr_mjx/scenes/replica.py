@@ -73,7 +73,7 @@ def replica_stage(cfg: JobConfig, out: str | Path, reference: str | Path, batch:
             for r in rows:
                 r["chunk"] = -int(s["scene_id"]) * 1000 - b
                 if plan:
-                    verdict = plan_survivor((r, cfg.robot, cfg.source, table.to_dict(), gdir, 24, cfg.ycb_root))
+                    verdict = plan_survivor((r, cfg.robot, cfg.source, table.to_dict(), gdir, cfg.ycb_root))
                     if not verdict["feasible"]:
                         continue
                 found = r

@@ -106,6 +106,23 @@ def add_floor(spec: mujoco.MjSpec) -> None:
     mjcf.set_static_collision(floor)
 
 
+def add_dropoff_bin(spec: mujoco.MjSpec, bin) -> None:
+    """The robot's drop-off bin (``robots.DropoffBin``): a floor plate and four 1 cm walls, static."""
+    t = 0.01
+    hx, hy, h = bin.size_x / 2, bin.size_y / 2, bin.wall_height
+    boxes = [((0, 0, t / 2), (hx, hy, t / 2))]
+    boxes += [((sx * (hx - t / 2), 0, h / 2), (t / 2, hy, h / 2)) for sx in (-1, 1)]
+    boxes += [((0, sy * (hy - t / 2), h / 2), (hx, t / 2, h / 2)) for sy in (-1, 1)]
+    for k, (pos, half) in enumerate(boxes):
+        g = spec.worldbody.add_geom()
+        g.name = f"dropoff:{k}"
+        g.type = mujoco.mjtGeom.mjGEOM_BOX
+        g.pos = np.array([bin.centre_x + pos[0], bin.centre_y + pos[1], pos[2]])
+        g.size = np.array(half)
+        g.rgba = np.array([0.25, 0.35, 0.55, 1.0])
+        mjcf.set_static_collision(g)
+
+
 def _capsulise_robot(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
     """Replace every mesh geom of the robot by the capsule fitted to its body's meshes."""
     for g in list(spec.geoms):
@@ -176,6 +193,8 @@ def compose_world(
     spec.visual.global_.offheight = 1440
     add_floor(spec)
     add_table(spec, table, legs=variant == "native")
+    if robot is not None and robot.dropoff is not None:
+        add_dropoff_bin(spec, robot.dropoff)
     names, sources = [], []
     seen: dict[str, int] = {}
     palette = np.array([[0.9, 0.3, 0.2], [0.2, 0.6, 0.9], [0.3, 0.8, 0.3], [0.9, 0.8, 0.2], [0.7, 0.4, 0.9], [0.9, 0.5, 0.1]])

@@ -3,8 +3,7 @@
 Every returned path is re-checked independently of the planner's motion validator and of its
 checker code: densified to 0.01 rad steps, each state run through ``mj_forward`` on a fresh MjData
 of the composed world (robot contacts with the table and objects) and through a self-collision
-copy of the world built here (parent/child, finger-finger and home-penetrating pairs allowed), at
-zero clearance."""
+copy of the world built here (parent/child and finger-finger pairs allowed), at zero clearance."""
 from __future__ import annotations
 
 import mujoco
@@ -48,12 +47,6 @@ class DenseCheck:
         bodies = {int(sm.geom_bodyid[g]) for g in self.robot_geoms}
         self.allowed = {frozenset((b, int(sm.body_parentid[b]))) for b in bodies}
         self.allowed.add(frozenset((sm.body("robot0:l_gripper_finger_link").id, sm.body("robot0:r_gripper_finger_link").id)))
-        d = mujoco.MjData(sm)
-        d.qpos[:] = default_qpos(FETCH, sm)
-        mujoco.mj_forward(sm, d)
-        for c in d.contact[:d.ncon]:
-            if c.dist < 0 and c.geom1 in self.robot_geoms and c.geom2 in self.robot_geoms:
-                self.allowed.add(frozenset((int(sm.geom_bodyid[c.geom1]), int(sm.geom_bodyid[c.geom2]))))
 
     def collisions(self, path, ignore=(), step: float = 0.01) -> list[str]:
         m, sm = self.world.model, self.self_model

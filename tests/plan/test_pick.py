@@ -1,16 +1,17 @@
-"""SceneReplica's grasp screening and pick sequence (every stage re-checked densely) and the pick-plan file."""
+"""SceneReplica's grasp screening and whole pick sequence (every stage re-checked densely,
+velocity and acceleration limits at every sample) and the pick-plan file."""
 from __future__ import annotations
 
 import json
 
 import numpy as np
-import pytest
 
 from sr_mjx.assets.robots import FETCH
-from sr_mjx.common.errors import SrMjxError
 from sr_mjx.common.poses import pose_matrix
-from sr_mjx.plan.pick import first_feasible_grasp, plan_pick, plan_scene_object
+from sr_mjx.plan.grasp_choice import first_feasible_grasp
+from sr_mjx.plan.pick import STAGES, PickResult, plan_pick
 from sr_mjx.plan.poses import top_down_pose
+from sr_mjx.plan.trajectory import MAX_ACCELERATION, MAX_VELOCITY
 
 from .helpers import BOX, BOX_XY, TABLE, assert_path_ok, box_grasp
 
@@ -18,8 +19,7 @@ from .helpers import BOX, BOX_XY, TABLE, assert_path_ok, box_grasp
 def test_first_feasible_grasp_skips_infeasible_grasps(planner, dense):
     """A low grasp is dropped, a blocked one fails with its reason, the box grasp wins."""
     low = top_down_pose([0.6, 0.1, TABLE.top_z + 0.01], 0.0)
-    # nearer to the ee at home than the box grasp, but pointing back at the robot: its standoff
-    # (10 cm further out) puts the fingers into the box
+    # pointing back at the robot: its standoff (10 cm further out) puts the fingers into the box
     blocked = pose_matrix([BOX_XY[0] - 0.06, 0.0, box_grasp()[2, 3]], np.array([[-1.0, 0, 0], [0, 1, 0], [0, 0, -1]]).T)
     good = box_grasp()
     choice = first_feasible_grasp(planner, BOX, np.stack([low, blocked, good]))
@@ -34,38 +34,78 @@ def test_first_feasible_grasp_skips_infeasible_grasps(planner, dense):
     assert "cm above the table" in first_feasible_grasp(planner, BOX, low[None]).reason
 
 
+def test_an_approach_that_stops_short_is_not_a_grasp(planner):
+    """A straight approach feasible for 90 % of its length, whose last centimetre would put the
+    fingertips into the table, passes SceneReplica's fraction rule but does not reach its grasp:
+    the grasp is infeasible ("short of the grasp") and the next one is taken, which ends within
+    2 mm of its own grasp pose."""
+    z_short = TABLE.top_z + 0.038  # fingertips 3.85 cm below the site: only the last waypoint hits the table
+    short = top_down_pose([0.58, 0.25, z_short], 0.0)
+    free = top_down_pose([0.62, 0.3, TABLE.top_z + 0.12], 0.0)
+    choice = first_feasible_grasp(planner, None, np.stack([short, free]))
+    assert choice.success and choice.index == 1, choice.reason
+    assert "short of the grasp" in choice.failures[0]
+    reached = planner.ee_pose(choice.approach.path[-1])
+    assert np.linalg.norm(reached[:3, 3] - free[:3, 3]) <= 0.002
+
+
+def _limits_hold(traj) -> bool:
+    if len(traj.times) < 3:
+        return True
+    dt = np.diff(traj.times)
+    vel = np.diff(traj.q, axis=0) / np.maximum(dt, 1e-12)[:, None]
+    acc = np.diff(vel, axis=0) / (0.5 * (dt[1:] + dt[:-1]))[:, None]
+    return np.abs(vel).max() <= MAX_VELOCITY + 1e-6 and np.abs(acc).max() <= MAX_ACCELERATION * 1.001
+
+
 def test_plan_pick_of_the_standing_box(planner, dense, tmp_path):
-    """The whole pick sequence succeeds; every stage's path is collision-free under its rules;
-    the approach ends at the grasp and the lift ends about 25 cm higher."""
+    """The whole pick succeeds: every stage collision-free under its rules and within the
+    velocity and acceleration limits at every sample; the gripper closes at the grasp it reports;
+    the lift ends about 25 cm higher; the wrist turns 30 deg; the file round-trips."""
     grasp = box_grasp()
     low = top_down_pose([0.6, 0.1, TABLE.top_z + 0.01], 0.0)
     result = plan_pick(planner, BOX, np.stack([low, grasp]))
     assert result.success, (result.failed_stage, result.reason)
-    assert list(result.stages) == ["standoff", "approach", "close", "lift", "dropoff", "open", "retreat"]
-    assert result.grasp_index == 1
-    ignore = {"standoff": (), "approach": (BOX,), "close": (BOX,), "lift": (BOX,), "dropoff": (BOX,), "open": (BOX,), "retreat": (BOX,)}
+    assert list(result.stages) == list(STAGES) and result.grasp_index == 1
     for name, traj in result.stages.items():
-        assert_path_ok(planner, dense, traj.q, ignore=ignore[name])
+        assert_path_ok(planner, dense, traj.q, ignore=(BOX,) if name != "standoff" else ())
+        assert _limits_hold(traj), name
     for a, b in zip(list(result.stages.values())[:-1], list(result.stages.values())[1:]):
         np.testing.assert_allclose(a.q[-1], b.q[0], atol=1e-9)  # stages join up
     at_grasp = planner.ee_pose(result.stages["approach"].q[-1])
-    assert np.linalg.norm(at_grasp[:3, 3] - grasp[:3, 3]) < 0.003
+    np.testing.assert_allclose(result.grasp_reached, at_grasp, atol=1e-9)
+    assert np.linalg.norm(at_grasp[:3, 3] - grasp[:3, 3]) <= 0.002
     lift = planner.ee_pose(result.stages["lift"].q[-1])[2, 3] - at_grasp[2, 3]
     assert abs(lift - 0.25) < 0.015 and abs(result.lift_height - lift) < 1e-9
-    assert result.stages["close"].gripper_q == FETCH.gripper_closed_q
-    saved = json.loads(result.save(tmp_path / "pick.json", FETCH).read_text())
-    assert saved["success"] and [s["name"] for s in saved["stages"]] == list(result.stages)
+    turn = result.stages["wrist"].q[-1] - result.stages["wrist"].q[0]
+    assert abs(abs(turn[-1]) - np.radians(30)) < 1e-6 and np.abs(turn[:-1]).max() < 1e-6
+    assert result.stages["close"].gripper_q == FETCH.gripper_closed_q == result.stages["dropoff"].gripper_q
+    assert result.stages["open"].gripper_q == FETCH.gripper_open_q
+    np.testing.assert_allclose(result.stages["home"].q[-1], planner.home, atol=1e-9)
+    back = PickResult.load(result.save(tmp_path / "pick.json", FETCH))
+    assert back.success and list(back.stages) == list(STAGES) and back.attempts == result.attempts
+    assert json.loads((tmp_path / "pick.json").read_text())["format_version"] == 2
 
 
-def test_plan_scene_object_writes_the_pick_plan(description, tmp_path):
-    scene = tmp_path / "scene.json"
-    scene.write_text(json.dumps(description.to_dict()))
-    summary = plan_scene_object(scene, BOX, tmp_path / "out" / "plan.json")
-    assert summary["success"], summary["reason"]
-    data = json.loads((tmp_path / "out" / "plan.json").read_text())
-    assert data["format"] == "sr_mjx.pick_plan" and data["object"] == BOX and len(data["stages"]) == 7
-    assert len(data["stages"][0]["q"][0]) == 7 and data["stages"][0]["joint_names"] == list(FETCH.arm_joints)
-    with pytest.raises(SrMjxError, match="not in scene"):
-        plan_scene_object(scene, "024_bowl", tmp_path / "x.json")
-    with pytest.raises(SrMjxError, match="not 'panda'"):
-        plan_scene_object(scene, BOX, tmp_path / "x.json", robot="panda")
+def test_a_grasp_whose_lift_fails_gives_way_to_the_next(planner, monkeypatch):
+    """When a grasp's approach plans but its lift does not, the pick is not taken with that grasp:
+    the next grasp is tried, and the attempts record both."""
+    grasp = box_grasp()
+    turned = grasp.copy()
+    turned[:3, 1:3] *= -1  # the same grasp, fingers the other way round
+    calls = []
+    real = planner.straight_line
+
+    def lift_fails_once(q, direction, distance, **kw):
+        if np.allclose(direction, [0, 0, 1]) and not calls:
+            calls.append(1)
+            from sr_mjx.plan.cartesian import CartesianResult
+
+            return CartesianResult(False, 0.3, np.asarray(q)[None], "30% of the line feasible; forced")
+        return real(q, direction, distance, **kw)
+
+    monkeypatch.setattr(planner, "straight_line", lift_fails_once)
+    result = plan_pick(planner, BOX, np.stack([grasp, turned]))
+    assert result.success, result.reason
+    assert [a["failed_stage"] for a in result.attempts] == ["lift", None]
+    assert result.grasp_index == result.attempts[1]["index"]

@@ -65,3 +65,53 @@ def test_bad_inputs_are_named(tmp_path):
     (tmp_path / "bad.npz").write_bytes(b"nope")
     with pytest.raises(SrMjxError, match="bad"):
         ReachMap.load(tmp_path / "bad")
+
+
+def test_every_stored_solution_is_valid_for_the_planner(fetch_map):
+    """Every stored best_q is accepted by the planner's own collision checker (one policy for both:
+    the capsule model used to skip shoulder_pan / shoulder_lift against the base and torso, and
+    the planner rejected 11 % of the stored solutions), and reaches its stored target within the
+    IK tolerances."""
+    from sr_mjx.assets.robots import FETCH
+    from sr_mjx.plan.checker import CollisionChecker
+    from sr_mjx.world.compose import compose_world
+
+    checker = CollisionChecker(compose_world(FETCH, [], TableSpec()))
+    cells = np.argwhere(fetch_map.best_height >= 0)
+    assert len(cells) > 50
+    for ix, iy in cells:
+        q = fetch_map.best_q[ix, iy].astype(float)
+        assert checker.valid(q), (ix, iy, checker.contacts(q))
+        T, target = checker.ee_pose(q), fetch_map.best_target(ix, iy)
+        assert np.linalg.norm(T[:3, 3] - target[:3, 3]) <= CFG.pos_tol + 1e-4
+        assert np.degrees(np.arccos(np.clip((np.trace(T[:3, :3].T @ target[:3, :3]) - 1) / 2, -1, 1))) <= CFG.rot_tol_deg + 0.05
+
+
+def test_items_whose_warm_chain_failed_entirely_get_restarts():
+    """When every yaw of a (cell, height) item fails in the warm chain while a neighbour or
+    another height converged, its yaws are re-solved from random restarts (before, only items
+    with some converged yaw were)."""
+    from sr_mjx.reach.map import _fallback_items
+
+    ok = np.zeros((2 * 2 * 2, 3), bool)  # items (cell (0,0),(0,1),(1,0),(1,1)) x 2 heights, 3 yaws
+    ok[0] = True  # cell (0, 0), height 0 converged everywhere
+    picked = _fallback_items(ok, np.arange(8), (2, 2, 2)).reshape(2, 2, 2)
+    assert picked[0, 0, 1]  # same cell, other height
+    assert picked[0, 1, 0] and picked[1, 0, 0]  # 4-neighbours at this height
+    assert not picked[1, 1, 0] and not picked[0, 0, 0]  # diagonal; fully converged
+
+
+def test_the_map_stores_the_height_and_yaw_of_each_solution(fetch_map):
+    """best_height / best_yaw mark exactly the reachable cells, at the lowest reachable height."""
+    reach_any = fetch_map.reachable.any(axis=-1)  # (nx, ny, nh)
+    cells = fetch_map.best_height >= 0
+    assert np.array_equal(cells, reach_any.any(axis=-1))
+    for ix, iy in np.argwhere(cells)[:40]:
+        h, w = fetch_map.best_height[ix, iy], fetch_map.best_yaw[ix, iy]
+        assert fetch_map.reachable[ix, iy, h, w] and not reach_any[ix, iy, :h].any()
+
+
+def test_a_resolution_that_leaves_one_cell_is_refused():
+    """``resolution`` 5 m used to make a one-cell map silently."""
+    with pytest.raises(SrMjxError, match="resolution"):
+        compute_reach_map("fetch", TableSpec(), ReachConfig(resolution=5.0))
