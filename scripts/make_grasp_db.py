@@ -1,9 +1,11 @@
 #!/usr/bin/env python
 """Build the scored grasp database: for each object, ``count`` antipodal grasps (FPS-spread),
 each scored by ``perturb`` perception-perturbed trials in every stable pose of the object, plus the
-top-down grasp per pose. Writes ``assets/grasps/<source>/<gripper>_gripper-<object>.json`` (the
-built-in sets the scene job reuses when the geometry matches) and, with ``--figures DIR``, one
-picture per object. Timings go to ``benchmarks/results/grasp_db_<source>_<gripper>.json``.
+top-down grasp per pose, then the stage-2 graspability verdict per pose (``grasps.graspability``).
+Writes ``assets/grasps/<source>/<gripper>_gripper-<object>.json`` (the built-in sets the scene job
+reuses when the geometry matches) and, with ``--figures DIR``, one picture per object with one
+panel per stable pose. Timings go to ``benchmarks/results/grasp_db_<source>_<gripper>.json``,
+which keeps the previous protocol's totals as ``previous`` for a before/after comparison.
 
     python scripts/make_grasp_db.py --source proxy --gripper fetch
     python scripts/make_grasp_db.py --source ycb --ycb-root ../shared/ycb --gripper panda
@@ -20,12 +22,14 @@ import numpy as np
 
 from sr_mjx.assets.catalogue import object_ids
 from sr_mjx.assets.objects import load_object
+from sr_mjx.common.files import atomic_write_json
 from sr_mjx.grasps.database import (
     BUILTIN_DIR,
     build_scored_set,
     graspable_poses,
     set_filename,
 )
+from sr_mjx.grasps.trials import PROTOCOL
 
 RESULTS = Path(__file__).resolve().parent.parent / "benchmarks" / "results"
 
@@ -53,7 +57,7 @@ def main() -> None:
             if len(gs) == 0:
                 continue
             print(save_grasp_figure(load_object(oid, args.source, args.ycb_root), gs, Path(args.figures) / f"{args.gripper}_gripper-{oid}.png",
-                                    score="success_rate_best_pose", size=420))
+                                    per_pose=True, size=420))
         return
     summary = {"benchmark": "grasp_db", "machine": {"cpus": os.cpu_count()}, "source": args.source, "gripper": args.gripper,
                "count": args.count, "perturb": args.perturb, "backend": "native", "objects": {}}
@@ -72,21 +76,33 @@ def main() -> None:
                "load_s": round(t_load, 2), "generate_and_score_s": round(t_build, 2),
                "mean_success_rate": round(float(np.mean(gs.scores["success_rate"])), 3) if len(gs) else None,
                "grasps_with_best_pose_success_ge_0.5": int(np.sum(gs.scores["success_rate_best_pose"] >= 0.5)) if len(gs) else 0,
-               "no_grasp": gs.meta.get("no_grasp"),
+               "no_grasp": gs.meta.get("no_grasp"), "parts": len(model.collision_parts),
+               "surface_p95_mm": model.fidelity.get("p95_mm") if model.fidelity else None,
+               "contact_pairs_antipodal": gs.meta.get("contact_pairs_antipodal"),
+               "contact_pairs_on_collision_geometry": gs.meta.get("contact_pairs_on_collision_geometry"),
+               "unstable_rate": round(float(np.sum(gs.scores.get("n_unstable", 0)) / max(1, sc["trials_simulated"])), 4),
+               "stage2": [{k: p[k] for k in ("graspable", "candidate", "successes", "trials", "lower_bound")} for p in gs.meta["graspability"]["poses"]],
                "graspable_poses": mask.astype(int).tolist(), "graspable_probability": round(float(model.stable_poses.probabilities[mask].sum()), 3)}
         summary["objects"][oid] = row
         print(oid, row, flush=True)
         if args.figures and len(gs):
             from sr_mjx.grasps.figures import save_grasp_figure
 
-            save_grasp_figure(model, gs, Path(args.figures) / f"{args.gripper}_gripper-{oid}.png", score="success_rate_best_pose", size=420)
+            save_grasp_figure(model, gs, Path(args.figures) / f"{args.gripper}_gripper-{oid}.png", per_pose=True, size=420)
     rows = summary["objects"].values()
     summary["total"] = {"seconds": round(time.perf_counter() - t_all, 1), "trials": sum(r["trials"] for r in rows),
                         "trials_simulated": sum(r["trials_simulated"] for r in rows),
                         "generate_and_score_s": round(sum(r["generate_and_score_s"] for r in rows), 1)}
+    summary["protocol"] = PROTOCOL
     if args.objects == "all" and args.out is None:
-        RESULTS.mkdir(parents=True, exist_ok=True)
-        (RESULTS / f"grasp_db_{args.source}_{args.gripper}.json").write_text(json.dumps(summary, indent=1))
+        path = RESULTS / f"grasp_db_{args.source}_{args.gripper}.json"
+        if path.is_file():
+            old = json.loads(path.read_text())
+            if old.get("protocol") != PROTOCOL:
+                summary["previous"] = {"protocol": old.get("protocol", 2), "total": old["total"]}
+            elif "previous" in old:
+                summary["previous"] = old["previous"]
+        atomic_write_json(path, summary)
     print(json.dumps(summary["total"]))
 
 

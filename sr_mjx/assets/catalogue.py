@@ -12,7 +12,8 @@ class YcbObject:
 
     object_id: str
     mass: float  # kg
-    decompose: bool  # concave: collision is a small convex decomposition, not one hull
+    collision: str = "hull"  # how a scan becomes collision geometry (``convex.collision_parts``)
+    parts: int = 1  # convex parts asked of the decomposition
 
     @property
     def number(self) -> str:
@@ -23,27 +24,29 @@ class YcbObject:
         return self.object_id.split("_", 1)[1]
 
 
+# Collision geometry of a scan, chosen by measurement (``sr-mjx info`` prints the fidelity): one
+# convex hull where the object is nearly convex; CoACD for solid concave shapes; surface clusters
+# for thin-walled open ones (bowl, mug), which keep their cavities open. See ``convex``.
 _ENTRIES = [
-    ("003_cracker_box", 0.411, False),
-    ("004_sugar_box", 0.514, False),
-    ("005_tomato_soup_can", 0.349, False),
-    ("006_mustard_bottle", 0.603, False),
-    ("007_tuna_fish_can", 0.171, False),
-    ("008_pudding_box", 0.187, False),
-    ("009_gelatin_box", 0.097, False),
-    ("010_potted_meat_can", 0.370, False),
-    ("011_banana", 0.066, False),
-    ("021_bleach_cleanser", 1.131, False),
-    ("024_bowl", 0.147, True),
-    ("025_mug", 0.118, True),
-    ("035_power_drill", 0.895, True),
-    ("037_scissors", 0.082, True),
-    ("040_large_marker", 0.0158, False),
-    ("052_extra_large_clamp", 0.202, True),
+    ("003_cracker_box", 0.411, "hull", 1),
+    ("004_sugar_box", 0.514, "hull", 1),
+    ("005_tomato_soup_can", 0.349, "hull", 1),
+    ("006_mustard_bottle", 0.603, "hull", 1),
+    ("007_tuna_fish_can", 0.171, "hull", 1),
+    ("008_pudding_box", 0.187, "hull", 1),
+    ("009_gelatin_box", 0.097, "hull", 1),
+    ("010_potted_meat_can", 0.370, "hull", 1),
+    ("011_banana", 0.066, "coacd", 8),
+    ("021_bleach_cleanser", 1.131, "hull", 1),
+    ("024_bowl", 0.147, "shell", 32),
+    ("025_mug", 0.118, "shell", 48),
+    ("035_power_drill", 0.895, "coacd", 16),
+    ("037_scissors", 0.082, "coacd", 16),
+    ("040_large_marker", 0.0158, "hull", 1),
+    ("052_extra_large_clamp", 0.202, "coacd", 24),
 ]
 
-
-CATALOGUE: dict[str, YcbObject] = {oid: YcbObject(oid, m, d) for oid, m, d in _ENTRIES}
+CATALOGUE: dict[str, YcbObject] = {oid: YcbObject(oid, m, c, k) for oid, m, c, k in _ENTRIES}
 
 
 def object_ids() -> list[str]:

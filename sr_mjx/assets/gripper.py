@@ -15,6 +15,19 @@ import numpy as np
 
 from ..common.errors import UnknownRobotError
 
+# The finger drive, the same in the grasp-trial world and on the whole robot: a position servo
+# commanded past the closed stop (kp * 6 cm exceeds the force limit), so a closed finger squeezes
+# with GRIP_FORCE_SHARE of the gripper's rated force; a reflected drive inertia and stiff limit
+# and pad time constants keep a 30 N finger from sinking into its stop or the object.
+FINGER_KP = 1000.0  # N/m
+FINGER_KV = 10.0  # N s/m
+FINGER_ARMATURE = 0.2  # kg (slide joint)
+FINGER_DAMPING = 2.0  # N s/m
+SQUEEZE_TARGET = -0.06  # m: the finger target while closed
+GRIP_FORCE_SHARE = 0.5  # of the rated force: 60 N ejected 8-10 % of light objects in trials (README)
+PAD_FRICTION = (1.0, 0.01, 0.0001)  # sliding, torsional, rolling
+PAD_CONDIM = 6  # torsional and rolling friction at the pads: a held cylinder does not spin out
+
 
 @dataclass(frozen=True)
 class GripperSpec:

@@ -40,9 +40,7 @@ YCB_FILES = ("textured.obj", "nontextured.ply", "nontextured.stl")
 
 
 MAX_HULL_VERTICES = 64
-
-
-MAX_PARTS = 8
+GEOMETRY_VERSION = 2  # 2: greedy bounded hulls, CoACD / surface clusters per catalogue entry, merged stable poses
 
 
 @dataclass(frozen=True)
@@ -56,6 +54,7 @@ class ObjectModel:
     visual: trimesh.Trimesh  # full-resolution mesh, centred
     collision_parts: tuple[trimesh.Trimesh, ...]  # convex, <= MAX_HULL_VERTICES vertices each
     stable_poses: StablePoses
+    fidelity: dict  # collision parts' surface vs the visual mesh (``convex.surface_deviation``), mm
 
     @property
     def extents(self) -> np.ndarray:
@@ -81,6 +80,7 @@ class ObjectModel:
             "stable_pose_probabilities": [round(float(p), 3) for p in self.stable_poses.probabilities],
             "collision_parts": len(self.collision_parts),
             "hull_vertices": self.hull_vertex_counts,
+            "surface_deviation_mm": self.fidelity,
         }
 
 
@@ -140,19 +140,24 @@ def _proxy_parts(mesh_path: Path) -> tuple[trimesh.Trimesh, list[trimesh.Trimesh
     return raw, parts
 
 
-def _save_geometry(path: Path, parts: list[trimesh.Trimesh], poses: StablePoses) -> None:
+FIDELITY_KEYS = ("p50_mm", "p95_mm", "max_mm")
+
+
+def _save_geometry(path: Path, parts: list[trimesh.Trimesh], poses: StablePoses, fidelity: dict) -> None:
     arrays = {f"v{i}": p.vertices for i, p in enumerate(parts)}
     arrays.update({f"f{i}": p.faces for i, p in enumerate(parts)})
     tmp = path.with_suffix(".tmp.npz")
-    np.savez(tmp, n_parts=len(parts), pose_T=poses.transforms, pose_p=poses.probabilities, pose_tilt=poses.tilt_deg, **arrays)
+    np.savez(tmp, n_parts=len(parts), pose_T=poses.transforms, pose_p=poses.probabilities, pose_tilt=poses.tilt_deg,
+             fidelity=np.array([fidelity[k] for k in FIDELITY_KEYS]), **arrays)
     tmp.replace(path)
 
 
-def _load_geometry(path: Path) -> tuple[list[trimesh.Trimesh], StablePoses]:
+def _load_geometry(path: Path) -> tuple[list[trimesh.Trimesh], StablePoses, dict]:
     with np.load(path) as z:
         parts = [trimesh.Trimesh(z[f"v{i}"], z[f"f{i}"], process=False) for i in range(int(z["n_parts"]))]
         poses = StablePoses(z["pose_T"], z["pose_p"], z["pose_tilt"])
-    return parts, poses
+        fidelity = {k: float(v) for k, v in zip(FIDELITY_KEYS, z["fidelity"])}
+    return parts, poses, fidelity
 
 
 def load_object(object_id: str, source: str = "auto", ycb_root: str | os.PathLike | None = None) -> ObjectModel:
@@ -186,22 +191,20 @@ def _load_cached(object_id: str, source: str, mesh_path: str) -> ObjectModel:
     else:
         visual = centre_mesh(load_mesh(path))
         parts = None
-    key = cache.cache_key(path.read_bytes(), source, str(entry.mass), str(MAX_HULL_VERTICES), str(MAX_PARTS), str(entry.decompose))
+    key = cache.cache_key(path.read_bytes(), source, str(entry.mass), str(MAX_HULL_VERTICES), entry.collision, str(entry.parts),
+                          str(GEOMETRY_VERSION))
     cache_file = cache.geometry_cache_dir() / f"{object_id}-{source}-{key}.npz"
+    poses = None
     if cache_file.is_file():
         try:
-            parts, poses = _load_geometry(cache_file)
+            parts, poses, fidelity = _load_geometry(cache_file)
         except Exception:
             cache_file.unlink(missing_ok=True)  # a torn or stale entry is recomputed
             poses = None
-    else:
-        poses = None
     if poses is None:
         if parts is None:
-            if entry.decompose:
-                parts = convex.decompose(visual, MAX_PARTS, MAX_HULL_VERTICES)
-            else:
-                parts = [convex.bounded_hull(visual.vertices, MAX_HULL_VERTICES)]
+            parts = convex.collision_parts(visual, entry.collision, entry.parts, MAX_HULL_VERTICES)
         poses = compute_stable_poses(parts, entry.mass)
-        _save_geometry(cache_file, parts, poses)
-    return ObjectModel(object_id, entry.mass, source, str(path), visual, tuple(parts), poses)
+        fidelity = convex.surface_deviation(visual, parts)
+        _save_geometry(cache_file, parts, poses, fidelity)
+    return ObjectModel(object_id, entry.mass, source, str(path), visual, tuple(parts), poses, fidelity)

@@ -73,6 +73,62 @@ def drop_test_tilt(
     return tilts
 
 
+def surface_samples(parts: list[trimesh.Trimesh], n: int, seed: int) -> np.ndarray:
+    """``n`` points (object frame) spread over the union of the parts' surfaces by area."""
+    areas = np.array([p.area for p in parts])
+    counts = np.maximum(1, np.round(n * areas / areas.sum()).astype(int))
+    return np.concatenate([trimesh.sample.sample_surface(p, int(k), seed=seed + i)[0] for i, (p, k) in enumerate(zip(parts, counts))])
+
+
+def same_up_to_yaw(a: np.ndarray, b: np.ndarray, tol: float, yaw_steps: int = 120) -> bool:
+    """Whether two support-frame point clouds of one object (the same object-frame samples under
+    two resting poses) are one shape on the table up to a turn about the vertical and a shift
+    along the table: within ``tol`` m mean nearest-neighbour distance both ways after the best
+    turn. Rotations only, so mirror images stay apart (scissors on one face or the other)."""
+    from scipy.spatial import cKDTree
+
+    if abs(a[:, 2].max() - b[:, 2].max()) > 2 * tol:  # different heights
+        return False
+    a, b = a - np.r_[a[:, :2].mean(0), 0.0], b - np.r_[b[:, :2].mean(0), 0.0]
+    ra, rb = np.hypot(a[:, 0], a[:, 1]), np.hypot(b[:, 0], b[:, 1])
+    if abs(np.sort(ra).mean() - np.sort(rb).mean()) > tol:  # yaw-invariant: mean radius
+        return False
+    tree_b = cKDTree(b)
+    best, best_yaw = np.inf, 0.0
+    for yaw in np.linspace(0.0, 2 * np.pi, yaw_steps, endpoint=False):
+        c, s = np.cos(yaw), np.sin(yaw)
+        d = tree_b.query(a @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T)[0].mean()
+        if d < best:
+            best, best_yaw = d, yaw
+    if best > tol:
+        return False
+    c, s = np.cos(best_yaw), np.sin(best_yaw)
+    return bool(cKDTree(a @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T).query(b)[0].mean() < tol)
+
+
+def merge_equivalent(parts: list[trimesh.Trimesh], transforms: np.ndarray, probs: np.ndarray, n: int = 1500) -> tuple[np.ndarray, np.ndarray]:
+    """Predicted poses grouped by ``same_up_to_yaw`` (so a pose that differs from another only by
+    a turn about the vertical, or by the object's own symmetry, is not a second pose): one
+    representative per group, its most probable member, with the group's summed probability. The
+    tolerance is twice the sampling noise (two independent samples' mean nearest-neighbour
+    distance) plus 0.5 mm."""
+    from scipy.spatial import cKDTree
+
+    pts = surface_samples(parts, n, 0)
+    tol = 2.0 * float(cKDTree(surface_samples(parts, n, 1)).query(pts)[0].mean()) + 0.0005
+    clouds = [pts @ T[:3, :3].T + T[:3, 3] for T in transforms]
+    reps, mass = [], []
+    for i in np.argsort(-probs):
+        for k, r in enumerate(reps):
+            if same_up_to_yaw(clouds[r], clouds[i], tol):
+                mass[k] += float(probs[i])
+                break
+        else:
+            reps.append(int(i))
+            mass.append(float(probs[i]))
+    return transforms[reps], np.asarray(mass)
+
+
 def compute_stable_poses(
     parts: list[trimesh.Trimesh],
     mass: float,
@@ -80,8 +136,10 @@ def compute_stable_poses(
     max_poses: int = 8,
     max_tilt_deg: float = 5.0,
 ) -> StablePoses:
-    """Predicted poses with probability >= ``min_probability`` that survive the drop test."""
-    transforms, probs = predict_stable_poses(parts)
+    """Distinct predicted poses (``merge_equivalent``: poses that differ only by a turn about the
+    vertical or the object's own symmetry are one, their probabilities summed) with probability
+    >= ``min_probability`` that survive the drop test."""
+    transforms, probs = merge_equivalent(parts, *predict_stable_poses(parts))
     order = np.argsort(-probs)
     keep = [i for i in order if probs[i] >= min_probability][:max_poses]
     if not keep:

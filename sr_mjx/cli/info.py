@@ -11,7 +11,7 @@ DEFAULT_OBJECTS = "003_cracker_box,005_tomato_soup_can,024_bowl,035_power_drill,
 
 
 def register(sub) -> None:
-    p = add_parser(sub, "info", "list the 16 objects (source, extents, mass, stable poses, hulls), the table and the robots")
+    p = add_parser(sub, "info", "list the 16 objects (source, extents, mass, distinct stable poses, collision parts and their distance to the scan), the table and the robots")
     add_source_args(p)
     add_json(p)
     p.set_defaults(func=cmd_info)
@@ -47,10 +47,13 @@ def cmd_info(args) -> dict:
     if not args.json:
         print(f"sr_mjx {__version__}  mujoco {mujoco.__version__}")
         print(f"table: {info['table']}")
-        print(f"{'object':24s} {'source':6s} {'mass kg':>7s} {'extents m (x y z)':>24s} {'poses':>5s}  hull vertices")
+        print(f"{'object':24s} {'source':6s} {'mass kg':>7s} {'extents m (x y z)':>24s} {'poses':>5s} {'parts':>5s} "
+              f"{'surface p50/p95/max mm':>22s}")
         for o in objects:
             ext = " ".join(f"{e:.3f}" for e in o["extents_m"])
-            print(f"{o['object_id']:24s} {o['source']:6s} {o['mass_kg']:7.3f} {ext:>24s} {o['stable_poses']:5d}  {o['hull_vertices']}")
+            dev = "/".join(f"{o['surface_deviation_mm'][k]:.1f}" for k in ("p50_mm", "p95_mm", "max_mm"))
+            print(f"{o['object_id']:24s} {o['source']:6s} {o['mass_kg']:7.3f} {ext:>24s} {o['stable_poses']:5d} {o['collision_parts']:5d} {dev:>22s}")
+        print("surface: distance from points on the collision parts' surface to the scan's surface (one-sided)")
         for r in robots:
             print(f"robot {r['name']}: {len(r['arm_joints'])} arm joints, base at {r['base_pos']}, "
                   f"gripper opening {r['gripper_max_opening_m']} m, nq={r['nq']} nu={r['nu']}")

@@ -9,10 +9,10 @@ the proxies and for the YCB google_16k scans live in ``assets/grasps/<source>/``
 (``scripts/make_grasp_db.py``); anything else is generated into the job's output directory.
 
 Besides the per-grasp trial scores (``trials.score_grasp_set``) each set records, per stable pose,
-the success rate of SceneReplica's model-based top-down grasp (``meta["topdown_success_pose"]``);
-a stable pose is *graspable* when either that or some grasp of the set succeeds in at least
-``MIN_SUCCESS`` (30 %) of its trials under the default perception noise (5 mm, 3 deg: thin
-objects such as the scissors rarely do better). The scene sampler draws only graspable poses.
+the success rate of SceneReplica's model-based top-down grasp (``meta["topdown_success_pose"]``)
+and the stage-2 graspability verdict (``graspability.confirm_graspable``: a Wilson lower bound on
+the best candidate's success, ``meta["graspability"]``). The scene sampler draws only graspable
+poses.
 """
 from __future__ import annotations
 
@@ -26,12 +26,13 @@ from ..assets.objects import ASSETS_DIR, ObjectModel
 from ..common.errors import SrMjxError
 from .grasp_set import GraspSet
 from .sampling import generate_grasp_set
+from .graspability import confirm_graspable, graspable_poses
 from .trials import PROTOCOL, score_grasp_set, score_topdown
 
 BUILTIN_DIR = ASSETS_DIR / "grasps"
 
-
-MIN_SUCCESS = 0.3
+__all__ = ["BUILTIN_DIR", "build_scored_set", "geometry_digest", "graspable_poses", "load_or_build", "matches", "pose_success", "score_set",
+           "set_filename"]
 
 
 def geometry_digest(model: ObjectModel) -> str:
@@ -49,13 +50,15 @@ def set_filename(gripper: str, object_id: str) -> str:
 def score_set(gs: GraspSet, model: ObjectModel, gripper: GripperSpec, n_perturb: int = 10, seed: int = 0, backend: str = "native",
               threads: int | None = None) -> GraspSet:
     """Score ``gs`` in place: its grasps in every stable pose, the top-down grasp per pose, and
-    the geometry digest (what ``matches`` checks). An empty set gets an empty scoring record."""
+    the stage-2 graspability verdict per pose and the geometry digest (what ``matches`` checks).
+    An empty set gets an empty scoring record (its poses can still be graspable top-down)."""
     if len(gs):
         score_grasp_set(gs, model, gripper, n_perturb=n_perturb, seed=seed, backend=backend, threads=threads)
     else:
         gs.meta["scoring"] = {"protocol": PROTOCOL, "backend": backend, "n_perturb": n_perturb, "trials": 0, "trials_simulated": 0}
     top = score_topdown(model, gripper, n_perturb=n_perturb, backend=backend, seed=seed, threads=threads)
     gs.meta["topdown_success_pose"] = [round(float(r), 3) for r in top]
+    confirm_graspable(gs, model, gripper, seed=seed, backend=backend, threads=threads)
     gs.meta["geometry_digest"] = geometry_digest(model)
     return gs
 
@@ -98,19 +101,6 @@ def load_or_build(model: ObjectModel, gripper: str, out_dir: str | Path, count: 
                 return gs, candidates[0]
     gs = build_scored_set(model, gripper, count, n_perturb, seed)
     return gs, gs.save(candidates[0])
-
-
-def graspable_poses(gs: GraspSet, n_poses: int, min_success: float = MIN_SUCCESS) -> np.ndarray:
-    """(n_poses,) whether the top-down grasp or some grasp of the set succeeds in at least
-    ``min_success`` of its trials with the object in each stable pose."""
-    if "scoring" not in gs.meta:
-        raise SrMjxError(f"grasp set of {gs.object_id} is not scored; run `sr-mjx grasps score` first")
-    top = np.asarray(gs.meta.get("topdown_success_pose", [0.0] * n_poses), float)
-    ok = np.zeros(n_poses, bool)
-    for k in range(n_poses):
-        rates = gs.scores.get(f"success_rate_pose{k}")
-        ok[k] = (top[k] if k < len(top) else 0.0) >= min_success or (rates is not None and np.max(rates, initial=0.0) >= min_success)
-    return ok
 
 
 def pose_success(gs: GraspSet, pose: int) -> np.ndarray:

@@ -1,9 +1,13 @@
 """The grasp-set file: grasps of one object for one gripper, as end-effector poses in the object's
-centred frame, with their contact widths and scores.
+centred frame, with their contacts, widths and scores.
 
-Grasp poses are poses of the ``sr_mjx:ee`` site (origin at the grasp centre between the fingers,
-x = approach, y = closing direction) in the object frame (``assets.objects``). Files store them as
-``[x, y, z, qx, qy, qz, qw]``.
+Frames, exactly: a grasp ``pose`` is the pose of the ``sr_mjx:ee`` site in the object's centred
+frame (``assets.objects``), stored as ``[x, y, z, qx, qy, qz, qw]``; +x is the approach, +y the
+closing direction, +z = x cross y. The site is the Fetch's ``gripper_link`` origin, between the
+finger pads at the middle of their length, and for the Panda 0.1034 m beyond the flange, between
+the finger roots. The antipodal contacts' midpoint, ``contact`` (object frame, m), lies ``depth``
+metres ahead of the site along +x (0 = at the site; up to 4 mm short of the fingertips for
+fingertip grasps); ``width`` is the distance between the two contacts.
 """
 from __future__ import annotations
 
@@ -19,7 +23,7 @@ from ..common.files import atomic_write_json, read_json
 from ..common.poses import pose_to_xyzquat, xyzquat_to_pose
 from ..common.validate import Field
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: contact and depth per grasp
 
 
 @dataclass
@@ -34,6 +38,14 @@ class GraspSet:
     seed: int
     scores: dict[str, np.ndarray] = field(default_factory=dict)  # name -> (N,)
     meta: dict = field(default_factory=dict)
+    contacts: np.ndarray | None = None  # (N, 3) antipodal contacts' midpoint, object frame, m
+    depths: np.ndarray | None = None  # (N,) m from the ee site to the contact midpoint along +x
+
+    def __post_init__(self):
+        if self.depths is None:
+            self.depths = np.zeros(len(self.poses))
+        if self.contacts is None:
+            self.contacts = self.poses[:, :3, 3] + self.depths[:, None] * self.poses[:, :3, 0]
 
     def __len__(self) -> int:
         return len(self.poses)
@@ -41,7 +53,8 @@ class GraspSet:
     def to_dict(self) -> dict:
         grasps = []
         for i in range(len(self)):
-            g = {"pose": pose_to_xyzquat(self.poses[i]), "width": float(self.widths[i])}
+            g = {"pose": pose_to_xyzquat(self.poses[i]), "width": float(self.widths[i]),
+                 "contact": [round(float(v), 6) for v in self.contacts[i]], "depth": round(float(self.depths[i]), 6)}
             g.update({k: float(v[i]) for k, v in self.scores.items()})
             grasps.append(g)
         import mujoco
@@ -49,7 +62,8 @@ class GraspSet:
         versions = {"sr_mjx": __version__, "mujoco": mujoco.__version__, "trimesh": trimesh.__version__, "numpy": np.__version__}
         return {"format": "sr_mjx.graspset", "format_version": FORMAT_VERSION, "sr_mjx": __version__, "versions": versions,
                 "object_id": self.object_id, "gripper": self.gripper, "source": self.source, "seed": self.seed,
-                "frame": "end-effector site sr_mjx:ee (grasp centre between the fingers) in the object's centred frame; +x = approach, +y = closing",
+                "frame": ("pose: the end-effector site sr_mjx:ee in the object's centred frame, +x = approach, +y = closing; contact: the "
+                          "antipodal contacts' midpoint (object frame), depth m ahead of the site along +x"),
                 "pose_format": "[x, y, z, qx, qy, qz, qw]", "meta": self.meta, "grasps": grasps}
 
     def save(self, path: str | Path) -> Path:
@@ -89,6 +103,19 @@ def parse_grasp_set(f: Field) -> GraspSet:
         m["geometry_digest"].str(max_len=64)
     if "topdown_success_pose" in m:
         [r.float(0.0, 1.0) for r in m["topdown_success_pose"].list(max_len=64)]
+    if "graspability" in m:
+        gr = m["graspability"]
+        if not isinstance(gr.value, dict):
+            gr.fail("expected an object")
+        gd = gr.dict(required=("min_success", "confidence", "poses"), optional=tuple(gr.value))
+        gd["min_success"].float(0.0, 1.0)
+        gd["confidence"].float(0.5, 1.0)
+        for p in gd["poses"].list(max_len=64):
+            pd = p.dict(required=("graspable", "successes", "trials", "lower_bound"), optional=tuple(p.value) if isinstance(p.value, dict) else ())
+            pd["graspable"].bool()
+            n = pd["trials"].int(0, 10**6)
+            pd["successes"].int(0, n)
+            pd["lower_bound"].float(0.0, 1.0)
     if "scoring" in m:
         sc = m["scoring"]
         if not isinstance(sc.value, dict):
@@ -97,13 +124,15 @@ def parse_grasp_set(f: Field) -> GraspSet:
         sd["protocol"].int(0, 10**6)
     grasps = d["grasps"].list(max_len=MAX_GRASPS)
     keys = sorted(grasps[0].value) if grasps and isinstance(grasps[0].value, dict) else ["pose", "width"]
-    score_keys = [k for k in keys if k not in ("pose", "width")]
+    score_keys = [k for k in keys if k not in ("pose", "width", "contact", "depth")]
     for k in score_keys:
         if not (RATE_SCORE.match(k) or COUNT_SCORE.match(k)):
             grasps[0].fail(f"unknown score {k!r}")
-    poses, widths, scores = [], [], {k: [] for k in score_keys}
+    poses, widths, contacts, depths, scores = [], [], [], [], {k: [] for k in score_keys}
     for g in grasps:
-        gd = g.dict(required=("pose", "width", *score_keys))
+        gd = g.dict(required=("pose", "width", "contact", "depth", *score_keys))
+        contacts.append(gd["contact"].vector(3, -1.0, 1.0))
+        depths.append(gd["depth"].float(0.0, 0.2, unit="m"))
         poses.append(xyzquat_to_pose(gd["pose"].pose()))
         if np.abs(poses[-1][:3, 3]).max() > 1.0:
             gd["pose"].fail("grasp position is more than 1 m from the object's centre")
@@ -112,4 +141,4 @@ def parse_grasp_set(f: Field) -> GraspSet:
             scores[k].append(gd[k].float(0.0, 1.0) if RATE_SCORE.match(k) else float(gd[k].int(0, 10**9)))
     return GraspSet(d["object_id"].str(choices=CATALOGUE), d["gripper"].str(choices=GRIPPERS), d["source"].str(choices=("proxy", "ycb")),
                     np.array(poses).reshape(-1, 4, 4), np.array(widths), d["seed"].int(0, 2**63 - 1),
-                    {k: np.array(v) for k, v in scores.items()}, dict(meta.value))
+                    {k: np.array(v) for k, v in scores.items()}, dict(meta.value), np.array(contacts).reshape(-1, 3), np.array(depths))

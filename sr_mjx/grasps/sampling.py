@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from ..assets.convex import farthest_point_indices
+from ..assets.convex import farthest_point_indices, inside_any
 from ..assets.gripper import (
     GripperSpec,
     get_gripper,
@@ -24,14 +24,47 @@ from .grasp_set import GraspSet
 TIP_INSET = 0.004  # m: the deepest grasps hold the contact this far inside the fingertips
 
 
+CONTACT_TOLERANCE = 0.003  # m: a grasp's contacts on the collision geometry may lie this far from the scan's
+
+
 def _inside_other_parts(points: np.ndarray, parts, tol: float = 1e-3) -> np.ndarray:
-    """Whether points lie strictly inside (by > tol) any convex part (half-space test)."""
-    inside = np.zeros(len(points), bool)
-    for p in parts:
-        eq = np.c_[p.face_normals, -np.einsum("ij,ij->i", p.face_normals, p.triangles[:, 0])]
-        d = points @ eq[:, :3].T + eq[:, 3]
-        inside |= np.all(d < -tol, axis=1)
-    return inside
+    """Whether points lie inside any convex part by more than ``tol`` m."""
+    return inside_any(points, parts, tol)
+
+
+def collision_contacts(p1: np.ndarray, p2: np.ndarray, parts) -> tuple[np.ndarray, np.ndarray]:
+    """Where the fingers closing along each contact line (through ``p1`` and ``p2``, (N, 3)) meet
+    the collision parts: the line parameters (N,) of the outermost entry and exit points, in
+    metres from the pair's midpoint towards ``p2`` (NaN where the line misses every part). The
+    scan's own contacts sit at -w/2 and +w/2."""
+    mid, u = 0.5 * (p1 + p2), p2 - p1
+    u = u / np.linalg.norm(u, axis=1, keepdims=True)
+    t_in, t_out = np.full(len(mid), np.inf), np.full(len(mid), -np.inf)
+    for part in parts:
+        n = part.face_normals
+        d = np.einsum("ij,ij->i", n, part.triangles[:, 0])
+        nu, slack = u @ n.T, d[None] - mid @ n.T  # inside: t * nu <= slack for every face
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = slack / nu
+        lo = np.where(nu < -1e-12, ratio, -np.inf).max(axis=1)
+        hi = np.where(nu > 1e-12, ratio, np.inf).min(axis=1)
+        parallel_out = np.any((np.abs(nu) <= 1e-12) & (slack < 0), axis=1)
+        hit = (lo <= hi) & ~parallel_out
+        t_in[hit] = np.minimum(t_in[hit], lo[hit])
+        t_out[hit] = np.maximum(t_out[hit], hi[hit])
+    missed = ~np.isfinite(t_in)
+    t_in[missed], t_out[missed] = np.nan, np.nan
+    return t_in, t_out
+
+
+def agrees_with_collision_geometry(p1, p2, parts, tol: float = CONTACT_TOLERANCE) -> np.ndarray:
+    """(N,) whether both contacts of each antipodal pair found on the scan are where the simulated
+    collision geometry has its surface along the closing line (within ``tol`` m): a grasp on a
+    feature the simulated shape does not have (a can's rim lip, a dent a hull spans) is useless."""
+    w = np.linalg.norm(p2 - p1, axis=1)
+    t_in, t_out = collision_contacts(p1, p2, parts)
+    with np.errstate(invalid="ignore"):
+        return (np.abs(t_in + w / 2) <= tol) & (np.abs(t_out - w / 2) <= tol)
 
 
 def antipodal_candidates(model: ObjectModel, gripper: GripperSpec, n_samples: int, friction: float, rng: np.random.Generator):
@@ -77,13 +110,13 @@ def grasp_depths(gripper: GripperSpec, n_depth: int) -> np.ndarray:
 def grasp_frames(p1, p2, n_approach: int, rng: np.random.Generator, depths=(0.0,)) -> tuple[np.ndarray, np.ndarray]:
     """ee poses (K*n_approach*len(depths), 4, 4) with the contact pair's midpoint ``depth`` m along
     the approach from the ee origin, approach directions spread around the contact axis; returns
-    (poses, index of the contact pair)."""
+    (poses, index of the contact pair, depth of each pose)."""
     y = (p2 - p1) / np.linalg.norm(p2 - p1, axis=1, keepdims=True)
     ref = np.where(np.abs(y[:, 2:3]) < 0.9, np.array([[0.0, 0.0, 1.0]]), np.array([[1.0, 0.0, 0.0]]))
     u = np.cross(y, ref)
     u /= np.linalg.norm(u, axis=1, keepdims=True)
     v = np.cross(y, u)
-    poses, owner = [], []
+    poses, owner, depth_of = [], [], []
     offset = rng.uniform(0, 2 * np.pi, size=len(y))
     mid = 0.5 * (p1 + p2)
     for k in range(n_approach):
@@ -96,7 +129,8 @@ def grasp_frames(p1, p2, n_approach: int, rng: np.random.Generator, depths=(0.0,
             T[:, :3, 3] = mid - depth * x
             poses.append(T)
             owner.append(np.arange(len(y)))
-    return np.concatenate(poses), np.concatenate(owner)
+            depth_of.append(np.full(len(y), depth))
+    return np.concatenate(poses), np.concatenate(owner), np.concatenate(depth_of)
 
 
 def tabletop_feasible(poses: np.ndarray, model: ObjectModel, gripper: GripperSpec) -> np.ndarray:
@@ -127,14 +161,18 @@ def generate_grasp_set(model: ObjectModel, gripper: GripperSpec | str, count: in
     gripper = get_gripper(gripper) if isinstance(gripper, str) else gripper
     rng = np.random.default_rng(seed)
     p1, p2, widths = antipodal_candidates(model, gripper, n_samples, friction, rng)
+    n_antipodal = len(p1)
+    agree = agrees_with_collision_geometry(p1, p2, model.collision_parts) if len(p1) else np.zeros(0, bool)
+    p1, p2, widths = p1[agree], p2[agree], widths[agree]
     if len(p1) == 0:
-        raise SrMjxError(f"no antipodal contact pair of {model.object_id} fits the {gripper.name} gripper (opening {gripper.max_opening} m)")
-    poses, owner = grasp_frames(p1, p2, n_approach, rng, grasp_depths(gripper, n_depth))
+        raise SrMjxError(f"no antipodal contact pair of {model.object_id} fits the {gripper.name} gripper (opening {gripper.max_opening} m) "
+                         "where its collision geometry agrees with the mesh")
+    poses, owner, depths = grasp_frames(p1, p2, n_approach, rng, grasp_depths(gripper, n_depth))
     n_candidates = len(poses)
     n_tabletop = n_candidates
     if tabletop:
         keep = tabletop_feasible(poses, model, gripper).any(axis=1)
-        poses, owner, n_tabletop = poses[keep], owner[keep], int(keep.sum())
+        poses, owner, depths, n_tabletop = poses[keep], owner[keep], depths[keep], int(keep.sum())
         if n_tabletop == 0:
             raise SrMjxError(f"no antipodal grasp of {model.object_id} keeps the {gripper.name} gripper above the table in any stable pose")
     surface = model.visual.sample(3000, seed=int(rng.integers(2**31)))
@@ -151,12 +189,15 @@ def generate_grasp_set(model: ObjectModel, gripper: GripperSpec | str, count: in
         if ok.sum() >= count or checked >= len(poses):
             break
         size *= 2
-    poses, owner = poses[pool[ok]], owner[pool[ok]]
+    poses, owner, depths = poses[pool[ok]], owner[pool[ok]], depths[pool[ok]]
     if len(poses) == 0:
         raise SrMjxError(f"every antipodal grasp of {model.object_id} collides with the {gripper.name} gripper")
     keep = farthest_point_indices(poses[:, :3, 3], count)
-    meta = {"contact_pairs_antipodal": int(len(p1)), "candidate_poses": int(n_candidates), "tabletop_feasible": n_tabletop,
+    meta = {"contact_pairs_antipodal": int(n_antipodal), "contact_pairs_on_collision_geometry": int(len(p1)),
+            "contact_tolerance_m": CONTACT_TOLERANCE, "candidate_poses": int(n_candidates), "tabletop_feasible": n_tabletop,
             "pool_checked": int(checked), "pool_collision_free": int(len(poses)), "friction": friction,
             "n_samples": n_samples, "n_approach": n_approach, "depths_m": [round(float(d), 4) for d in grasp_depths(gripper, n_depth)],
             "spread": "farthest point sampling on grasp translations"}
-    return GraspSet(model.object_id, gripper.name, model.source, poses[keep], widths[owner[keep]], seed, {}, meta)
+    contacts = 0.5 * (p1 + p2)
+    return GraspSet(model.object_id, gripper.name, model.source, poses[keep], widths[owner[keep]], seed, {}, meta,
+                    contacts=contacts[owner[keep]], depths=depths[keep])

@@ -5,7 +5,7 @@ The gripper hangs on three world-axis slides and a z-y-x hinge chain; every hand
 by a PD with velocity feed-forward (a position actuator plus a velocity actuator on the reference
 velocity, critically damped for the mass it carries), so the hand tracks the commanded path within
 millimetres. Each finger is a force-limited position actuator driven past its closed stop, so it
-squeezes with the gripper's full force (Fetch 60 N). Fingers carry a drive armature and stiff
+squeezes with ``TrialPhysics.force_scale`` of the gripper's rated force (Fetch: half of 60 N). Fingers carry a drive armature and stiff
 contact and limit time constants: MuJoCo's soft constraints are mass-scaled, and a bare 50 g finger
 pushed by 60 N sinks centimetres into its stop or the object. Metres, kilograms, seconds.
 """
@@ -17,7 +17,16 @@ import mujoco
 import numpy as np
 
 from ..assets import mjcf
-from ..assets.gripper import GripperSpec
+from ..assets.gripper import (
+    FINGER_ARMATURE,
+    FINGER_DAMPING,
+    FINGER_KP,
+    FINGER_KV,
+    GRIP_FORCE_SHARE,
+    PAD_CONDIM,
+    PAD_FRICTION,
+    GripperSpec,
+)
 from ..assets.objects import ObjectModel
 from ..common.errors import SrMjxError
 from ..world.compose import resting_pose
@@ -35,13 +44,23 @@ CHAIN_MASS, HAND_MASS = 0.1, 0.5  # kg: the five massless-in-spirit joint bodies
 KP_LIN, KP_ROT = 2000.0, 300.0  # N/m, Nm/rad
 
 
-KP_FINGER = 1000.0  # N/m
-
-
-FINGER_ARMATURE = 0.2  # kg (slide joint): reflected inertia of the finger drive
-
-
 TRIAL_TABLE = TableSpec(centre_x=0.0, centre_y=0.0, size_x=0.8, size_y=0.8)
+
+
+@dataclass(frozen=True)
+class TrialPhysics:
+    """Contact and actuation settings of the trial world (chosen by the study in the README):
+    the friction cone, MuJoCo's ``impratio``, the finger pads' contact dimension and time constant
+    (s) and the share of the gripper's force the fingers squeeze with."""
+
+    cone: str = "pyramidal"  # or "elliptic"
+    impratio: float = 10.0  # frictional constraints 10x stiffer than normal ones: less creep and slip
+    pad_condim: int = PAD_CONDIM  # torsional and rolling friction at the pads: a held cylinder does not spin out
+    pad_timeconst: float = 2 * TIMESTEP
+    force_scale: float = GRIP_FORCE_SHARE  # half the rated force: 60 N ejected 8-10 % of light objects (study in the README)
+
+    def key(self) -> tuple:
+        return (self.cone, self.impratio, self.pad_condim, self.pad_timeconst, self.force_scale)
 
 
 @dataclass
@@ -65,16 +84,19 @@ class TrialWorld:
         return float(self.model.geom_pos[self.table_geom][2] + self.model.geom_size[self.table_geom][2])
 
 
-def build_trial_world(gripper: GripperSpec, obj: ObjectModel, stable_pose: int = 0, geometry: str = "parts", table: TableSpec = TRIAL_TABLE) -> TrialWorld:
+def build_trial_world(gripper: GripperSpec, obj: ObjectModel, stable_pose: int = 0, geometry: str = "parts", table: TableSpec = TRIAL_TABLE,
+                      physics: TrialPhysics = TrialPhysics()) -> TrialWorld:
     """Compile the gripper + object + table model. ``geometry="parts"`` keeps the object's convex
-    decomposition (native default); ``"hull"`` uses one 32-vertex hull, the cheap MJX form. Both
-    backends run on whichever model is given, so outcomes compare on the same model."""
+    decomposition (native default); ``"hull"`` uses one 32-vertex hull (a cheap form for quick MJX
+    experiments). Both backends run on whichever model is given, so outcomes compare on the same
+    model; the scores use ``"parts"`` on both."""
     if geometry not in ("parts", "hull"):
         raise SrMjxError(f"trial geometry must be 'parts' or 'hull', got {geometry!r}")
     spec = mujoco.MjSpec()
     spec.modelname = f"trial_{gripper.name}_{obj.object_id}"
     spec.option.timestep = TIMESTEP
-    spec.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC if physics.cone == "elliptic" else mujoco.mjtCone.mjCONE_PYRAMIDAL
+    spec.option.impratio = physics.impratio
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST  # stiff, damped actuators
     top = spec.worldbody.add_geom()
     top.name = "table:top"
@@ -127,16 +149,16 @@ def build_trial_world(gripper: GripperSpec, obj: ObjectModel, stable_pose: int =
         # into its joint stop and into the object. A reflected rotor inertia (armature) and stiff
         # contact / limit time constants (2 steps) keep both to about a millimetre.
         j.armature = FINGER_ARMATURE
-        j.damping = np.array([2.0, 0.0, 0.0])
+        j.damping = np.array([FINGER_DAMPING, 0.0, 0.0])
         j.solref_limit = np.array([2 * TIMESTEP, 1.0])
         g = f.add_geom()
         g.name = f"gripper:{side}_pad"
         g.type = mujoco.mjtGeom.mjGEOM_BOX
         g.pos = np.array([gripper.finger_offset, sgn * gripper.finger_thickness / 2, 0.0])
         g.size = np.array([gripper.finger_length / 2, gripper.finger_thickness / 2, gripper.finger_height / 2])
-        g.friction = np.array([1.0, 0.01, 0.0001])
-        g.condim = 4
-        g.solref = np.array([2 * TIMESTEP, 1.0])
+        g.friction = np.array(PAD_FRICTION)
+        g.condim = physics.pad_condim
+        g.solref = np.array([physics.pad_timeconst, 1.0])
         g.mass = 0.0
         mjcf.set_robot_collision(g)
     # hand servo: PD with velocity feed-forward (position actuator kp, velocity actuator kv on the
@@ -157,8 +179,8 @@ def build_trial_world(gripper: GripperSpec, obj: ObjectModel, stable_pose: int =
         a.name = f"act:{side}"
         a.target = f"gripper:{side}"
         a.trntype = mujoco.mjtTrn.mjTRN_JOINT
-        a.set_to_position(kp=KP_FINGER, kv=10.0)
-        a.forcerange = np.array([-gripper.finger_force, gripper.finger_force])
+        a.set_to_position(kp=FINGER_KP, kv=FINGER_KV)
+        a.forcerange = physics.force_scale * np.array([-gripper.finger_force, gripper.finger_force])
         a.forcelimited = 1
     for name in ("x", "y", "z", "yaw", "pitch", "roll"):
         a = spec.add_actuator()
@@ -203,11 +225,12 @@ def object_world_pose(tw: TrialWorld) -> np.ndarray:
 _TRIAL_WORLDS: dict = {}
 
 
-def trial_world(gripper: GripperSpec, obj: ObjectModel, stable_pose: int, geometry: str = "parts") -> TrialWorld:
-    """``build_trial_world`` memoised per (gripper, object file, stable pose, geometry)."""
-    key = (gripper, obj.object_id, obj.source, obj.mesh_path, int(stable_pose), geometry)
+def trial_world(gripper: GripperSpec, obj: ObjectModel, stable_pose: int, geometry: str = "parts",
+                physics: TrialPhysics = TrialPhysics()) -> TrialWorld:
+    """``build_trial_world`` memoised per (gripper, object file, stable pose, geometry, physics)."""
+    key = (gripper, obj.object_id, obj.source, obj.mesh_path, int(stable_pose), geometry, physics.key())
     if key not in _TRIAL_WORLDS:
         if len(_TRIAL_WORLDS) > 64:
             _TRIAL_WORLDS.clear()
-        _TRIAL_WORLDS[key] = build_trial_world(gripper, obj, stable_pose, geometry)
+        _TRIAL_WORLDS[key] = build_trial_world(gripper, obj, stable_pose, geometry, physics=physics)
     return _TRIAL_WORLDS[key]

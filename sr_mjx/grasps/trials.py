@@ -8,7 +8,8 @@ its stable pose at the world origin's XY (``OBJECT_XY``), and a floating gripper
 joint is servoed by a PD with velocity feed-forward (a position actuator plus a velocity actuator
 on the reference velocity, critically damped for the mass it carries), so the hand tracks the
 commanded path within millimetres; each finger is a force-limited position actuator driven past
-its closed stop, so it squeezes with the gripper's full force (Fetch 60 N). Fingers carry a drive
+its closed stop, so it squeezes with a set share of the gripper's rated force (``TrialPhysics``:
+half, 30 N per Fetch finger; pyramidal cone, impratio 10, condim-6 pads). Fingers carry a drive
 armature and stiff contact and limit time constants: MuJoCo's soft constraints are mass-scaled,
 and a bare 50 g finger pushed by 60 N sinks centimetres into its stop or the object. Grasp pose,
 pre-grasp and lift are all joint targets, so one compiled model serves every grasp.
@@ -40,7 +41,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ..assets.gripper import GripperSpec, gripper_below_table
+from ..assets.gripper import SQUEEZE_TARGET, GripperSpec, gripper_below_table
 from ..assets.objects import ObjectModel
 from ..common.errors import SrMjxError
 from ..world.sim import full_physics_states, native_rollout_states, split_state
@@ -49,7 +50,7 @@ from .trial_world import TIMESTEP, TrialWorld, object_world_pose, trial_world, z
 OUTCOMES = ("success", "slipped", "missed", "table_collision", "unstable")
 
 
-PROTOCOL = 2  # trial protocol version stored with scores; bump when the model, control or timeline changes
+PROTOCOL = 3  # trial protocol version stored with scores; bump when the model, control or timeline changes
 
 
 PREGRASP_BACK = 0.06
@@ -61,7 +62,7 @@ APPROACH_S, DWELL_S, CLOSE_S, LIFT_S, HOLD_S = 0.12, 0.04, 0.15, 0.35, 0.2
 LIFT_M = 0.25
 
 
-FINGER_CLOSE_TARGET = -0.06  # m: kp * 6 cm > the force limit, so each finger squeezes with its full force
+FINGER_CLOSE_TARGET = SQUEEZE_TARGET  # m: kp * 6 cm > the force limit, so each finger squeezes with its full force
 
 
 BACKENDS = ("native", "mjx")
@@ -262,7 +263,7 @@ def score_grasp_set(grasp_set, obj: ObjectModel, gripper: GripperSpec, n_perturb
     bad = [k for k in poses if not 0 <= k < n_poses]
     if bad:
         raise SrMjxError(f"{obj.object_id} has {n_poses} stable poses; cannot score in pose(s) {bad}")
-    geometry = "hull" if backend == "mjx" else "parts"
+    geometry = "parts"  # the simulated geometry on both backends
     outcomes = np.zeros((len(poses), len(grasp_set), n_perturb), np.int32)
     for j, k in enumerate(poses):
         tw = trial_world(gripper, obj, k, geometry)
@@ -293,7 +294,7 @@ def score_topdown(obj: ObjectModel, gripper: GripperSpec, n_perturb: int = 10, p
 
     rates = np.zeros(len(obj.stable_poses))
     for k in range(len(obj.stable_poses)):
-        tw = trial_world(gripper, obj, k, "hull" if backend == "mjx" else "parts")
+        tw = trial_world(gripper, obj, k, "parts")
         T = object_world_pose(tw)
         g = topdown_grasp(obj.visual.vertices @ T[:3, :3].T + T[:3, 3], tw.table_z, gripper)
         if g.ok:

@@ -32,7 +32,7 @@ def test_catalogue_matches_published_scenes():
 def test_aliases_resolve():
     """An object can be named by full id, number or name."""
     assert resolve_object_id("003") == resolve_object_id("cracker_box") == "003_cracker_box"
-    assert catalogue_entry("024_bowl").decompose
+    assert catalogue_entry("024_bowl").collision == "shell" and catalogue_entry("003_cracker_box").collision == "hull"
 
 
 def test_unknown_object_error_lists_valid_ids():

@@ -84,3 +84,36 @@ def test_geometry_cache_is_reused(tmp_path, monkeypatch):
     second = load_object("009_gelatin_box", "proxy")
     np.testing.assert_array_equal(first.stable_poses.transforms, second.stable_poses.transforms)
     objects._load_cached.cache_clear()
+
+
+MAX_DEVIATION_MM = 6.0
+
+
+@pytest.mark.parametrize("object_id", object_ids())
+def test_proxy_collision_geometry_lies_on_its_mesh(object_id):
+    """95 % of points on the proxies' collision parts lie within 6 mm of the mesh (they are it)."""
+    m = load_object(object_id, "proxy")
+    assert m.fidelity["p95_mm"] <= MAX_DEVIATION_MM, m.fidelity
+
+
+@pytest.mark.parametrize("object_id", object_ids())
+def test_ycb_collision_geometry_lies_on_the_scan(object_id, ycb_root):
+    """95 % of points sampled on the collision parts' outer surface lie within 6 mm of the scan's
+    surface (one-sided, measured independently here from the cached figure); before: 21 mm for
+    the banana, 14 mm for the bowl, 11 mm for the mug."""
+    from sr_mjx.assets.convex import surface_deviation
+
+    m = load_object(object_id, "ycb", ycb_root)
+    fresh = surface_deviation(m.visual, list(m.collision_parts), n_points=4000, seed=7)
+    assert fresh["p95_mm"] <= MAX_DEVIATION_MM and m.fidelity["p95_mm"] <= MAX_DEVIATION_MM, (fresh, m.fidelity)
+
+
+@pytest.mark.parametrize("object_id", ["024_bowl", "025_mug", "052_extra_large_clamp"])
+def test_cavities_stay_open(object_id, ycb_root):
+    """The bowl's and mug's insides, the mug's handle and the clamp's jaws are not filled by the
+    collision parts (under 1 % of the points in those cavities covered; before: 15 %, 16 %, 4 %)."""
+    from sr_mjx.assets.convex import closed_cavity_fraction
+
+    m = load_object(object_id, "ycb", ycb_root)
+    closed, probes = closed_cavity_fraction(m.visual, m.collision_parts)
+    assert probes > 500 and closed < 0.01, (closed, probes)

@@ -42,3 +42,32 @@ def test_probabilities_descend_and_rest_on_plane():
     for T in m.stable_poses.transforms:
         z = (m.hull().vertices @ T[:3, :3].T + T[:3, 3])[:, 2]
         assert abs(z.min()) < 1e-6
+
+
+def test_poses_that_differ_by_a_turn_about_the_vertical_are_one_pose():
+    """The marker's rolled lying poses, the can's two lying and two standing ones: one pose each
+    (their probabilities summed), so no stable-pose id repeats a physically identical pose."""
+    from sr_mjx.assets.objects import load_object
+
+    assert len(load_object("040_large_marker", "proxy").stable_poses) == 1
+    can = load_object("005_tomato_soup_can", "proxy").stable_poses
+    assert len(can) == 2 and abs(can.probabilities.sum() - 1) < 1e-9
+
+
+def test_mirror_images_stay_apart():
+    """Comparing by rotations only: an L-shaped piece lying on one face and on the other (mirror
+    images of each other) are two poses."""
+    import trimesh
+
+    from sr_mjx.assets.stable_poses import same_up_to_yaw, surface_samples
+
+    arm_a = trimesh.creation.box([0.10, 0.02, 0.02])
+    arm_b = trimesh.creation.box([0.02, 0.06, 0.02])
+    arm_b.apply_translation([0.04, 0.04, 0.0])
+    parts = [arm_a, arm_b]
+    pts = surface_samples(parts, 1500, 0)
+    up, flipped = np.eye(4), np.diag([1.0, -1.0, -1.0, 1.0])  # flipped over about x: the mirror image in the plane
+    turned = np.eye(4)
+    turned[:3, :3] = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    assert same_up_to_yaw(pts @ up[:3, :3].T, pts @ turned[:3, :3].T, 0.002)
+    assert not same_up_to_yaw(pts @ up[:3, :3].T, pts @ flipped[:3, :3].T, 0.002)

@@ -3,7 +3,6 @@ import pytest
 
 import sr_mjx.grasps.database as grasp_db
 from sr_mjx.assets.objects import load_object
-from sr_mjx.common.errors import SrMjxError
 from sr_mjx.grasps.database import (
     geometry_digest,
     graspable_poses,
@@ -27,6 +26,8 @@ def _fake_set(model, rates_per_pose, topdown=None):
     meta = {"geometry_digest": geometry_digest(model), "scoring": {"n_perturb": 10, "protocol": PROTOCOL}}
     if topdown is not None:
         meta["topdown_success_pose"] = topdown
+    meta["graspability"] = {"min_success": 0.3, "confidence": 0.95,
+                            "poses": [{"graspable": True, "successes": 60, "trials": 60, "lower_bound": 0.94} for _ in model.stable_poses.probabilities]}
     return GraspSet(model.object_id, "fetch", model.source, np.tile(np.eye(4), (n, 1, 1)), np.full(n, 0.05), 0, scores, meta)
 
 
@@ -40,20 +41,6 @@ def test_digest_changes_with_the_geometry(sugar):
     moved = StablePoses(sp.transforms + 1e-3, sp.probabilities, sp.tilt_deg)
     assert geometry_digest(sugar) == geometry_digest(sugar)
     assert geometry_digest(dataclasses.replace(sugar, stable_poses=moved)) != geometry_digest(sugar)
-
-
-def test_graspable_poses_need_a_grasp_or_the_topdown_grasp_to_work(sugar):
-    """Pose 0: one grasp at 0.8 -> graspable; pose 1: grasps at 0.2, top-down 0.9 -> graspable;
-    pose 2: nothing reaches MIN_SUCCESS (0.3) -> not graspable."""
-    gs = _fake_set(sugar, [[0.8, 0.0], [0.2, 0.1], [0.2, 0.1]], topdown=[0.0, 0.9, 0.1])
-    assert graspable_poses(gs, 3).tolist() == [True, True, False]
-
-
-def test_unscored_set_is_an_error(sugar):
-    gs = _fake_set(sugar, [[0.5]])
-    del gs.meta["scoring"]
-    with pytest.raises(SrMjxError, match="not scored"):
-        graspable_poses(gs, 1)
 
 
 def test_load_or_build_reuses_a_matching_builtin_and_rebuilds_a_stale_one(sugar, tmp_path, monkeypatch):

@@ -105,3 +105,29 @@ def test_save_writes_a_png(sugar, tmp_path):
     path = save_grasp_figure(sugar, _grasps(), tmp_path / "figs" / "sugar.png", size=SIZE)
     with Image.open(path) as img:
         assert img.format == "PNG" and img.width == 2 * SIZE
+
+
+def _pose_grasps(model, rates):
+    g = _grasps({"success_rate": np.asarray(rates, float)})
+    g.scores.update({f"success_rate_pose{k}": np.asarray(rates, float) for k in range(len(model.stable_poses))})
+    return g
+
+
+def test_pose_figure_has_one_panel_per_stable_pose(sugar):
+    from sr_mjx.grasps.figures import draw_pose_panels
+
+    img = draw_pose_panels(sugar, _pose_grasps(sugar, [0.5] * 4), size=SIZE)
+    assert img.width == len(sugar.stable_poses) * SIZE
+
+
+def test_pose_figure_draws_only_the_best_grasps_solid(sugar):
+    """With best=1, one grasp at success 1 is drawn saturated green; the three at 0 are faint
+    (no saturated red), and the table top is drawn."""
+    from sr_mjx.grasps.figures import draw_pose_panels
+
+    a = _panels(draw_pose_panels(sugar, _pose_grasps(sugar, [1.0, 0.0, 0.0, 0.0]), size=SIZE, best=1))
+    assert _green(a).sum() > 20 and _red(a).sum() == 0
+    table = (np.abs(a[..., 0] - 222) < 6) & (np.abs(a[..., 1] - 206) < 6) & (np.abs(a[..., 2] - 180) < 6)
+    assert table.sum() > 500
+    faint_red = (a[..., 0] > 235) & (a[..., 1] > 195) & (a[..., 1] < 225) & (a[..., 2] > 195) & (a[..., 2] < 225)
+    assert faint_red.sum() > 5

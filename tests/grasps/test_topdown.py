@@ -39,3 +39,15 @@ def test_pca_box_covers_cloud():
     R = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
     local = (pts[:, :2] - centre[:2]) @ R
     assert np.all(np.abs(local) <= half[:2] + 1e-9)
+
+
+def test_fingertips_of_a_low_object_stay_just_above_the_planners_clearance():
+    """A 1.5 cm tall object: the fingertips go down to TIP_CLEARANCE (6 mm) above the table, not
+    to a finger length below its top, and clear the planner's 5 mm."""
+    from sr_mjx.grasps.topdown import TIP_CLEARANCE
+    from sr_mjx.world.collision_policy import CLEARANCE
+
+    pts = np.random.default_rng(2).uniform([0.5, -0.05, 0.75], [0.6, -0.03, 0.765], size=(800, 3))
+    g = topdown_grasp(pts, 0.75, FETCH_GRIPPER)
+    tips = g.pose[2, 3] - FETCH_GRIPPER.fingertip_x
+    assert tips == pytest.approx(0.75 + TIP_CLEARANCE, abs=1e-6) and tips - 0.75 > CLEARANCE

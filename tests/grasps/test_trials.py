@@ -68,10 +68,11 @@ def test_grasp_into_table_is_table_collision(sugar):
 
 
 def test_backends_agree_on_fixed_batch():
-    """Native and MJX give the same outcome on >= 90 % of a fixed batch of 24 trials (same model)."""
+    """Native and MJX give the same outcome on >= 90 % of a fixed batch of 24 trials (the same
+    collision parts on both)."""
     obj = load_object("009_gelatin_box", "proxy")
     gs = generate_grasp_set(obj, FETCH_GRIPPER, count=12, seed=3)
-    tw = build_trial_world(FETCH_GRIPPER, obj, 0, geometry="hull")
+    tw = build_trial_world(FETCH_GRIPPER, obj, 0, geometry="parts")
     batch = make_trials(tw, gs.poses, 0.003, 0.03, 2, seed=1)
     outs = {backend: run_trials(tw, batch, backend) for backend in ("native", "mjx")}
     assert np.mean(outs["native"] == outs["mjx"]) >= 0.9
@@ -133,3 +134,34 @@ def test_fingers_do_not_sink_into_their_stop():
     d.ctrl[6:8] = -0.06
     mujoco.mj_step(m, d, nstep=100)
     assert np.all(d.qpos[tw.finger_qadr] > -0.001)
+
+
+def test_the_light_ycb_marker_is_not_ejected(ycb_root):
+    """The 15.8 g marker scan, 40 grasps x 5 perturbations: under 1 % of the simulated trials end
+    unstable (60 N per finger ejected 9.5 % before the contact study)."""
+    obj = load_object("040_large_marker", "ycb", ycb_root)
+    gs = generate_grasp_set(obj, FETCH_GRIPPER, count=40, seed=0)
+    tw = build_trial_world(FETCH_GRIPPER, obj, 0)
+    out = run_trials(tw, make_trials(tw, gs.poses, 0.005, np.radians(3.0), 5, seed=0))
+    simulated = out != OUTCOMES.index("table_collision")
+    assert simulated.sum() >= 100
+    assert (out[simulated] == OUTCOMES.index("unstable")).mean() < 0.01
+
+
+@pytest.mark.parametrize("source", ["proxy", "ycb"])
+def test_shipped_scores_have_at_most_one_and_a_half_percent_unstable_trials(source, request):
+    """Every object's built-in grasp set (both grippers): at most 1.5 % of its simulated trials
+    ended unstable (measured worst: the YCB mug with the Panda gripper, 1.02 %; before the trial
+    physics study the lying marker reached 9.5 %)."""
+    from sr_mjx.assets.catalogue import object_ids
+    from sr_mjx.grasps.database import BUILTIN_DIR, set_filename
+    from sr_mjx.grasps.grasp_set import GraspSet
+
+    if source == "ycb":
+        request.getfixturevalue("ycb_root")
+    for gripper in ("fetch", "panda"):
+        for oid in object_ids():
+            gs = GraspSet.load(BUILTIN_DIR / source / set_filename(gripper, oid))
+            if len(gs):
+                rate = gs.scores["n_unstable"].sum() / max(1, gs.meta["scoring"]["trials_simulated"])
+                assert rate <= 0.015, (oid, gripper, rate)

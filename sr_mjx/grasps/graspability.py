@@ -1,0 +1,110 @@
+"""Which stable poses of an object are graspable, decided with a stated confidence.
+
+Stage 1 (``trials.score_grasp_set``) tries every grasp ``n_perturb`` (10) times per pose: enough
+to rank grasps, too few to decide anything (3 successes in 10 has a 95 % interval of 11-60 %).
+Stage 2 here takes, per stable pose, the ``CANDIDATES_PER_POSE`` best grasps of stage 1 and
+SceneReplica's top-down grasp, and runs ``CONFIRM_TRIALS`` fresh perturbed trials of each (new
+seeds, the same perception noise). A pose is *graspable* when some candidate's Wilson score lower
+bound at ``CONFIDENCE`` clears ``MIN_SUCCESS``: with 95 % confidence that grasp succeeds at least
+30 % of the time. A pose where no candidate clears it is not graspable; it is flagged
+``undecided`` when some candidate's upper bound still reaches ``MIN_SUCCESS``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..assets.gripper import GripperSpec
+from ..assets.objects import ObjectModel
+from ..common.errors import SrMjxError
+from .grasp_set import GraspSet
+from .trial_world import object_world_pose, trial_world
+from .trials import DEFAULT_BACKEND, make_trials, run_trials
+
+MIN_SUCCESS = 0.3
+
+
+CONFIDENCE = 0.95
+
+
+CONFIRM_TRIALS = 60
+
+
+CANDIDATES_PER_POSE = 3
+
+
+STAGE2_SEED_OFFSET = 7919  # stage-2 trials never reuse stage-1 perturbations
+
+
+def z_value(confidence: float) -> float:
+    """Two-sided normal quantile for ``confidence`` (0.95 -> 1.960)."""
+    from statistics import NormalDist
+
+    if not 0.5 < confidence < 1.0:
+        raise SrMjxError(f"confidence must lie in (0.5, 1), got {confidence}")
+    return NormalDist().inv_cdf(0.5 + confidence / 2)
+
+
+def wilson_interval(successes, trials, confidence: float = CONFIDENCE) -> tuple[np.ndarray, np.ndarray]:
+    """Wilson score interval (lower, upper) of a success probability from ``successes`` out of
+    ``trials`` (arrays broadcast); (0, 1) where there are no trials."""
+    k, n = np.asarray(successes, float), np.asarray(trials, float)
+    z = z_value(confidence)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = np.where(n > 0, k / n, 0.0)
+        centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+        half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    lo = np.where(n > 0, np.clip(centre - half, 0.0, 1.0), 0.0)
+    hi = np.where(n > 0, np.clip(centre + half, 0.0, 1.0), 1.0)
+    return lo, hi
+
+
+def _topdown_in_object_frame(obj: ObjectModel, gripper: GripperSpec, tw) -> np.ndarray | None:
+    from .topdown import topdown_grasp
+
+    T = object_world_pose(tw)
+    g = topdown_grasp(obj.visual.vertices @ T[:3, :3].T + T[:3, 3], tw.table_z, gripper)
+    return np.linalg.inv(T) @ g.pose if g.ok else None
+
+
+def confirm_graspable(gs: GraspSet, obj: ObjectModel, gripper: GripperSpec, trials: int = CONFIRM_TRIALS,
+                      candidates: int = CANDIDATES_PER_POSE, min_success: float = MIN_SUCCESS, confidence: float = CONFIDENCE,
+                      seed: int = 0, backend: str = DEFAULT_BACKEND, threads: int | None = None) -> dict:
+    """Stage 2 for every stable pose of ``obj``; stored in ``gs.meta["graspability"]`` and returned.
+
+    Needs stage-1 scores (``success_rate_pose<k>``) for the ranking; poses without them get only
+    the top-down candidate. Per pose the record names the best candidate (``"grasp <i>"`` or
+    ``"topdown"``), its successes, trials and Wilson bounds."""
+    per_pose = []
+    for k in range(len(obj.stable_poses)):
+        tw = trial_world(gripper, obj, k, "parts")
+        rates = np.asarray(gs.scores.get(f"success_rate_pose{k}", np.zeros(len(gs))), float)
+        order = [int(i) for i in np.argsort(-rates, kind="stable")[:candidates] if rates[i] > 0]
+        names, poses = [f"grasp {i}" for i in order], [gs.poses[i] for i in order]
+        top = _topdown_in_object_frame(obj, gripper, tw)
+        if top is not None:
+            names.append("topdown")
+            poses.append(top)
+        best = {"graspable": False, "undecided": False, "candidate": None, "successes": 0, "trials": 0, "lower_bound": 0.0, "upper_bound": 0.0}
+        if poses:
+            batch = make_trials(tw, np.asarray(poses), 0.005, np.radians(3.0), trials, seed + STAGE2_SEED_OFFSET + 101 * k)
+            wins = (run_trials(tw, batch, backend, threads) == 0).reshape(len(poses), trials).sum(axis=1)
+            lo, hi = wilson_interval(wins, trials, confidence)
+            j = int(np.argmax(lo))
+            best = {"graspable": bool(lo[j] >= min_success), "undecided": bool(lo[j] < min_success <= hi.max()), "candidate": names[j],
+                    "successes": int(wins[j]), "trials": int(trials), "lower_bound": round(float(lo[j]), 4), "upper_bound": round(float(hi[j]), 4)}
+        per_pose.append(best)
+    record = {"min_success": min_success, "confidence": confidence, "trials_per_candidate": trials, "candidates_per_pose": candidates,
+              "seed": seed, "backend": backend, "poses": per_pose}
+    gs.meta["graspability"] = record
+    return record
+
+
+def graspable_poses(gs: GraspSet, n_poses: int) -> np.ndarray:
+    """(n_poses,) the stored stage-2 verdicts (``confirm_graspable``) of a scored set."""
+    record = gs.meta.get("graspability")
+    if record is None:
+        raise SrMjxError(f"grasp set of {gs.object_id} ({gs.gripper}) has no graspability record; rebuild it with `sr-mjx grasps score`")
+    poses = record.get("poses", [])
+    if len(poses) != n_poses:
+        raise SrMjxError(f"grasp set of {gs.object_id} ({gs.gripper}) decides {len(poses)} stable poses, the object has {n_poses}")
+    return np.array([bool(p.get("graspable")) for p in poses])
