@@ -25,8 +25,20 @@ import numpy as np
 from ..common.errors import UnknownRobotError
 from ..common.poses import quat_wxyz_from_matrix
 from . import mjcf
+from .gripper import (
+    FINGER_ARMATURE,
+    FINGER_DAMPING,
+    FINGER_KP,
+    FINGER_KV,
+    GRIP_FORCE_SHARE,
+    PAD_CONDIM,
+    PAD_FRICTION,
+    SQUEEZE_TARGET,
+    get_gripper,
+)
 
 EE_SITE = "sr_mjx:ee"
+TIMESTEP = 0.002  # s: the worlds' physics step (``world.compose``)
 
 
 @lru_cache(maxsize=1)
@@ -114,6 +126,59 @@ def _add_position_actuator(spec: mujoco.MjSpec, joint: str, kp: float, ctrlrange
         act.forcelimited = 1
 
 
+def _finger_drive(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
+    """The fingers as the grasp-trial world has them (``gripper``): drive armature and damping,
+    stiff joint limits, pads with torsional and rolling friction, and a position servo whose
+    target may go past the closed stop (``SQUEEZE_TARGET``) so a closed finger squeezes with
+    ``GRIP_FORCE_SHARE`` of the rated force."""
+    force = GRIP_FORCE_SHARE * get_gripper(robot.name).finger_force
+    for name in robot.gripper_joints:
+        j = spec.joint(name)
+        j.armature = FINGER_ARMATURE
+        j.damping = np.array([FINGER_DAMPING, 0.0, 0.0])
+        j.solref_limit = np.array([2 * TIMESTEP, 1.0])
+        body = j.parent
+        for g in body.geoms:
+            if g.contype or g.conaffinity:
+                g.condim = PAD_CONDIM
+                g.friction = np.array(PAD_FRICTION)
+                g.solref = np.array([2 * TIMESTEP, 1.0])
+        _add_position_actuator(spec, name, kp=FINGER_KP, kv=FINGER_KV, ctrlrange=(SQUEEZE_TARGET, robot.gripper_open_q),
+                               forcerange=(-force, force))
+    # Both grippers move their fingers together (one motor on the Fetch; the Panda's fingers mimic
+    # each other): a held object cannot drift along the closing axis with a floating finger pair.
+    eq = spec.add_equality()
+    eq.name = "sr_mjx:finger_coupling"
+    eq.type = mujoco.mjtEq.mjEQ_JOINT
+    eq.objtype = mujoco.mjtObj.mjOBJ_JOINT
+    eq.name1, eq.name2 = robot.gripper_joints
+    eq.data[:5] = [0.0, 1.0, 0.0, 0.0, 0.0]
+    eq.solref = np.array([2 * TIMESTEP, 1.0])
+
+
+def _arm_velocity_feedforward(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
+    """A velocity actuator per arm joint, ``kv (v_ref - qdot)``, beside its position servo: with the
+    reference velocity as its control the pair is a PD servo with velocity feed-forward (no lag
+    on a timed trajectory); with 0 it is plain damping. ``kv`` damps each joint critically for
+    its own inertia at home (``2 sqrt(kp M_ii)``)."""
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    for name, value in zip(robot.arm_joints, robot.home):
+        data.qpos[model.jnt_qposadr[model.joint(name).id]] = value
+    mujoco.mj_forward(model, data)
+    M = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, M)
+    for name in robot.arm_joints:
+        d = model.jnt_dofadr[model.joint(name).id]
+        act = spec.add_actuator()
+        act.name = f"act:{name}:velocity"
+        act.target = name
+        act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        act.set_to_velocity(kv=float(2.0 * np.sqrt(robot.arm_kp * M[d, d])))
+        act.ctrlrange = np.array([-5.0, 5.0])
+        act.ctrllimited = 1
+
+
 def _add_ee_site(body, pos, rot_columns) -> None:
     site = body.add_site()
     site.name = EE_SITE
@@ -154,14 +219,11 @@ def _build_fetch(robot: RobotSpec) -> mujoco.MjSpec:
     base = spec.body("robot0:base_link")
     base.pos = np.asarray(robot.base_pos, dtype=np.float64)
     # Fingers: the gym model's 4 kg fingers with armature 100 and damping 1000 are tuned for its
-    # mocap tasks; a real Fetch finger weighs ~0.1 kg and closes in ~0.2 s.
+    # mocap tasks; a real Fetch finger weighs ~0.1 kg (the drive: ``_finger_drive``).
     for side in ("r", "l"):
         finger = spec.body(f"robot0:{side}_gripper_finger_link")
         finger.mass = 0.1
         finger.inertia = np.array([1e-4, 1e-4, 1e-4])
-        j = spec.joint(f"robot0:{side}_gripper_finger_joint")
-        j.armature = 0.001
-        j.damping = np.array([5.0, 0.0, 0.0])
     for b in spec.bodies:
         if b.name and b.name != "world":
             b.gravcomp = 1.0
@@ -171,8 +233,8 @@ def _build_fetch(robot: RobotSpec) -> mujoco.MjSpec:
         _add_position_actuator(spec, name, kp=1e5 if "torso" in name else 500.0, ctrlrange=_joint_range(spec, name, np.pi), kv=0.0)
     for name in robot.arm_joints:
         _add_position_actuator(spec, name, kp=robot.arm_kp, ctrlrange=_joint_range(spec, name, robot.unlimited_range))
-    for name in robot.gripper_joints:
-        _add_position_actuator(spec, name, kp=500.0, ctrlrange=(0.0, 0.05), forcerange=(-60.0, 60.0))
+    _finger_drive(spec, robot)
+    _arm_velocity_feedforward(spec, robot)
     return spec
 
 
@@ -202,8 +264,8 @@ def _build_panda(robot: RobotSpec) -> mujoco.MjSpec:
     _add_ee_site(spec.body("panda0_link7"), [0.0, 0.0, 0.2104], rot)
     for name in robot.arm_joints:
         _add_position_actuator(spec, name, kp=robot.arm_kp, ctrlrange=_joint_range(spec, name, robot.unlimited_range))
-    for name in robot.gripper_joints:
-        _add_position_actuator(spec, name, kp=500.0, ctrlrange=(0.0, 0.04), forcerange=(-70.0, 70.0))
+    _finger_drive(spec, robot)
+    _arm_velocity_feedforward(spec, robot)
     return spec
 
 

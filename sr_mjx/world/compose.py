@@ -167,6 +167,8 @@ def compose_world(
     contact_cap: int | None = None,
     mjx_object_geometry: str = "hull",
     mjx_hull_vertices: int = 32,
+    impratio: float = 1.0,
+    integrator: str = "euler",
 ) -> World:
     """Table + robot (or none) + objects at their poses, compiled.
 
@@ -174,6 +176,10 @@ def compose_world(
     (``mjx_object_geometry="hull"``): MJX compiles one collision function per pair of distinct
     meshes, so a 5-object world with decomposed objects takes many minutes to compile on a CPU.
     ``"parts"`` keeps the convex decomposition (native worlds always do).
+
+    ``impratio`` (MuJoCo's frictional-to-normal constraint stiffness ratio) and ``integrator``
+    (``"euler"`` or ``"implicitfast"``): the defaults suit scene settling; pick-and-place execution
+    uses the grasp-trial world's 10 and implicitfast (``bench.execution``).
 
     ``contact_cap`` (MJX only) sets ``max_contact_points``: MJX then keeps only that many deepest
     contacts per condim group; leave it None to keep all.
@@ -184,7 +190,11 @@ def compose_world(
     spec.modelname = f"sr_mjx_{robot.name if robot else 'table'}_{variant}"
     spec.option.timestep = timestep
     spec.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
-    spec.option.impratio = 1.0
+    spec.option.impratio = float(impratio)
+    if integrator not in ("euler", "implicitfast"):
+        raise WorldError(f"integrator must be 'euler' or 'implicitfast', got {integrator!r}")
+    if integrator == "implicitfast":
+        spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     if variant == "mjx" and robot is not None:
         _capsulise_robot(spec, robot)
     if variant == "mjx":

@@ -17,12 +17,13 @@ from sr_mjx.common.errors import UnknownRobotError
 
 @pytest.mark.parametrize("name", list(ROBOTS))
 def test_robot_compiles_with_fixed_base_and_actuators(name):
-    """Each robot compiles with no mocap, no free base joint and a position actuator per joint."""
+    """Each robot compiles with no mocap, no free base joint and a position actuator per joint; its
+    only equality constraint couples the two fingers."""
     spec = get_robot(name)
     m = robot_model(name)
-    assert m.nmocap == 0 and m.neq == 0
+    assert m.nmocap == 0 and m.neq == 1 and m.eq_type[0] == mujoco.mjtEq.mjEQ_JOINT
     assert mujoco.mjtJoint.mjJNT_FREE not in set(m.jnt_type)
-    assert m.nu == len(spec.arm_joints) + len(spec.fixed_joints) + 2
+    assert m.nu == 2 * len(spec.arm_joints) + len(spec.fixed_joints) + 2  # arm joints: position servo + velocity feed-forward
     assert spec.joint_limits(m).shape == (7, 2)
 
 
@@ -64,3 +65,22 @@ def test_unknown_robot_error_lists_robots():
     """An unknown robot name raises UnknownRobotError naming the choices."""
     with pytest.raises(UnknownRobotError, match="fetch.*panda"):
         get_robot("ur5")
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_closed_fingers_squeeze_with_the_grip_force_and_move_together(name):
+    """Commanded closed on nothing, both fingers reach the closed stop together; the drive's force
+    limit is GRIP_FORCE_SHARE of the gripper's rated force."""
+    from sr_mjx.assets.gripper import GRIP_FORCE_SHARE, SQUEEZE_TARGET, get_gripper
+    from sr_mjx.assets.robots import default_ctrl, default_qpos
+
+    spec, m = get_robot(name), robot_model(name)
+    d = mujoco.MjData(m)
+    d.qpos[:] = default_qpos(spec, m)
+    d.ctrl[:] = default_ctrl(spec, m, gripper_q=SQUEEZE_TARGET)
+    for _ in range(500):
+        mujoco.mj_step(m, d)
+    q = [d.qpos[m.jnt_qposadr[m.joint(j).id]] for j in spec.gripper_joints]
+    assert abs(q[0] - q[1]) < 1e-3 and max(q) < 0.003
+    a = m.actuator(f"act:{spec.gripper_joints[0]}").id
+    assert np.isclose(m.actuator_forcerange[a, 1], GRIP_FORCE_SHARE * get_gripper(name).finger_force)
