@@ -7,8 +7,11 @@ Stages (``STAGES``), with the values of SceneReplica's real runs (``PickConfig``
 standoff (OMPL to 10 cm behind the grasp) -> approach (straight, target ignored; see
 ``grasp_choice``) -> close (2 s: close at full force and hold) -> lift (25 cm straight up, the
 object carried, its resting contacts allowed) -> wrist (turn the wrist roll by 30 deg) -> dropoff
-(OMPL to above the robot's drop-off bin, carried) -> open -> retreat (10 cm back along the
-approach axis, the object released and ignored) -> home (OMPL).
+(OMPL to ``carried_dropoff``: the object above the robot's drop-off bin, the hand turned only
+about the vertical, so the grasp carries the same load as during the lift; carried) -> open ->
+retreat (10 cm back along the
+approach axis, else straight up, else none where both run into the robot; the object released and
+ignored) -> home (OMPL).
 """
 from __future__ import annotations
 
@@ -22,7 +25,7 @@ from ..assets.robots import RobotSpec
 from ..common.files import atomic_write_json, read_json
 from ..common.validate import Field
 from ..world.table import TableSpec
-from .cartesian import MIN_FRACTION
+from .cartesian import MIN_FRACTION, CartesianResult
 from .checker import Attachment, resting_contacts
 from .grasp_choice import MAX_SHORTFALL, GraspChoice, check_object, feasible_grasps
 from .planner import WorldPlanner
@@ -47,6 +50,42 @@ class PickConfig:
     open_time: float = 1.0
     retreat: float = 0.10
     max_grasps: int | None = None  # grasps tried, in order (None: all)
+    dropoff_pan_shift: float = 0.0  # rad the release point turns about the arm's base axis (tests: a release outside the bin)
+
+
+def _base_axis_xy(planner: WorldPlanner) -> np.ndarray:
+    """World (x, y) of the arm's first joint axis (vertical for Fetch and Panda), m."""
+    import mujoco
+
+    m = planner.world.model
+    data = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, data)
+    return data.xanchor[m.joint(planner.robot.arm_joints[0]).id][:2].copy()
+
+
+def carried_dropoff(planner: WorldPlanner, q_carry, ee_T_object, shift: float = 0.0) -> np.ndarray:
+    """The ee pose (4x4) where the gripper opens: the carried object's centre ``release_height``
+    above the table top over the centre of the robot's drop-off bin, the hand turned from its
+    carrying orientation only about the vertical (so the grasp keeps the load it had in the lift;
+    a hand turned to point down drops objects held off their centre). ``shift`` (rad) turns the
+    release point about the arm's base axis away from the bin (tests: a release outside it).
+    SceneReplica's real runs turn the shoulder pan to the side with the arm as lifted."""
+    robot, table = planner.robot, planner.world.table
+    T = planner.ee_pose(q_carry)
+    obj = T @ np.asarray(ee_T_object, float)
+    axis = _base_axis_xy(planner)
+    b = robot.dropoff
+    goal_xy = np.array([b.centre_x, b.centre_y]) - axis
+    c, s_ = np.cos(shift), np.sin(shift)
+    goal_xy = axis + np.array([c * goal_xy[0] - s_ * goal_xy[1], s_ * goal_xy[0] + c * goal_xy[1]])
+    now = obj[:2, 3] - axis
+    yaw = np.arctan2(goal_xy[1] - axis[1], goal_xy[0] - axis[0]) - np.arctan2(now[1], now[0])
+    Rz = np.array([[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0], [0.0, 0.0, 1.0]])
+    out = np.eye(4)
+    out[:3, :3] = Rz @ T[:3, :3]
+    offset = Rz @ (obj[:3, 3] - T[:3, 3])  # object centre from the ee, after the turn
+    out[:3, 3] = np.array([goal_xy[0], goal_xy[1], table.top_z + b.release_height]) - offset
+    return out
 
 
 def default_dropoff(robot: RobotSpec, table: TableSpec) -> np.ndarray:
@@ -103,11 +142,12 @@ def plan_pick(planner: WorldPlanner, object_name: str, grasps_world, start_q=Non
     """Plan SceneReplica's pick of ``object_name`` (see the module docstring): grasps (N, 4, 4)
     world ee poses are tried in SceneReplica's order (``grasp_choice.feasible_grasps``) and the
     first whose every stage plans is taken. ``dropoff``: a 4x4 ee pose or an (n,) configuration
-    (default ``default_dropoff``). Never raises for an infeasible pick: the result says why."""
+    (default: ``pan_dropoff`` of the carrying configuration). Never raises for an infeasible
+    pick: the result says why."""
     check_object(planner, object_name)
     t0 = time.perf_counter()
     out = PickResult(False, object_name=object_name)
-    goal = default_dropoff(planner.robot, planner.world.table) if dropoff is None else np.asarray(dropoff, float)
+    goal = None if dropoff is None else np.asarray(dropoff, float)
     best = None
     for choice in feasible_grasps(planner, object_name, grasps_world, start_q, config.standoff, config.max_grasps,
                                   min_fraction=config.min_fraction, max_shortfall=config.max_shortfall):
@@ -155,13 +195,22 @@ def _after_grasp(planner: WorldPlanner, name: str, choice: GraspChoice, config: 
     wrist = _stage(out, "wrist", planner.scene(attachment=carry), lambda: planner.plan(turned, q_lift))
     if wrist is None:
         return out
+    if dropoff is None:
+        dropoff = carried_dropoff(planner, wrist.path[-1], out.ee_T_object, config.dropoff_pan_shift)
     drop = _stage(out, "dropoff", planner.scene(attachment=carry), lambda: planner.plan(dropoff, wrist.path[-1]))
     if drop is None:
         return out
     q_drop = drop.path[-1]
     out.stages["open"] = hold(q_drop, config.open_time, robot.arm_joints, robot.gripper_open_q)
-    back = _stage(out, "retreat", planner.scene(ignored=(name,)),
-                  lambda: planner.straight_line(q_drop, -planner.ee_pose(q_drop)[:3, 0], config.retreat, min_fraction=config.min_fraction))
+    def retreat():  # back along the approach axis; else straight up; else none (home plans from the drop-off)
+        for direction in (-planner.ee_pose(q_drop)[:3, 0], [0.0, 0.0, 1.0]):
+            line = planner.straight_line(q_drop, direction, config.retreat, min_fraction=config.min_fraction)
+            if line.success:
+                return line
+        return CartesianResult(True, 0.0, q_drop[None], "no straight retreat: home is planned from the drop-off",
+                               hold(q_drop, 0.0, robot.arm_joints, robot.gripper_open_q))
+
+    back = _stage(out, "retreat", planner.scene(ignored=(name,)), retreat)
     if back is None:
         return out
     home = _stage(out, "home", planner.scene(ignored=(name,)), lambda: planner.plan(planner.home, back.path[-1]))
