@@ -19,6 +19,7 @@ from .config import JobConfig
 from .files import near_to_far, save_scenes
 from .job import Screener, survivor_scene
 from .plan_filter import plan_survivor
+from .scene_checks import MAX_PUBLISHED_SWAPS
 
 
 def order_disagreement(order: list[str], reference: list[str]) -> int:
@@ -51,8 +52,8 @@ def load_reference(path: str | Path) -> list[dict]:
 def replica_stage(cfg: JobConfig, out: str | Path, reference: str | Path, batch: int = 256, max_batches: int = 20, plan: bool = True) -> dict:
     """The SceneReplica-20 replica: for each published scene, candidates with exactly its object
     list, screened by the same filters (footprints, reach, settle, OMPL when ``plan``). Settled
-    survivors are tried in order of agreement between their own near-to-far order and the
-    published one (Kendall tau), the first that passes is kept with both published pick orders;
+    survivors within ``MAX_PUBLISHED_SWAPS`` of the published near-to-far order (Kendall tau) are
+    tried most faithful first, the first that passes is kept with both published pick orders;
     the remaining disagreement is recorded per scene. Writes ``scenes_replica.json``."""
     out = Path(out)
     ref = load_reference(reference)
@@ -69,7 +70,9 @@ def replica_stage(cfg: JobConfig, out: str | Path, reference: str | Path, batch:
             rows, counts = screener.screen_chunk(key, batch, fixed)
             tried += batch
             # most faithful first: fewest pairs whose distance order contradicts the published one
-            rows.sort(key=lambda r: order_disagreement(near_to_far(r["objects"], np.array([p[:2] for p in r["poses"]]), get_robot(cfg.robot).base_pos[:2]), objs))
+            swaps = lambda r: order_disagreement(near_to_far(r["objects"], np.array([p[:2] for p in r["poses"]]),  # noqa: E731
+                                                             get_robot(cfg.robot).base_pos[:2]), objs)
+            rows = sorted((r for r in rows if swaps(r) <= MAX_PUBLISHED_SWAPS), key=swaps)  # what a scene file may record
             for r in rows:
                 r["chunk"] = -int(s["scene_id"]) * 1000 - b
                 if plan:
