@@ -11,10 +11,10 @@ import sys
 
 from .. import __version__
 from ..common.errors import SrMjxError
-from . import grasps, info, plan, reach, scenes
+from . import bench, grasps, info, plan, reach, scenes
 from .common import Parser
 
-GROUPS = (info, reach, plan, grasps, scenes)
+GROUPS = (info, reach, plan, grasps, scenes, bench)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -88,6 +88,13 @@ BAD_INPUTS = {
     "missing ycb root": ["info", "--ycb-root", "{tmp}/no_ycb"],
     "unknown world object": ["world", "--objects", "999_ghost"],
     "zero batch": ["world", "--batch", "0"],
+    "unknown pipeline": ["bench", "run", "--scenes", "{list}", "--pipeline", "magic", "--out", "{tmp}/b"],
+    "unknown pick order": ["bench", "run", "--scenes", "{list}", "--orders", "nearest_first,spiral", "--out", "{tmp}/b"],
+    "bench on a bad scene file": ["bench", "run", "--scenes", "{garbage}", "--out", "{tmp}/b"],
+    "bench on a missing scene file": ["bench", "run", "--scenes", "{tmp}/none.json", "--out", "{tmp}/b"],
+    "zero seeds": ["bench", "run", "--seeds", "0"],
+    "zero threshold": ["bench", "run", "--threshold", "0"],
+    "report without a run": ["bench", "report", "{tmp}"],
 }
 
 

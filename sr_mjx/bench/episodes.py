@@ -1,0 +1,82 @@
+"""Benchmark episodes: one (scene, pick order, pipeline, seed), its picks in order, and the state
+it carries between picks (where physics left every object; which were removed). World frame,
+poses ``[x y z qx qy qz qw]``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..common.errors import SrMjxError
+
+ORDERS = ("nearest_first", "random")
+
+
+@dataclass(frozen=True, order=True)
+class EpisodeKey:
+    scene_id: int
+    order: str
+    pipeline: str
+    seed: int
+
+    @property
+    def name(self) -> str:
+        return f"scene{self.scene_id:03d}-{self.order}-{self.pipeline}-seed{self.seed}"
+
+    def rng_seed(self, pick_index: int, salt: int = 0) -> int:
+        """A seed of its own for each (episode, pick, purpose): perception draws and planning."""
+        h = 0
+        for ch in f"{self.name}/{pick_index}/{salt}":
+            h = (h * 131 + ord(ch)) % (2**31 - 1)
+        return h
+
+
+def parse_orders(text: str) -> tuple[str, ...]:
+    orders = tuple(s.strip() for s in str(text).split(",") if s.strip())
+    bad = [o for o in orders if o not in ORDERS]
+    if not orders or bad:
+        raise SrMjxError(f"unknown pick order(s) {bad or [text]}; expected a comma-separated subset of {', '.join(ORDERS)}")
+    return orders
+
+
+def pick_order(scene, order: str) -> list[str]:
+    """The scene's object ids in pick order ``order`` (``nearest_first`` or ``random``)."""
+    if order == "nearest_first":
+        return list(scene.order_near_to_far)
+    if order == "random":
+        return list(scene.order_random)
+    raise SrMjxError(f"unknown pick order {order!r}; expected one of {', '.join(ORDERS)}")
+
+
+@dataclass
+class EpisodeState:
+    """An episode between picks: the scene, the objects' current poses (by body name), the ones
+    removed from the table (picked into the bin, or fallen off) and the next pick's index."""
+
+    key: EpisodeKey
+    scene: object  # scenes.files.Scene
+    order: list[str]
+    poses: dict[str, np.ndarray]
+    removed: set[str] = field(default_factory=set)
+    next_pick: int = 0
+
+    @classmethod
+    def start(cls, key: EpisodeKey, scene) -> "EpisodeState":
+        return cls(key, scene, pick_order(scene, key.order), {o.object_id: np.asarray(o.pose, float) for o in scene.objects})
+
+    @property
+    def done(self) -> bool:
+        return self.next_pick >= len(self.order)
+
+    @property
+    def target(self) -> str:
+        return self.order[self.next_pick]
+
+    def on_table(self) -> list[str]:
+        """Object ids still on the table, in the scene's order."""
+        return [o.object_id for o in self.scene.objects if o.object_id not in self.removed]
+
+
+def episode_keys(scenes, orders, pipeline: str, seeds: int) -> list[EpisodeKey]:
+    return sorted(EpisodeKey(s.scene_id, o, pipeline, k) for s in scenes for o in orders for k in range(seeds))

@@ -1,0 +1,229 @@
+"""Executing planned picks in physics with the whole robot, many at once.
+
+Each scene gets one native world holding the robot, the table, the drop-off bin and *all* the
+scene's objects (``ExecutionWorld``): an object already removed from the table is parked on the
+floor behind the robot, so every pick of every episode of a scene runs on the same compiled model.
+A pick's controls come from its planned stages (``pick_controls``): every arm joint's position
+servo tracks the timed trajectory sampled at the physics step and its velocity actuator gets the
+reference velocity, scaled to cover the joint's own damping (a PD servo with feed-forward); the fingers are commanded open, or past the
+closed stop while the plan holds them closed, so they squeeze with the robot's grip force
+(``assets.gripper``). No teleporting and no welds: the object rises only if friction holds it.
+
+``execute`` runs a batch of picks with ``mujoco.rollout`` (native, the CPU default; one call per
+scene model, scenes spread over threads) and returns, per pick, the state at the end of every
+stage plus the contact facts the judge needs. World frame, metres, seconds.
+"""
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from ..assets.gripper import SQUEEZE_TARGET
+from ..assets.robots import default_ctrl, default_qpos
+from ..common.errors import SrMjxError
+from ..world.compose import PlacedObject, World, compose_world, resting_pose
+from ..world.table import TableSpec
+
+BACKENDS = ("native", "mjx")
+TIMESTEP = 0.002  # s
+IMPRATIO = 10.0  # as the grasp-trial world (``grasps.trial_world.TrialPhysics``)
+SETTLE = 0.5  # s held at home after the last stage, so a released object comes to rest
+PARK_X, PARK_SPACING = -1.2, 0.45  # m: where removed objects wait on the floor, behind the robot
+FLOOR = TableSpec(height=0.001)  # the floor as a "table" for resting poses
+
+
+@dataclass
+class ExecutionWorld:
+    """A scene's execution world: ``world`` and the qpos slice of each object by id."""
+
+    world: World
+    slices: dict[str, slice]
+    models: dict  # object id -> ObjectModel
+
+    @classmethod
+    def build(cls, robot: str, table: dict, objects: list[tuple[str, str, tuple]], ycb_root=None,
+              grip_force_scale: float = 1.0) -> "ExecutionWorld":
+        """``objects``: (object id, source, pose) of every object of the scene; ``grip_force_scale``
+        scales the fingers' force limit (tests and sensitivity studies)."""
+        from ..assets.objects import load_object
+        from ..assets.robots import get_robot
+
+        models = {oid: load_object(oid, source, ycb_root) for oid, source, _ in objects}
+        placed = [PlacedObject(models[oid], tuple(pose)) for oid, _, pose in objects]
+        world = compose_world(get_robot(robot), placed, TableSpec(**table), variant="native", impratio=IMPRATIO,
+                              integrator="implicitfast")
+        for j in world.robot.gripper_joints:
+            world.model.actuator_forcerange[world.model.actuator(f"act:{j}").id] *= float(grip_force_scale)
+        return cls(world, dict(zip(world.object_bodies, world.object_qpos_slices())), models)
+
+    def park_pose(self, object_id: str) -> tuple[float, ...]:
+        """Where ``object_id`` rests while off the table: on the floor behind the robot."""
+        k = list(self.slices).index(object_id)
+        return resting_pose(self.models[object_id], 0, PARK_X, (k - 2) * PARK_SPACING, 0.0, FLOOR, lift=0.002)
+
+    def initial_qpos(self, poses: dict, removed=()) -> np.ndarray:
+        """qpos: robot at home, gripper open, objects at ``poses`` (id -> [x y z qx qy qz qw]),
+        the ``removed`` ones parked."""
+        q = default_qpos(self.world.robot, self.world.model)
+        for oid, sl in self.slices.items():
+            p = np.asarray(self.park_pose(oid) if oid in removed else poses[oid], float)
+            q[sl] = [p[0], p[1], p[2], p[6], p[3], p[4], p[5]]
+        return q
+
+    def object_pose(self, qpos: np.ndarray, object_id: str) -> np.ndarray:
+        """``[x y z qx qy qz qw]`` of an object in a qpos vector."""
+        v = np.asarray(qpos)[self.slices[object_id]]
+        q = v[3:] / np.linalg.norm(v[3:])
+        return np.array([v[0], v[1], v[2], q[1], q[2], q[3], q[0]])
+
+
+def pick_controls(world: World, stages: dict, dt: float = TIMESTEP, settle: float = SETTLE) -> tuple[np.ndarray, dict]:
+    """Open-loop actuator controls (T, nu) executing the planned ``stages`` (name -> Trajectory,
+    in order), and ``marks``: stage name -> the step count at its end. Arm: position target and
+    reference velocity of the trajectory linearly interpolated at every step; fingers: open, or
+    ``SQUEEZE_TARGET`` while the stage holds them closed; fixed joints at their values; ``settle``
+    s at the end holding the last configuration."""
+    robot, model = world.robot, world.model
+    base = default_ctrl(robot, model)
+    pos_ids = np.array([model.actuator(f"act:{j}").id for j in robot.arm_joints])
+    vel_ids = np.array([model.actuator(f"act:{j}:velocity").id for j in robot.arm_joints])
+    finger_ids = np.array([model.actuator(f"act:{j}").id for j in robot.gripper_joints])
+    # the velocity command also carries the joint's own viscous damping b: kv (v' - qd) = kv (v - qd) + b v
+    dofs = np.array([model.jnt_dofadr[model.joint(j).id] for j in robot.arm_joints])
+    ff = 1.0 + model.dof_damping[dofs] / model.actuator_gainprm[vel_ids, 0]
+    blocks, marks, steps = [], {}, 0
+    last_q, last_g = np.asarray(robot.home, float), robot.gripper_open_q
+    for name, traj in stages.items():
+        n = max(1, int(round(traj.duration / dt)))
+        t = np.arange(1, n + 1) * dt
+        q = np.stack([np.interp(t, traj.times, traj.q[:, j]) for j in range(traj.q.shape[1])], axis=1)
+        v = np.gradient(q, dt, axis=0) if n > 1 else np.zeros_like(q)
+        closed = traj.gripper_q is not None and traj.gripper_q <= robot.gripper_closed_q + 1e-6
+        g = SQUEEZE_TARGET if closed else robot.gripper_open_q
+        u = np.repeat(base[None], n, axis=0)
+        u[:, pos_ids], u[:, vel_ids], u[:, finger_ids] = q, v * ff, g
+        blocks.append(u)
+        steps += n
+        marks[name] = steps
+        last_q, last_g = q[-1], g
+    n = int(round(settle / dt))
+    if n:
+        u = np.repeat(base[None], n, axis=0)
+        u[:, pos_ids], u[:, vel_ids], u[:, finger_ids] = last_q, 0.0, last_g
+        blocks.append(u)
+        steps += n
+    marks["end"] = steps
+    return np.concatenate(blocks) if blocks else base[None], marks
+
+
+@dataclass
+class PickRun:
+    """One pick to execute: its scene's world, the initial qpos and the controls."""
+
+    world: ExecutionWorld
+    qpos0: np.ndarray
+    ctrl: np.ndarray  # (T, nu)
+    marks: dict
+    target: str
+
+
+@dataclass
+class PickTrace:
+    """What physics did: qpos at the end of each stage (``at``: mark name -> (nq,)), the final
+    qpos, and at the end of the lift whether the target touches each finger and the finger
+    opening (m). ``error`` names a blow-up (non-finite state) instead."""
+
+    at: dict = field(default_factory=dict)
+    ee_at: dict = field(default_factory=dict)  # mark name -> (3,) ee site position
+    final: np.ndarray | None = None
+    touching_fingers: int = 0
+    opening_after_lift: float | None = None
+    error: str | None = None
+
+
+_FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+def _rollout_group(runs: list[PickRun]) -> list[PickTrace]:
+    """One ``mujoco.rollout`` over picks of the same model (controls padded with each pick's last)."""
+    from mujoco import rollout
+
+    model = runs[0].world.world.model
+    T = max(len(r.ctrl) for r in runs)
+    ctrl = np.stack([np.concatenate([r.ctrl, np.repeat(r.ctrl[-1:], T - len(r.ctrl), axis=0)]) for r in runs])
+    data = mujoco.MjData(model)
+    state0 = np.zeros((len(runs), mujoco.mj_stateSize(model, _FULL)))
+    for i, r in enumerate(runs):
+        mujoco.mj_resetData(model, data)
+        data.qpos[:] = r.qpos0
+        mujoco.mj_forward(model, data)
+        mujoco.mj_getState(model, data, state0[i], _FULL)
+    states, _ = rollout.rollout(model, mujoco.MjData(model), state0, ctrl)
+    return [_trace(r, states[i]) for i, r in enumerate(runs)]
+
+
+def _trace(run: PickRun, states: np.ndarray) -> PickTrace:
+    model = run.world.world.model
+    qpos = states[:, 1:1 + model.nq]
+    bad = ~np.all(np.isfinite(states), axis=1)
+    if bad.any():
+        step = int(np.argmax(bad))
+        stage = next((k for k, v in run.marks.items() if step < v), "end")
+        return PickTrace(error=f"non-finite state at step {step} (stage {stage})")
+    out = PickTrace(at={k: qpos[v - 1].copy() for k, v in run.marks.items()}, final=qpos[run.marks["end"] - 1].copy())
+    data = mujoco.MjData(model)
+    site = model.site(run.world.world.robot.ee_site).id
+    for k, q in out.at.items():
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        out.ee_at[k] = data.site_xpos[site].copy()
+    after_lift = run.marks.get("lift")
+    if after_lift is not None:
+        out.touching_fingers, out.opening_after_lift = finger_contact(run.world, states[after_lift - 1], run.target)
+    return out
+
+
+def finger_contact(ew: ExecutionWorld, state: np.ndarray, target: str) -> tuple[int, float]:
+    """(number of fingers, 0-2, in contact with ``target``; the finger opening in m) in a state."""
+    world, model = ew.world, ew.world.model
+    data = mujoco.MjData(model)
+    mujoco.mj_setState(model, data, state, _FULL)
+    mujoco.mj_forward(model, data)
+    robot = world.robot
+    finger_bodies = [model.joint(j).bodyid[0] for j in robot.gripper_joints]
+    obj = model.body(target).id
+    touching = set()
+    for c in data.contact[: data.ncon]:
+        b1, b2 = model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2]
+        for fb in finger_bodies:
+            if {b1, b2} == {fb, obj}:
+                touching.add(fb)
+    opening = sum(float(data.qpos[model.jnt_qposadr[model.joint(j).id]]) for j in robot.gripper_joints)
+    return len(touching), opening
+
+
+def execute(runs: list[PickRun], backend: str = "native", threads: int | None = None) -> list[PickTrace]:
+    """Execute ``runs`` and return one ``PickTrace`` each, in order. ``backend="native"``:
+    ``mujoco.rollout``, one call per scene model, calls spread over ``threads`` threads (default:
+    all cores). ``"mjx"`` is not offered for whole-robot execution: the mesh-collision Fetch world
+    does not compile for MJX in useful time on a CPU (``MEASUREMENTS.md``); it raises."""
+    if backend not in BACKENDS:
+        raise SrMjxError(f"unknown execution backend {backend!r}; expected one of {', '.join(BACKENDS)}")
+    if backend == "mjx":
+        raise SrMjxError("whole-robot execution runs on the native backend only: the robot's mesh collision world is not MJX-ready "
+                         "(use --backend native)")
+    groups: dict[int, list[int]] = {}
+    for i, r in enumerate(runs):
+        groups.setdefault(id(r.world), []).append(i)
+    out: list[PickTrace | None] = [None] * len(runs)
+    jobs = list(groups.values())
+    with ThreadPoolExecutor(max_workers=max(1, threads or os.cpu_count() or 1)) as pool:
+        for idx, traces in zip(jobs, pool.map(lambda ix: _rollout_group([runs[i] for i in ix]), jobs)):
+            for i, t in zip(idx, traces):
+                out[i] = t
+    return out
+

@@ -1,0 +1,59 @@
+"""The manipulation pipelines a benchmark run evaluates: what perception believes (a pose-error
+model), which grasps are tried and how (SceneReplica's model-based protocol), by name.
+
+SceneReplica's model-based protocol (``PROTOCOL_NOTES``): the object's offline grasps placed at
+its *estimated* pose, grasps at most 2 cm above the table dropped, the rest tried nearest to the
+gripper first; when none plans, the PCA top-down grasp of the estimated model (not for the mug and
+the extra-large clamp). Standoff 10 cm. Metres, radians.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..common.errors import SrMjxError
+from ..perception.pose_noise import ORACLE, PoseNoise
+
+TOPDOWN_EXCLUDED = ("025_mug", "052_extra_large_clamp")  # SceneReplica never grasps these top-down
+
+
+@dataclass(frozen=True)
+class Pipeline:
+    """One pipeline: ``perception`` (pose-error model), grasp source (``"model_based"``: the
+    offline set at the estimated pose), ``standoff`` (m), ``max_grasps`` offline grasps tried
+    (None: all), ``shuffle`` (try them in random order instead of nearest first), ``topdown``
+    (the PCA top-down grasp when no offline grasp plans)."""
+
+    name: str
+    perception: PoseNoise = ORACLE
+    grasps: str = "model_based"
+    standoff: float = 0.10
+    max_grasps: int | None = None
+    shuffle: bool = False
+    topdown: bool = True
+    description: str = ""
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "perception": self.perception.to_dict(), "grasps": self.grasps, "standoff_m": self.standoff,
+                "max_grasps": self.max_grasps, "shuffle": self.shuffle, "topdown": self.topdown, "description": self.description}
+
+
+PIPELINES = {
+    p.name: p
+    for p in (
+        Pipeline("model_based_oracle", ORACLE, description="true object poses; offline grasps + top-down (SceneReplica model-based)"),
+        Pipeline("model_based_noisy", PoseNoise(sigma_xy=0.01, sigma_z=0.003, sigma_rot=np.radians(5.0), miss_prob=0.02),
+                 description="poses with 1 cm / 3 mm / 5 deg Gaussian error and 2 % misses; offline grasps + top-down"),
+    )
+}
+
+
+DEFAULT_PIPELINE = "model_based_oracle"
+
+
+def get_pipeline(name: str) -> Pipeline:
+    try:
+        return PIPELINES[name]
+    except KeyError:
+        raise SrMjxError(f"unknown pipeline {name!r}; expected one of {', '.join(PIPELINES)}") from None

@@ -1,0 +1,128 @@
+"""A benchmark pick's record: the facts read from the simulated truth, the verdict of the failure
+taxonomy, and the ``picks.jsonl`` row (its fields, its parser). World frame, metres.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from .. import __version__
+from ..assets.robots import get_robot
+from ..common.validate import Field
+from .taxonomy import PickFacts, judge
+
+ROW_FORMAT_VERSION = 1
+ROUND = 6  # decimals of stored poses
+OFF_TABLE_DROP = 0.05  # m below the top: an object this low has left the table
+
+
+_POINTS: dict = {}
+
+
+def model_points(model, n: int = 1000) -> np.ndarray:
+    """Up to ``n`` vertices of the object's visual mesh (object frame): the ADD-S model points."""
+    key = (model.object_id, model.source, model.mesh_path)
+    if key not in _POINTS:
+        v = np.asarray(model.visual.vertices, float)
+        _POINTS[key] = v[:: max(1, len(v) // n)][:n]
+    return _POINTS[key]
+
+
+def round_pose(p) -> list[float]:
+    return [round(float(v), ROUND) for v in p]
+
+
+def parse_row(f: Field) -> dict:
+    """A ``picks.jsonl`` record, checked for the fields resuming needs."""
+    d = f.dict(required=ROW_KEYS)
+    d["format_version"].int(ROW_FORMAT_VERSION, ROW_FORMAT_VERSION)
+    d["scene_id"].int(0)
+    d["order"].str()
+    d["seed"].int(0)
+    d["order_index"].int(0, 64)
+    d["type"].str(choices=("S", "PEF", "PLF", "EF", "SIM"))
+    for oid, pose in d["poses_after"].dict(optional=tuple(d["poses_after"].value or ())).items():
+        pose.pose()
+    d["removed_after"].list(max_len=64)
+    return f.value
+
+
+ROW_KEYS = ("format_version", "episode", "scene_id", "order", "pipeline", "seed", "object", "order_index", "outcome", "type", "phase",
+            "reason", "grasp_success", "pick_place_success", "disturbed", "grasps_available", "grasps_tried", "grasp", "plan_failure",
+            "predicted_success", "believed_stable_pose", "slip_after_lift_m", "slip_at_dropoff_m", "plan_s", "target_add_s_m", "target_missed", "worst_obstacle_add_s_m", "obstacle_missed",
+            "rise_m", "release_xy_m", "touching_fingers", "displacement_m", "fell_off_table", "poses_after", "removed_after", "rng_seed",
+            "versions")
+
+
+def judge_pick(st, plan, ctx: dict, trace, ew, settings, versions: dict) -> dict:
+    """Judge one pick from the simulated truth (``taxonomy``), build its record and advance the
+    episode ``st``: the objects' poses where physics left them, the removed ones, the next pick.
+    ``ctx``: the perception step's truth and ADD-S errors; ``trace``: the execution (None when
+    nothing was planned); ``ew``: the scene's ``ExecutionWorld``."""
+    scene, target = st.scene, st.target
+    truth, errors = ctx["truth"], ctx["errors"]
+    others = [o for o in truth if o != target]
+    obstacle_error = max((errors[o] for o in others), default=0.0)
+    gone = target not in truth  # knocked off the table by an earlier pick: perception finds no target
+    target_error = np.inf if gone else errors[target]
+    facts = dict(target_recognised=not plan.estimated_missing, planned=plan.success, failed_stage=plan.failed_stage,
+                 target_error=target_error, obstacle_error=obstacle_error)
+    displacement = {o: 0.0 for o in others}
+    poses_after = {o: np.asarray(truth[o], float) for o in truth}
+    removed = set(st.removed)
+    fell, release = [], None
+    if trace is not None and trace.error:
+        facts["simulation_error"] = trace.error
+    elif trace is not None:
+        p0 = {o: np.asarray(truth[o][:3]) for o in truth}
+        pos = lambda q, o: ew.object_pose(q, o)[:3]  # noqa: E731
+        lift_q = trace.at["lift"]
+        displacement = {o: float(np.linalg.norm(pos(trace.final, o) - p0[o])) for o in others}
+        lifted_by = {o: float(np.linalg.norm(pos(lift_q, o) - p0[o])) for o in others}
+        end_target = pos(trace.final, target)
+        to_hand = lambda mark: float(np.linalg.norm(pos(trace.at[mark], target) - trace.ee_at[mark]))  # noqa: E731
+        facts.update(rise=float(pos(lift_q, target)[2] - p0[target][2]), planned_lift=0.25,
+                     slip_after_lift=abs(to_hand("lift") - to_hand("close")), touching_fingers=trace.touching_fingers,
+                     slip_at_dropoff=abs(to_hand("dropoff") - to_hand("close")),
+                     in_bin=bool(get_robot(scene.robot).dropoff.contains(end_target)),
+                     moved_before_lift=max(lifted_by.values(), default=0.0), moved_total=max(displacement.values(), default=0.0))
+        release = [round(float(v), 4) for v in trace.ee_at["open"][:2]]
+        for o in truth:
+            poses_after[o] = ew.object_pose(trace.final, o)
+        top = scene.table.top_z
+        for o in truth:
+            p = poses_after[o]
+            if o == target and facts["in_bin"]:
+                removed.add(o)
+            elif p[2] < top - OFF_TABLE_DROP or not scene.table.contains_xy(p[:2]):
+                fell.append(o)
+                if not settings.reset_between_picks:
+                    removed.add(o)
+    verdict = judge(PickFacts(**facts), settings.threshold)
+    if gone:
+        verdict = replace(verdict, reason="target_left_table_earlier")
+    # Each object is attempted once: a failed target stays on the table where physics left it
+    # (SceneReplica); with reset_between_picks it is taken away afterwards (GraspTrajOpt's replica).
+    if verdict.type == "S" or settings.reset_between_picks:
+        removed.add(target)
+    kept = {o: round_pose(p) for o, p in poses_after.items() if o not in removed}
+    fin = lambda v: None if v is None or not np.isfinite(v) else round(float(v), 6)  # noqa: E731
+    row = {"format_version": ROW_FORMAT_VERSION, "episode": st.key.name, "scene_id": st.key.scene_id, "order": st.key.order,
+           "pipeline": st.key.pipeline, "seed": st.key.seed, "object": target, "order_index": st.next_pick,
+           "outcome": "success" if verdict.type == "S" else ("error" if verdict.type == "SIM" else "failure"),
+           "type": verdict.type, "phase": verdict.phase, "reason": verdict.reason, "grasp_success": verdict.grasp_success,
+           "pick_place_success": verdict.pick_place_success, "disturbed": verdict.disturbed,
+           "grasps_available": plan.grasps_available, "grasps_tried": plan.grasps_tried, "grasp": plan.grasp,
+           "predicted_success": plan.predicted_success, "believed_stable_pose": plan.believed_stable_pose,
+           "slip_after_lift_m": fin(facts.get("slip_after_lift")), "slip_at_dropoff_m": fin(facts.get("slip_at_dropoff")), "plan_s": round(plan.seconds, 3), "plan_failure": plan.reason or None,
+           "target_add_s_m": fin(target_error), "target_missed": bool(not np.isfinite(target_error)),
+           "worst_obstacle_add_s_m": fin(obstacle_error), "obstacle_missed": bool(not np.isfinite(obstacle_error)),
+           "rise_m": fin(facts.get("rise")), "release_xy_m": release, "touching_fingers": int(facts.get("touching_fingers", 0)),
+           "displacement_m": {o: round(v, 5) for o, v in displacement.items()}, "fell_off_table": fell,
+           "poses_after": kept, "removed_after": sorted(removed), "rng_seed": st.key.rng_seed(st.next_pick, 1),
+           "versions": {"sr_mjx": __version__, "grasp_protocols": versions}}
+    st.poses.update({o: np.asarray(p, float) for o, p in kept.items()})
+    st.removed = removed
+    st.next_pick += 1
+    return row

@@ -1,0 +1,172 @@
+"""``sr-mjx bench report``: the supplement's tables from a run directory's ``picks.jsonl``.
+
+Writes ``report.md`` and one CSV per table: ``table2.csv`` (per pipeline and order: pick-and-place
+and grasping success out of the picks), ``table34_<order>.csv`` (per object: count, S, PEF, PLF,
+EF; SIM counts physics blow-ups, not a SceneReplica category), ``phases_<order>.csv`` (the
+failures by type and phase), ``reasons.csv`` (sub-reasons), ``calibration.csv`` (the grasp
+database's predicted success of each executed offline grasp against the observed lift), and
+``outcomes_<order>.png`` (per-object stacked bars, matplotlib).
+"""
+from __future__ import annotations
+
+import csv
+import io
+from collections import Counter, defaultdict
+from pathlib import Path
+
+from ..common.errors import SrMjxError
+from ..common.files import atomic_write_bytes, atomic_write_text, read_json
+from ..common.jsonl import read_jsonl
+from .run import parse_row
+
+TYPES = ("S", "PEF", "PLF", "EF", "SIM")
+PHASE_COLUMNS = (("PEF", "pre"), ("PEF", "during"), ("PLF", "pre"), ("PLF", "during"), ("EF", "post"))
+ORDER_LABEL = {"nearest_first": "Near-to-far", "random": "Fixed random"}
+# The supplement's Table 2, model-based rows, real Fetch, 100 picks per order: (near-to-far, fixed)
+# as (pick-and-place, grasping) successes.
+PUBLISHED_MODEL_BASED = {
+    "PoseRBPF + GraspIt! + top-down": {"nearest_first": (58, 64), "random": (59, 59)},
+    "PoseCNN + GraspIt! + top-down": {"nearest_first": (47, 48), "random": (40, 45)},
+    "GDRNPP + GraspIt! + top-down": {"nearest_first": (66, 69), "random": (62, 64)},
+}
+
+
+def load_run(out: str | Path) -> tuple[dict, list[dict]]:
+    """(run.json settings, the pick records) of a run directory."""
+    out = Path(out)
+    if not (out / "run.json").is_file():
+        raise SrMjxError(f"{out} is not a benchmark run directory (no run.json); run `sr-mjx bench run --out {out}` first")
+    return read_json(out / "run.json", "benchmark run file"), read_jsonl(out / "picks.jsonl", parse_row)
+
+
+def _csv(rows: list[list]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows(rows)
+    return buf.getvalue()
+
+
+def _md(rows: list[list]) -> str:
+    head, *body = rows
+    lines = ["| " + " | ".join(map(str, head)) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join("-" if v == 0 and i > 1 else str(v) for i, v in enumerate(r)) + " |" for r in body]
+    return "\n".join(lines)
+
+
+def table2(rows: list[dict]) -> list[list]:
+    by = defaultdict(list)
+    for r in rows:
+        by[(r["pipeline"], r["order"])].append(r)
+    out = [["pipeline", "order", "picks", "pick_and_place_success", "grasping_success", "simulation_errors"]]
+    for (p, o), rs in sorted(by.items()):
+        n = len(rs)
+        out.append([p, o, n, f"{sum(r['pick_place_success'] for r in rs)} / {n}", f"{sum(r['grasp_success'] for r in rs)} / {n}",
+                    sum(r["type"] == "SIM" for r in rs)])
+    return out
+
+
+def table34(rows: list[dict], order: str) -> list[list]:
+    rs = [r for r in rows if r["order"] == order]
+    objects = sorted({r["object"] for r in rs})
+    out = [["object", "count", *TYPES]]
+    for obj in objects + ["ALL"]:
+        sel = [r for r in rs if obj == "ALL" or r["object"] == obj]
+        c = Counter(r["type"] for r in sel)
+        out.append([obj.replace("_", " ", 1) if obj != "ALL" else "ALL", len(sel), *(c[t] for t in TYPES)])
+    return out
+
+
+def phases(rows: list[dict], order: str) -> list[list]:
+    rs = [r for r in rows if r["order"] == order]
+    objects = sorted({r["object"] for r in rs})
+    out = [["object", "count", *(f"{t} {p}" for t, p in PHASE_COLUMNS)]]
+    for obj in objects + ["ALL"]:
+        sel = [r for r in rs if obj == "ALL" or r["object"] == obj]
+        c = Counter((r["type"], r["phase"]) for r in sel)
+        out.append([obj.replace("_", " ", 1) if obj != "ALL" else "ALL", len(sel), *(c[tp] for tp in PHASE_COLUMNS)])
+    return out
+
+
+def reasons(rows: list[dict]) -> list[list]:
+    c = Counter((r["order"], r["type"], r["phase"] or "", r["reason"]) for r in rows)
+    return [["order", "type", "phase", "reason", "picks"]] + [[*k, v] for k, v in sorted(c.items())]
+
+
+def calibration(rows: list[dict]) -> list[list]:
+    """Executed offline grasps with a database prediction: predicted vs observed, per object."""
+    rs = [r for r in rows if r["predicted_success"] is not None and r["type"] != "SIM"]
+    out = [["object", "executed", "predicted_mean", "observed_lift_rate"]]
+    for obj in sorted({r["object"] for r in rs}) + ["ALL"]:
+        sel = [r for r in rs if obj == "ALL" or r["object"] == obj]
+        if sel:
+            out.append([obj, len(sel), round(sum(r["predicted_success"] for r in sel) / len(sel), 3),
+                        round(sum(r["grasp_success"] for r in sel) / len(sel), 3)])
+    return out
+
+
+def bar_chart(rows: list[dict], order: str, path: Path) -> Path:
+    """Per-object stacked bars of the outcome types for one order (matplotlib, PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = table34(rows, order)[1:-1]
+    names = [r[0] for r in t]
+    colours = {"S": "#3a9d5d", "PEF": "#d9a400", "PLF": "#c8553d", "EF": "#5a6fb0", "SIM": "#888888"}
+    fig, ax = plt.subplots(figsize=(10, 4.2), dpi=110)
+    bottom = [0] * len(t)
+    for k, typ in enumerate(TYPES):
+        vals = [r[2 + k] for r in t]
+        if any(vals):
+            ax.bar(names, vals, bottom=bottom, color=colours[typ], label=typ)
+            bottom = [b + v for b, v in zip(bottom, vals)]
+    ax.set_ylabel("picks")
+    ax.set_title(f"Outcomes per object, order {ORDER_LABEL.get(order, order)} ({sum(r[1] for r in t)} picks)")
+    ax.legend(ncol=5, loc="upper right", fontsize=8)
+    ax.tick_params(axis="x", labelrotation=60, labelsize=8)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+def write_report(out: str | Path) -> dict:
+    """Write every table (Markdown + CSV) and PNG into the run directory; returns their paths."""
+    out = Path(out)
+    settings, rows = load_run(out)
+    if not rows:
+        raise SrMjxError(f"{out}/picks.jsonl holds no picks yet; run the benchmark first")
+    files = {}
+    orders = [o for o in ("nearest_first", "random") if any(r["order"] == o for r in rows)]
+    t2 = table2(rows)
+    md = [f"# Benchmark report: {out}", "",
+          f"Scenes `{settings['scenes']}`, pipeline `{settings['pipeline']['name']}` ({settings['pipeline']['description']}), "
+          f"orders {', '.join(settings['orders'])}, seeds {settings['seeds']}, backend {settings['backend']}, "
+          f"reset between picks: {settings['reset_between_picks']}, perception threshold {settings['threshold_m']} m ADD-S.", "",
+          "## Table 2: success out of the picks", "", _md(t2), ""]
+    files["table2.csv"] = _csv(t2)
+    if settings["pipeline"]["grasps"] == "model_based":
+        pub = [["real Fetch (supplement Table 2)", "order", "picks", "pick_and_place_success", "grasping_success"]]
+        for name, by_order in PUBLISHED_MODEL_BASED.items():
+            for o in orders:
+                pp, gs = by_order[o]
+                pub.append([name, o, 100, f"{pp} / 100", f"{gs} / 100"])
+        md += ["Published real-robot numbers of the model-based pipelines, for comparison (real perception, real robot, "
+               "the published 20 scenes; not a simulation):", "", _md(pub), ""]
+    for o in orders:
+        t = table34(rows, o)
+        ph = phases(rows, o)
+        files[f"table34_{o}.csv"], files[f"phases_{o}.csv"] = _csv(t), _csv(ph)
+        md += [f"## Tables 3-4, order {ORDER_LABEL.get(o, o)}", "", _md(t), "", "By phase:", "", _md(ph), "",
+               f"![outcomes {o}](outcomes_{o}.png)", ""]
+    rs, cal = reasons(rows), calibration(rows)
+    files["reasons.csv"], files["calibration.csv"] = _csv(rs), _csv(cal)
+    md += ["## Sub-reasons", "", _md(rs), "", "## Grasp database vs execution", "",
+           "Offline grasps executed on objects still in their scene pose: the database's trial success of that grasp in "
+           "that stable pose against the observed lift.", "", _md(cal), ""]
+    files["report.md"] = "\n".join(md)
+    paths = {name: str(atomic_write_text(out / name, text)) for name, text in files.items()}
+    for o in orders:
+        paths[f"outcomes_{o}.png"] = str(bar_chart(rows, o, out / f"outcomes_{o}.png"))
+    return {"out": str(out), "picks": len(rows), "files": paths, "table2": t2[1:]}

@@ -1,0 +1,201 @@
+"""``sr-mjx bench run``: SceneReplica's pick-and-place protocol over a scene set, episodes advancing
+together, results streamed and resumable.
+
+An episode is one (scene, pick order, pipeline, seed) (``episodes``). Round k takes the k-th pick
+of every unfinished episode: perception estimates every object still on the table (the pipeline's
+pose-error model, drawn from the episode's own seed), all k-th picks are planned on a process pool
+against those estimates (``planning``), all planned picks run as one batched whole-robot rollout
+(``execution``), each is judged from the simulated truth (``taxonomy``), and the round's records
+are appended to ``picks.jsonl`` in one fsynced write. Objects stay where physics left them for the
+next pick (SceneReplica re-perceives and never resets), unless ``reset_between_picks``.
+
+Run directory: ``run.json`` (the settings; a run with other settings is refused), ``picks.jsonl``
+(one record per pick; each carries the poses after it, so ``--resume`` rebuilds every episode and
+continues with no pick lost or repeated) and ``timing.json`` (seconds per stage, summed over
+sessions). Stored poses are rounded to 1e-6 and the live state uses the rounded values, so a
+resumed run writes the records an uninterrupted one would.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..common.errors import SrMjxError
+from ..common.files import atomic_write_json
+from ..common.jsonl import append_jsonl, read_jsonl
+from ..common.poses import xyzquat_to_pose
+from ..perception.metrics import add_s
+from ..perception.pose_noise import estimate_poses
+from .episodes import EpisodeKey, EpisodeState, episode_keys, parse_orders
+from .execution import ExecutionWorld, PickRun, execute, pick_controls
+from .pipelines import get_pipeline
+from .planning import PickPlanner, PickRequest, ensure_grasp_sets
+from .records import judge_pick, model_points, parse_row
+from .settings import RunSettings, Timing, check_settings, file_sha256
+from .taxonomy import DEFAULT_THRESHOLD
+
+__all__ = ["BenchmarkRun", "parse_row"]
+
+
+class BenchmarkRun:
+    """One run directory (see the module docstring)."""
+
+    def __init__(self, scene_file, out, pipeline: str, orders="nearest_first,random", seeds: int = 1, backend: str = "native",
+                 reset_between_picks: bool = False, threshold: float = DEFAULT_THRESHOLD, grasp_dir=None, ycb_root=None,
+                 workers: int | None = None, planner_options: dict | None = None, grip_force_scale: float = 1.0,
+                 dropoff_pan_shift: float = 0.0, threads: int | None = None):
+        """``pipeline``: a name of ``pipelines.PIPELINES`` or a ``Pipeline``. ``grasp_dir``: the
+        grasp sets, which must all be there; unset, the scene file's ``grasps/`` folder, filled
+        from the built-in database (or generated) where missing. ``grip_force_scale`` and
+        ``dropoff_pan_shift`` (rad) change the robot's finger force and the drop-off pan angle: they are
+        recorded in ``run.json`` and exist for tests and sensitivity studies. ``workers`` planning
+        processes (default: one per core) and ``threads`` execution threads (default: all cores)
+        change the speed, never the records."""
+        from ..scenes.files import load_scenes
+        from .execution import BACKENDS
+        from .pipelines import Pipeline
+
+        self.pipeline = pipeline if isinstance(pipeline, Pipeline) else get_pipeline(pipeline)
+        self.orders = parse_orders(orders) if isinstance(orders, str) else parse_orders(",".join(orders))
+        if int(seeds) < 1:
+            raise SrMjxError(f"--seeds must be at least 1, got {seeds}")
+        if backend not in BACKENDS:
+            raise SrMjxError(f"unknown backend {backend!r}; expected one of {', '.join(BACKENDS)}")
+        if not (threshold > 0 and np.isfinite(threshold)):
+            raise SrMjxError(f"perception threshold must be a positive number of metres, got {threshold}")
+        self.scene_file, self.out = Path(scene_file), Path(out)
+        self.scenes, _ = load_scenes(self.scene_file, ycb_root=ycb_root)
+        self.ycb_root, self.workers, self.planner_options, self.threads = ycb_root, workers, planner_options, threads
+        self.grasp_dir = Path(grasp_dir) if grasp_dir is not None else self.scene_file.parent / "grasps"
+        self.require_grasps = grasp_dir is not None
+        self.settings = RunSettings(str(self.scene_file), file_sha256(self.scene_file), self.pipeline.to_dict(), self.orders, int(seeds),
+                                    backend, bool(reset_between_picks), float(threshold), str(self.grasp_dir),
+                                    float(grip_force_scale), float(dropoff_pan_shift))
+        self.by_id = {s.scene_id: s for s in self.scenes}
+        self.worlds: dict[int, ExecutionWorld] = {}
+        self.timing = Timing()
+
+    # ----------------------------------------------------------------- setup
+    def _grasp_sets(self) -> dict:
+        return ensure_grasp_sets(self.scenes, self.grasp_dir, self.require_grasps, self.ycb_root)
+
+    def _world(self, scene) -> ExecutionWorld:
+        if scene.scene_id not in self.worlds:
+            self.worlds[scene.scene_id] = ExecutionWorld.build(scene.robot, scene.table.to_dict(),
+                                                               [(o.object_id, scene.source, tuple(o.pose)) for o in scene.objects],
+                                                               self.ycb_root, self.settings.grip_force_scale)
+        return self.worlds[scene.scene_id]
+
+    def _restore(self, rows: list[dict]) -> dict[EpisodeKey, EpisodeState]:
+        states = {}
+        keys = episode_keys(self.scenes, self.orders, self.pipeline.name, self.settings.seeds)
+        for key in keys:
+            states[key] = EpisodeState.start(key, self.by_id[key.scene_id])
+        seen = set()
+        for r in rows:
+            key = EpisodeKey(r["scene_id"], r["order"], r["pipeline"], r["seed"])
+            if key not in states:
+                raise SrMjxError(f"{self.out / 'picks.jsonl'}: a record of episode {key.name}, which this run does not have")
+            st = states[key]
+            if (key, r["order_index"]) in seen or r["order_index"] != st.next_pick:
+                raise SrMjxError(f"{self.out / 'picks.jsonl'}: episode {key.name} pick {r['order_index']} is repeated or out of order")
+            seen.add((key, r["order_index"]))
+            st.poses.update({k: np.asarray(v, float) for k, v in r["poses_after"].items()})
+            st.removed = set(r["removed_after"])
+            st.next_pick += 1
+        return states
+
+    # ----------------------------------------------------------------- one round
+    def _requests(self, states: list[EpisodeState]) -> tuple[list[PickRequest], list[dict]]:
+        from ..assets.objects import load_object
+
+        reqs, context = [], []
+        for st in states:
+            scene, k = st.scene, st.next_pick
+            on_table = st.on_table()
+            truth = {o.object_id: np.asarray(o.pose, float) for o in scene.objects} if self.settings.reset_between_picks else st.poses
+            truth = {oid: truth[oid] for oid in on_table}
+            rng = np.random.default_rng(st.key.rng_seed(k, 0))
+            est = dict(zip(on_table, estimate_poses(np.stack([truth[o] for o in on_table]), self.pipeline.perception, rng))) if on_table else {}
+            errors = {}
+            for oid in on_table:
+                pts = model_points(load_object(oid, scene.source, self.ycb_root))
+                errors[oid] = np.inf if est[oid] is None else add_s(pts, xyzquat_to_pose(truth[oid]), xyzquat_to_pose(est[oid]))
+            target = st.target
+            undisturbed = target in truth and bool(np.allclose(truth[target], next(o.pose for o in scene.objects
+                                                                                   if o.object_id == target), atol=1e-4))
+            stable = next(o.stable_pose for o in scene.objects if o.object_id == target) if undisturbed else None
+            reqs.append(PickRequest(st.key.name, target, scene.robot, scene.table.to_dict(), scene.source,
+                                    {o: (None if p is None else tuple(p)) for o, p in est.items()}, self.pipeline, str(self.grasp_dir),
+                                    st.key.rng_seed(k, 1), self.ycb_root, stable, self.settings.dropoff_pan_shift))
+            context.append({"truth": truth, "errors": errors})
+        return reqs, context
+
+    def _round(self, states: list[EpisodeState], planner: PickPlanner, versions: dict) -> list[dict]:
+        t0 = time.perf_counter()
+        reqs, context = self._requests(states)
+        t1 = time.perf_counter()
+        plans = planner.plan(reqs)
+        t2 = time.perf_counter()
+        runs, run_of = [], {}
+        for i, (st, plan, ctx) in enumerate(zip(states, plans, context)):
+            if plan.success:
+                ew = self._world(st.scene)
+                start = ctx["truth"]  # the objects on the table, where this pick finds them
+                removed = {o.object_id for o in st.scene.objects if o.object_id not in start}
+                poses = {**st.poses, **start}
+                ctrl, marks = pick_controls(ew.world, plan.stages)
+                run_of[i] = len(runs)
+                runs.append(PickRun(ew, ew.initial_qpos(poses, removed), ctrl, marks, plan.target))
+        traces = execute(runs, backend=self.settings.backend, threads=self.threads) if runs else []
+        t3 = time.perf_counter()
+        rows = [judge_pick(st, plan, ctx, traces[run_of[i]] if i in run_of else None, self._world(st.scene), self.settings, versions)
+                for i, (st, plan, ctx) in enumerate(zip(states, plans, context))]
+        t4 = time.perf_counter()
+        self.timing.perception += t1 - t0
+        self.timing.planning += t2 - t1
+        self.timing.execution += t3 - t2
+        self.timing.judging += t4 - t3
+        self.timing.picks += len(rows)
+        self.timing.rounds += 1
+        return rows
+
+    # ----------------------------------------------------------------- the run
+    def run(self, resume: bool = False, progress: bool = True) -> dict:
+        """Run (or continue) every episode; returns a summary. Records stream to ``picks.jsonl``."""
+        from tqdm import tqdm
+
+        self.out.mkdir(parents=True, exist_ok=True)
+        check_settings(self.out, self.settings, resume)
+        versions = self._grasp_sets()
+        atomic_write_json(self.out / "run.json", self.settings.to_dict())
+        picks = self.out / "picks.jsonl"
+        rows = read_jsonl(picks, parse_row, repair=True)
+        states = self._restore(rows)
+        timing_path = self.out / "timing.json"
+        self.timing = Timing.load(timing_path)
+        total = sum(len(s.order) for s in states.values())
+        done = sum(s.next_pick for s in states.values())
+        t_start, new = time.perf_counter(), 0
+        bar = tqdm(total=total, initial=done, desc="picks", unit="pick", disable=not progress)
+        with PickPlanner(self.workers, self.planner_options) as planner:
+            while True:
+                active = [s for s in states.values() if not s.done]
+                if not active:
+                    break
+                k = min(s.next_pick for s in active)
+                batch = [s for s in active if s.next_pick == k]
+                new_rows = self._round(batch, planner, versions)
+                append_jsonl(picks, new_rows)
+                atomic_write_json(timing_path, self.timing.to_dict())
+                new += len(new_rows)
+                bar.update(len(new_rows))
+        bar.close()
+        self.timing.sessions.append({"picks": new, "wall_s": round(time.perf_counter() - t_start, 3)})
+        atomic_write_json(timing_path, self.timing.to_dict())
+        all_rows = read_jsonl(picks, parse_row)
+        return {"out": str(self.out), "picks": len(all_rows), "new_picks": new, "pick_place_success": sum(r["pick_place_success"] for r in all_rows),
+                "grasp_success": sum(r["grasp_success"] for r in all_rows), "timing": self.timing.to_dict()}
+

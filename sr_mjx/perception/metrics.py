@@ -1,0 +1,36 @@
+"""Pose-error metrics of the PoseCNN / YCB-Video conventions: ADD (mean distance between the
+model points under the two poses), ADD-S (mean distance to the nearest point of the other
+transformed model, for symmetric objects), rotation and translation error. Points in the object
+frame (m); poses 4x4 object -> world. Pure numpy / scipy.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+def _apply(T: np.ndarray, points: np.ndarray) -> np.ndarray:
+    return points @ T[:3, :3].T + T[:3, 3]
+
+
+def add(points: np.ndarray, T_true: np.ndarray, T_est: np.ndarray) -> float:
+    """ADD (m): mean over model points x of |T_true x - T_est x|."""
+    return float(np.linalg.norm(_apply(T_true, points) - _apply(T_est, points), axis=1).mean())
+
+
+def add_s(points: np.ndarray, T_true: np.ndarray, T_est: np.ndarray) -> float:
+    """ADD-S (m): mean over the truly placed points of the distance to the nearest point of the
+    model at the estimated pose."""
+    d, _ = cKDTree(_apply(T_est, points)).query(_apply(T_true, points), k=1)
+    return float(np.mean(d))
+
+
+def rotation_error(T_true: np.ndarray, T_est: np.ndarray) -> float:
+    """Angle (rad) of the rotation between the two orientations."""
+    c = (np.trace(T_est[:3, :3] @ T_true[:3, :3].T) - 1.0) / 2.0
+    return float(np.arccos(np.clip(c, -1.0, 1.0)))
+
+
+def translation_error(T_true: np.ndarray, T_est: np.ndarray) -> float:
+    """Distance (m) between the two positions."""
+    return float(np.linalg.norm(T_true[:3, 3] - T_est[:3, 3]))

@@ -1,0 +1,43 @@
+"""The report: Table 2, Tables 3-4 per order and phase, CSV and PNG files."""
+from __future__ import annotations
+
+import csv
+
+import pytest
+
+from sr_mjx.bench.report import table2, table34, write_report
+from sr_mjx.common.errors import SrMjxError
+
+
+def _row(obj, order, typ, phase=None, gs=False, pp=False):
+    return {"pipeline": "p", "order": order, "object": obj, "type": typ, "phase": phase, "reason": "r",
+            "grasp_success": gs, "pick_place_success": pp, "predicted_success": None}
+
+
+def test_table2_counts_both_successes_per_order():
+    rows = [_row("a", "random", "S", gs=True, pp=True), _row("b", "random", "EF", "post", gs=True), _row("a", "nearest_first", "PLF", "pre")]
+    t = {(r[0], r[1]): r for r in table2(rows)[1:]}
+    assert t[("p", "random")][3:5] == ["1 / 2", "2 / 2"] and t[("p", "nearest_first")][3:5] == ["0 / 1", "0 / 1"]
+
+
+def test_tables34_count_types_per_object_with_a_total():
+    rows = [_row("003_cracker_box", "random", "S"), _row("003_cracker_box", "random", "PEF", "pre"), _row("007_tuna", "random", "PLF", "during")]
+    t = table34(rows, "random")
+    assert t[0] == ["object", "count", "S", "PEF", "PLF", "EF", "SIM"]
+    assert t[1] == ["003 cracker_box", 2, 1, 1, 0, 0, 0] and t[-1] == ["ALL", 3, 1, 1, 1, 0, 0]
+
+
+def test_report_files_of_a_run(oracle_run):
+    out = write_report(oracle_run)
+    for name in ("report.md", "table2.csv", "table34_nearest_first.csv", "phases_random.csv", "outcomes_random.png"):
+        assert name in out["files"]
+    with open(out["files"]["table34_random.csv"]) as f:
+        rows = list(csv.reader(f))
+    assert rows[-1][0] == "ALL" and int(rows[-1][1]) == 2
+    assert (oracle_run / "outcomes_nearest_first.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "real Fetch" in (oracle_run / "report.md").read_text()
+
+
+def test_report_of_a_directory_without_a_run_is_an_error(tmp_path):
+    with pytest.raises(SrMjxError, match="not a benchmark run directory"):
+        write_report(tmp_path)

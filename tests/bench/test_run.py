@@ -1,0 +1,131 @@
+"""Benchmark runs on small scenes: outcomes of the failure taxonomy, carried state, resume and
+determinism (built-in proxies, Fetch, native physics)."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from sr_mjx.bench.pipelines import Pipeline
+from sr_mjx.common.errors import SrMjxError
+from sr_mjx.perception.pose_noise import PoseNoise
+
+from .conftest import CAN, GELATIN, TUNA, rows_of, run_bench
+
+
+def first(out):
+    return rows_of(out)[0]
+
+
+def test_unobstructed_object_is_picked_and_placed_with_oracle_perception(oracle_run):
+    r = next(r for r in rows_of(oracle_run) if r["object"] == CAN and r["order"] == "nearest_first")
+    assert (r["type"], r["grasp_success"], r["pick_place_success"]) == ("S", True, True)
+    assert r["target_add_s_m"] == 0.0 and r["rise_m"] > 0.2
+
+
+def test_every_pick_has_one_record_with_its_taxonomy_fields(oracle_run):
+    rows = rows_of(oracle_run)
+    assert sorted((r["order"], r["order_index"]) for r in rows) == [("nearest_first", 0), ("nearest_first", 1), ("random", 0), ("random", 1)]
+    for r in rows:
+        assert r["type"] in ("S", "PEF", "PLF", "EF", "SIM") and r["versions"]["grasp_protocols"]
+
+
+def test_large_pose_error_is_a_perception_failure(open_file, tmp_path):
+    bad = Pipeline("bad_poses", PoseNoise(sigma_xy=0.08, sigma_z=0.0, sigma_rot=0.0))
+    r = first(run_bench(open_file, tmp_path, bad).out)
+    assert r["target_add_s_m"] > 0.02
+    assert r["type"] == "PEF" and r["phase"] == ("during" if r["grasp"] else "pre"), r
+
+
+def test_object_boxed_in_by_others_is_a_pre_grasp_planning_failure(boxed_file, tmp_path):
+    r = first(run_bench(boxed_file, tmp_path, orders="random").out)
+    assert (r["object"], r["type"], r["phase"], r["grasp"]) == (TUNA, "PLF", "pre", None)
+    assert r["reason"].startswith("no_plan:") and r["grasps_tried"] > 0
+
+
+def test_too_weak_a_grip_fails_during_the_grasp(open_file, tmp_path):
+    r = first(run_bench(open_file, tmp_path, grip_force_scale=0.02).out)
+    assert r["grasp"] is not None
+    assert (r["type"], r["phase"], r["reason"], r["grasp_success"]) == ("PLF", "during", "failed_to_lift", False)
+
+
+def test_release_outside_the_dropoff_is_a_post_grasp_execution_failure(open_file, tmp_path):
+    r = first(run_bench(open_file, tmp_path, dropoff_pan_shift=0.7).out)
+    assert (r["type"], r["phase"], r["reason"], r["grasp_success"]) == ("EF", "post", "released_outside_bin", True)
+
+
+def test_disturbed_neighbour_stays_where_physics_left_it(open_file, tmp_path):
+    from sr_mjx.bench.episodes import EpisodeKey, EpisodeState
+    from sr_mjx.bench.run import BenchmarkRun
+
+    run = BenchmarkRun(open_file, tmp_path, "model_based_oracle", orders="nearest_first", grasp_dir="assets/grasps/proxy", workers=1)
+    st = EpisodeState.start(EpisodeKey(0, "nearest_first", "model_based_oracle", 0), run.scenes[0])
+    moved = st.poses[GELATIN].copy()
+    moved[:2] += [0.03, -0.02]
+    st.poses[GELATIN] = moved
+    reqs, ctx = run._requests([st])
+    assert np.allclose(reqs[0].estimates[GELATIN], moved) and np.allclose(ctx[0]["truth"][GELATIN], moved)
+    ew = run._world(st.scene)
+    assert np.allclose(ew.object_pose(ew.initial_qpos(st.poses), GELATIN), moved)
+
+
+def test_next_pick_starts_from_the_recorded_poses(oracle_run):
+    rows = [r for r in rows_of(oracle_run) if r["order"] == "nearest_first"]
+    after_first = rows[0]["poses_after"]
+    assert CAN not in after_first and GELATIN in after_first  # the can went to the bin
+    assert rows[1]["object"] == GELATIN
+
+
+def test_same_seed_gives_identical_records(open_file, oracle_run, tmp_path):
+    again = run_bench(open_file, tmp_path, orders="nearest_first,random").out
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "plan_s"} for r in rows]  # noqa: E731
+    assert strip(rows_of(again)) == strip(rows_of(oracle_run))
+
+
+def test_killed_run_resumes_without_losing_or_repeating_a_pick(open_file, oracle_run, tmp_path, monkeypatch):
+    import sr_mjx.bench.run as run_module
+
+    calls = {"n": 0}
+    real = run_module.append_jsonl
+
+    def crash_after_first_round(path, rows):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt("killed")
+        real(path, rows)
+
+    monkeypatch.setattr(run_module, "append_jsonl", crash_after_first_round)
+    with pytest.raises(KeyboardInterrupt):
+        run_bench(open_file, tmp_path, orders="nearest_first,random")
+    assert len(rows_of(tmp_path)) == 2
+    monkeypatch.setattr(run_module, "append_jsonl", real)
+    from sr_mjx.bench.run import BenchmarkRun
+
+    BenchmarkRun(open_file, tmp_path, "model_based_oracle", orders="nearest_first,random", grasp_dir="assets/grasps/proxy",
+                 workers=1).run(resume=True, progress=False)
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "plan_s"} for r in rows]  # noqa: E731
+    assert strip(rows_of(tmp_path)) == strip(rows_of(oracle_run))
+
+
+def test_directory_with_another_run_is_refused(open_file, oracle_run):
+    from sr_mjx.bench.run import BenchmarkRun
+
+    with pytest.raises(SrMjxError, match="already holds a benchmark run"):
+        BenchmarkRun(open_file, oracle_run, "model_based_oracle", orders="nearest_first,random", grasp_dir="assets/grasps/proxy").run()
+    with pytest.raises(SrMjxError, match="other settings.*seeds"):
+        BenchmarkRun(open_file, oracle_run, "model_based_oracle", orders="nearest_first,random", seeds=2,
+                     grasp_dir="assets/grasps/proxy").run(resume=True)
+
+
+def test_grasp_directory_without_a_set_is_refused(open_file, tmp_path):
+    from sr_mjx.bench.run import BenchmarkRun
+
+    (tmp_path / "grasps").mkdir()
+    with pytest.raises(SrMjxError, match=f"no grasp set for {CAN}"):
+        BenchmarkRun(open_file, tmp_path / "run", "model_based_oracle", grasp_dir=tmp_path / "grasps").run()
+
+
+def test_run_settings_are_written(oracle_run):
+    s = json.loads((oracle_run / "run.json").read_text())
+    assert s["pipeline"]["name"] == "model_based_oracle" and s["orders"] == ["nearest_first", "random"] and s["threshold_m"] == 0.02

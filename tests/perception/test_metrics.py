@@ -1,0 +1,30 @@
+"""ADD, ADD-S, rotation and translation error against hand computations."""
+from __future__ import annotations
+
+import numpy as np
+
+from sr_mjx.perception.metrics import add, add_s, rotation_error, translation_error
+
+CUBE = np.array([[x, y, z] for x in (-0.05, 0.05) for y in (-0.05, 0.05) for z in (-0.05, 0.05)])
+
+
+def pose(t=(0, 0, 0), yaw=0.0):
+    T = np.eye(4)
+    c, s = np.cos(yaw), np.sin(yaw)
+    T[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+    T[:3, 3] = t
+    return T
+
+
+def test_add_of_a_pure_translation_is_its_length():
+    assert np.isclose(add(CUBE, pose(), pose((0.03, 0.04, 0))), 0.05)
+
+
+def test_add_s_ignores_a_symmetry_of_the_model():
+    quarter = pose(yaw=np.pi / 2)
+    assert add(CUBE, pose(), quarter) > 0.05 and np.isclose(add_s(CUBE, pose(), quarter), 0.0, atol=1e-9)
+
+
+def test_rotation_and_translation_errors():
+    assert np.isclose(rotation_error(pose(), pose(yaw=0.3)), 0.3)
+    assert np.isclose(translation_error(pose((1, 2, 3)), pose((1, 2, 3.5))), 0.5)
