@@ -22,7 +22,7 @@ TOPDOWN_EXCLUDED = ("025_mug", "052_extra_large_clamp")  # SceneReplica never gr
 class Pipeline:
     """One pipeline: ``perception`` (pose-error model), grasp source (``"model_based"``: the
     offline set at the estimated pose), ``standoff`` (m), ``max_grasps`` offline grasps tried
-    (None: all), ``shuffle`` (try them in random order instead of nearest first), ``topdown``
+    (None: all), ``topdown``
     (the PCA top-down grasp when no offline grasp plans)."""
 
     name: str
@@ -30,21 +30,24 @@ class Pipeline:
     grasps: str = "model_based"
     standoff: float = 0.10
     max_grasps: int | None = None
-    shuffle: bool = False
     topdown: bool = True
     description: str = ""
 
     def to_dict(self) -> dict:
         return {"name": self.name, "perception": self.perception.to_dict(), "grasps": self.grasps, "standoff_m": self.standoff,
-                "max_grasps": self.max_grasps, "shuffle": self.shuffle, "topdown": self.topdown, "description": self.description}
+                "max_grasps": self.max_grasps, "topdown": self.topdown, "description": self.description}
 
 
 PIPELINES = {
     p.name: p
     for p in (
         Pipeline("model_based_oracle", ORACLE, description="true object poses; offline grasps + top-down (SceneReplica model-based)"),
+        Pipeline("model_based_noisy_low", PoseNoise(sigma_xy=0.005, sigma_z=0.002, sigma_rot=np.radians(2.0), miss_prob=0.0),
+                 description="poses with 5 mm / 2 mm / 2 deg Gaussian error, no misses; offline grasps + top-down"),
         Pipeline("model_based_noisy", PoseNoise(sigma_xy=0.01, sigma_z=0.003, sigma_rot=np.radians(5.0), miss_prob=0.02),
                  description="poses with 1 cm / 3 mm / 5 deg Gaussian error and 2 % misses; offline grasps + top-down"),
+        Pipeline("model_based_noisy_high", PoseNoise(sigma_xy=0.02, sigma_z=0.005, sigma_rot=np.radians(10.0), miss_prob=0.05),
+                 description="poses with 2 cm / 5 mm / 10 deg Gaussian error and 5 % misses; offline grasps + top-down"),
     )
 }
 

@@ -51,7 +51,7 @@ def parse_row(f: Field) -> dict:
 ROW_KEYS = ("format_version", "episode", "scene_id", "order", "pipeline", "seed", "object", "order_index", "outcome", "type", "phase",
             "reason", "grasp_success", "pick_place_success", "disturbed", "grasps_available", "grasps_tried", "grasp", "plan_failure",
             "predicted_success", "believed_stable_pose", "slip_after_lift_m", "slip_at_dropoff_m", "plan_s", "target_add_s_m", "target_missed", "worst_obstacle_add_s_m", "obstacle_missed",
-            "rise_m", "release_xy_m", "touching_fingers", "displacement_m", "fell_off_table", "poses_after", "removed_after", "rng_seed",
+            "estimates", "rise_m", "release_xy_m", "touching_fingers", "displacement_m", "fell_off_table", "poses_after", "removed_after", "rng_seed",
             "versions")
 
 
@@ -118,7 +118,7 @@ def judge_pick(st, plan, ctx: dict, trace, ew, settings, versions: dict) -> dict
            "slip_after_lift_m": fin(facts.get("slip_after_lift")), "slip_at_dropoff_m": fin(facts.get("slip_at_dropoff")), "plan_s": round(plan.seconds, 3), "plan_failure": plan.reason or None,
            "target_add_s_m": fin(target_error), "target_missed": bool(not np.isfinite(target_error)),
            "worst_obstacle_add_s_m": fin(obstacle_error), "obstacle_missed": bool(not np.isfinite(obstacle_error)),
-           "rise_m": fin(facts.get("rise")), "release_xy_m": release, "touching_fingers": int(facts.get("touching_fingers", 0)),
+           "estimates": ctx["metrics"], "rise_m": fin(facts.get("rise")), "release_xy_m": release, "touching_fingers": int(facts.get("touching_fingers", 0)),
            "displacement_m": {o: round(v, 5) for o, v in displacement.items()}, "fell_off_table": fell,
            "poses_after": kept, "removed_after": sorted(removed), "rng_seed": st.key.rng_seed(st.next_pick, 1),
            "versions": {"sr_mjx": __version__, "grasp_protocols": versions}}

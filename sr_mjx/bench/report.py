@@ -3,9 +3,10 @@
 Writes ``report.md`` and one CSV per table: ``table2.csv`` (per pipeline and order: pick-and-place
 and grasping success out of the picks), ``table34_<order>.csv`` (per object: count, S, PEF, PLF,
 EF; SIM counts physics blow-ups, not a SceneReplica category), ``phases_<order>.csv`` (the
-failures by type and phase), ``reasons.csv`` (sub-reasons), ``calibration.csv`` (the grasp
-database's predicted success of each executed offline grasp against the observed lift), and
-``outcomes_<order>.png`` (per-object stacked bars, matplotlib).
+failures by type and phase), ``reasons.csv`` (sub-reasons), ``calibration.csv`` and
+``calibration_bins.csv`` (the grasp database's predicted success of each executed offline grasp
+against the observed lift, per object and per score bin), ``reliability.png`` (the reliability
+diagram) and ``outcomes_<order>.png`` (per-object stacked bars, matplotlib).
 """
 from __future__ import annotations
 
@@ -103,6 +104,49 @@ def calibration(rows: list[dict]) -> list[list]:
     return out
 
 
+SCORE_BINS = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0001)
+
+
+def calibration_bins(rows: list[dict]) -> list[list]:
+    """Executed offline grasps binned by the database's predicted success: count, mean predicted,
+    observed lift rate (the reliability diagram's points)."""
+    rs = [r for r in rows if r["predicted_success"] is not None and r["type"] != "SIM"]
+    out = [["predicted_bin", "executed", "predicted_mean", "observed_lift_rate"]]
+    for lo, hi in zip(SCORE_BINS[:-1], SCORE_BINS[1:]):
+        sel = [r for r in rs if lo <= r["predicted_success"] < hi]
+        if sel:
+            out.append([f"{lo:.1f}-{min(hi, 1.0):.1f}", len(sel), round(sum(r["predicted_success"] for r in sel) / len(sel), 3),
+                        round(sum(r["grasp_success"] for r in sel) / len(sel), 3)])
+    return out
+
+
+def reliability_png(rows: list[dict], path: Path) -> Path:
+    """Reliability diagram: observed lift rate against the database's predicted success."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    bins = calibration_bins(rows)[1:]
+    fig, ax = plt.subplots(figsize=(4.6, 4.4), dpi=110)
+    ax.plot([0, 1], [0, 1], color="0.6", ls="--", lw=1, label="calibrated")
+    if bins:
+        ax.plot([b[2] for b in bins], [b[3] for b in bins], "o-", color="C0", label="executed grasps")
+        for b in bins:
+            ax.annotate(str(b[1]), (b[2], b[3]), textcoords="offset points", xytext=(4, -10), fontsize=7)
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, 1.02)
+    ax.set_xlabel("database: predicted success")
+    ax.set_ylabel("whole robot: observed lift rate")
+    ax.set_title("Grasp database vs execution", fontsize=10)
+    ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    return atomic_write_bytes(path, buf.getvalue())
+
+
 def bar_chart(rows: list[dict], order: str, path: Path) -> Path:
     """Per-object stacked bars of the outcome types for one order (matplotlib, PNG)."""
     import matplotlib
@@ -121,8 +165,9 @@ def bar_chart(rows: list[dict], order: str, path: Path) -> Path:
             ax.bar(names, vals, bottom=bottom, color=colours[typ], label=typ)
             bottom = [b + v for b, v in zip(bottom, vals)]
     ax.set_ylabel("picks")
-    ax.set_title(f"Outcomes per object, order {ORDER_LABEL.get(order, order)} ({sum(r[1] for r in t)} picks)")
-    ax.legend(ncol=5, loc="upper right", fontsize=8)
+    ax.set_title(f"Outcomes per object, order {ORDER_LABEL.get(order, order)} ({sum(r[1] for r in t)} picks)", pad=24)
+    ax.set_ylim(0, max(bottom, default=0) + 1)
+    ax.legend(ncol=5, loc="lower center", bbox_to_anchor=(0.5, 1.08), fontsize=8, frameon=False)
     ax.tick_params(axis="x", labelrotation=60, labelsize=8)
     fig.tight_layout()
     buf = io.BytesIO()
@@ -160,13 +205,15 @@ def write_report(out: str | Path) -> dict:
         files[f"table34_{o}.csv"], files[f"phases_{o}.csv"] = _csv(t), _csv(ph)
         md += [f"## Tables 3-4, order {ORDER_LABEL.get(o, o)}", "", _md(t), "", "By phase:", "", _md(ph), "",
                f"![outcomes {o}](outcomes_{o}.png)", ""]
-    rs, cal = reasons(rows), calibration(rows)
-    files["reasons.csv"], files["calibration.csv"] = _csv(rs), _csv(cal)
+    rs, cal, bins = reasons(rows), calibration(rows), calibration_bins(rows)
+    files["reasons.csv"], files["calibration.csv"], files["calibration_bins.csv"] = _csv(rs), _csv(cal), _csv(bins)
     md += ["## Sub-reasons", "", _md(rs), "", "## Grasp database vs execution", "",
            "Offline grasps executed on objects still in their scene pose: the database's trial success of that grasp in "
-           "that stable pose against the observed lift.", "", _md(cal), ""]
+           "that stable pose against the observed lift.", "", _md(cal), "", "By predicted success:", "", _md(bins), "",
+           "![reliability](reliability.png)", ""]
     files["report.md"] = "\n".join(md)
     paths = {name: str(atomic_write_text(out / name, text)) for name, text in files.items()}
     for o in orders:
         paths[f"outcomes_{o}.png"] = str(bar_chart(rows, o, out / f"outcomes_{o}.png"))
+    paths["reliability.png"] = str(reliability_png(rows, out / "reliability.png"))
     return {"out": str(out), "picks": len(rows), "files": paths, "table2": t2[1:]}

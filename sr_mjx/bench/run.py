@@ -25,8 +25,7 @@ import numpy as np
 from ..common.errors import SrMjxError
 from ..common.files import atomic_write_json
 from ..common.jsonl import append_jsonl, read_jsonl
-from ..common.poses import xyzquat_to_pose
-from ..perception.metrics import add_s
+from ..perception.metrics import estimate_metrics
 from ..perception.pose_noise import estimate_poses
 from .episodes import EpisodeKey, EpisodeState, episode_keys, parse_orders
 from .execution import ExecutionWorld, PickRun, execute, pick_controls
@@ -119,10 +118,9 @@ class BenchmarkRun:
             truth = {oid: truth[oid] for oid in on_table}
             rng = np.random.default_rng(st.key.rng_seed(k, 0))
             est = dict(zip(on_table, estimate_poses(np.stack([truth[o] for o in on_table]), self.pipeline.perception, rng))) if on_table else {}
-            errors = {}
-            for oid in on_table:
-                pts = model_points(load_object(oid, scene.source, self.ycb_root))
-                errors[oid] = np.inf if est[oid] is None else add_s(pts, xyzquat_to_pose(truth[oid]), xyzquat_to_pose(est[oid]))
+            metrics = {oid: estimate_metrics(model_points(load_object(oid, scene.source, self.ycb_root)), truth[oid], est[oid])
+                       for oid in on_table}
+            errors = {oid: np.inf if m["missed"] else m["add_s_m"] for oid, m in metrics.items()}
             target = st.target
             undisturbed = target in truth and bool(np.allclose(truth[target], next(o.pose for o in scene.objects
                                                                                    if o.object_id == target), atol=1e-4))
@@ -130,7 +128,7 @@ class BenchmarkRun:
             reqs.append(PickRequest(st.key.name, target, scene.robot, scene.table.to_dict(), scene.source,
                                     {o: (None if p is None else tuple(p)) for o, p in est.items()}, self.pipeline, str(self.grasp_dir),
                                     st.key.rng_seed(k, 1), self.ycb_root, stable, self.settings.dropoff_pan_shift))
-            context.append({"truth": truth, "errors": errors})
+            context.append({"truth": truth, "errors": errors, "metrics": metrics})
         return reqs, context
 
     def _round(self, states: list[EpisodeState], planner: PickPlanner, versions: dict) -> list[dict]:

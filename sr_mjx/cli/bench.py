@@ -12,7 +12,7 @@ def register(sub) -> None:
     from ..bench.pipelines import DEFAULT_PIPELINE, PIPELINES
     from ..bench.taxonomy import DEFAULT_THRESHOLD
 
-    g = sub.add_parser("bench", help="the pick-and-place benchmark: run | report").add_subparsers(dest="action", required=True,
+    g = sub.add_parser("bench", help="the pick-and-place benchmark: run | report | poses").add_subparsers(dest="action", required=True,
                                                                                                    metavar="ACTION")
     p = add_parser(g, "run", "run pick-and-place episodes over a scene set in physics (streamed to OUT/picks.jsonl, resumable)")
     p.add_argument("--scenes", default="out/scenes/scenes_selected.json", metavar="FILE", help="scene-set file (validated)")
@@ -32,6 +32,10 @@ def register(sub) -> None:
     p.add_argument("--report", action="store_true", help="write the report when the run ends")
     add_json(p)
     p.set_defaults(func=cmd_run)
+    p = add_parser(g, "poses", "ADD / ADD-S accuracy-threshold curves with their areas, per object and overall, and a rotation-error histogram")
+    p.add_argument("out", metavar="DIR", help="run directory of `sr-mjx bench run`")
+    add_json(p)
+    p.set_defaults(func=cmd_poses)
     p = add_parser(g, "report", "write Table 2, Tables 3-4 by object and phase (Markdown + CSV) and PNG bar charts of a run")
     p.add_argument("out", metavar="DIR", help="run directory of `sr-mjx bench run`")
     add_json(p)
@@ -58,4 +62,13 @@ def cmd_report(args) -> dict:
     result = write_report(args.out)
     if not args.json:
         print(open(result["files"]["report.md"]).read())
+    return result
+
+
+def cmd_poses(args) -> dict:
+    from ..bench.poses import write_pose_report
+
+    result = write_pose_report(args.out)
+    if not args.json:
+        print(open(result["files"]["poses.md"]).read())
     return result

@@ -41,3 +41,12 @@ def test_report_files_of_a_run(oracle_run):
 def test_report_of_a_directory_without_a_run_is_an_error(tmp_path):
     with pytest.raises(SrMjxError, match="not a benchmark run directory"):
         write_report(tmp_path)
+
+
+def test_calibration_bins_group_executed_grasps_by_predicted_success():
+    from sr_mjx.bench.report import calibration_bins
+
+    rows = [{**_row("a", "random", "S", gs=True), "predicted_success": p} for p in (0.1, 0.15, 0.9)]
+    rows[1]["grasp_success"] = False
+    bins = calibration_bins(rows)
+    assert bins[1] == ["0.0-0.2", 2, 0.125, 0.5] and bins[2] == ["0.8-1.0", 1, 0.9, 1.0]

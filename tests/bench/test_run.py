@@ -129,3 +129,15 @@ def test_grasp_directory_without_a_set_is_refused(open_file, tmp_path):
 def test_run_settings_are_written(oracle_run):
     s = json.loads((oracle_run / "run.json").read_text())
     assert s["pipeline"]["name"] == "model_based_oracle" and s["orders"] == ["nearest_first", "random"] and s["threshold_m"] == 0.02
+
+
+def test_panda_episode_runs_through_the_benchmark(tmp_path):
+    from .conftest import open_scene
+    from .helpers import write_scenes
+
+    sc = open_scene()
+    sc.robot = "panda"
+    f = write_scenes(tmp_path / "panda.json", [sc])
+    rows = rows_of(run_bench(f, tmp_path / "run").out)
+    assert [r["object"] for r in rows] == [CAN, GELATIN]
+    assert rows[0]["type"] == "S" and rows[0]["versions"]["grasp_protocols"] == {f"panda/proxy/{CAN}": 3, f"panda/proxy/{GELATIN}": 3}

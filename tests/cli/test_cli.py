@@ -95,6 +95,7 @@ BAD_INPUTS = {
     "zero seeds": ["bench", "run", "--seeds", "0"],
     "zero threshold": ["bench", "run", "--threshold", "0"],
     "report without a run": ["bench", "report", "{tmp}"],
+    "pose report without a run": ["bench", "poses", "{tmp}"],
 }
 
 

@@ -28,3 +28,22 @@ def test_add_s_ignores_a_symmetry_of_the_model():
 def test_rotation_and_translation_errors():
     assert np.isclose(rotation_error(pose(), pose(yaw=0.3)), 0.3)
     assert np.isclose(translation_error(pose((1, 2, 3)), pose((1, 2, 3.5))), 0.5)
+
+
+def test_add_of_the_identity_is_zero():
+    assert add(CUBE, pose((0.1, 0.2, 0.3), 0.4), pose((0.1, 0.2, 0.3), 0.4)) == 0.0
+
+
+def test_rotation_about_a_cans_axis_is_no_add_s_error():
+    theta = np.linspace(0, 2 * np.pi, 720, endpoint=False)
+    can = np.array([[0.03 * np.cos(a), 0.03 * np.sin(a), z] for a in theta for z in (-0.05, 0.0, 0.05)])
+    turned = pose(yaw=0.7)
+    assert add(can, pose(), turned) > 0.01 and add_s(can, pose(), turned) < 2e-4
+
+
+def test_estimate_metrics_of_a_miss_and_of_a_shift():
+    from sr_mjx.perception.metrics import estimate_metrics
+
+    assert estimate_metrics(CUBE, [0, 0, 0, 0, 0, 0, 1], None)["missed"]
+    m = estimate_metrics(CUBE, [0, 0, 0, 0, 0, 0, 1], [0.03, 0.04, 0, 0, 0, 0, 1])
+    assert np.isclose(m["add_m"], 0.05) and np.isclose(m["translation_m"], 0.05) and m["rotation_deg"] == 0.0
