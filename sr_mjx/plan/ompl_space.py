@@ -34,14 +34,18 @@ _SEEDED = False
 def seed_ompl(seed: int, force: bool = False) -> None:
     """Seed OMPL's process-wide random generator with ``seed + 1`` (once, unless ``force``).
 
-    OMPL takes a seed only before its first random number (later seeds are ignored with an error
-    message), so OMPL's sampling is reproducible per process and query order, not per query: a
-    plan's outcome depends on it only when the plan takes close to its time limit."""
+    OMPL's planners and path simplifier draw their generators' seeds from this one when they are
+    made. Without ``force`` the first seed holds, and sampling is reproducible per process and
+    query order. With ``force`` the generator is reseeded now (OMPL warns that sampling "will not be
+    deterministic"; measured here, the same query after the same forced seed returns the same path,
+    whatever was planned before, so the warning is silenced): the benchmark reseeds per pick. A
+    solve that runs into its time limit can still end differently on a slower machine."""
     global _SEEDED
-    ou.setLogLevel(ou.LOG_WARN)
     if force or not _SEEDED:
+        ou.setLogLevel(ou.LOG_NONE)
         ou.RNG.setSeed(int(seed) + 1)
         _SEEDED = True
+    ou.setLogLevel(ou.LOG_WARN)
 
 
 def planner_class(name: str):
