@@ -94,6 +94,8 @@ class RobotSpec:
     head_camera: str | None = None
     unlimited_range: float = np.pi  # range used for joints without limits in the MJCF
     dropoff: DropoffBin | None = None
+    # (eye, target) of a fixed camera for robots without a head camera: world frame, m
+    external_camera: tuple | None = None
 
     @property
     def ee_site(self) -> str:
@@ -314,6 +316,9 @@ PANDA = RobotSpec(
     hand_bodies=("panda0_link7", "panda0_leftfinger", "panda0_rightfinger"),
     build=_build_panda,
     dropoff=DropoffBin(0.25, -0.45),  # beside the pedestal, on its right, off the table
+    # A fixed RGB-D camera across the table from the arm, 0.65 m above its top, looking at its
+    # centre: the reference images of a lab with a table-mounted Panda (SceneReplica D.2).
+    external_camera=((1.55, 0.0, 1.40), (0.75, 0.0, 0.75)),
 )
 
 

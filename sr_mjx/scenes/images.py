@@ -14,13 +14,14 @@ from ..common.files import atomic_write_json
 def render_stage(scene_file: str | Path, out_dir: str | Path, camera=None, width: int = 640, height: int = 480, hfov_deg: float = 60.0,
                  source: str = "proxy", ycb_root: str | None = None) -> list[str]:
     """RGB, depth and segmentation PNGs per scene from the robot's head camera (arm stowed, head
-    turned to look at the objects' centroid) or from ``camera`` (a ``render.CameraSpec``), a
+    turned to look at the objects' centroid), from its fixed external camera for a robot without
+    a head (``RobotSpec.external_camera``: the Panda), or from ``camera`` (a ``CameraSpec``), a
     ``scene_<id>_camera.json`` with the intrinsics, the camera-to-world pose (OpenCV axes) and the
     head angles (to set the real robot's head the same), plus ``contact_sheet.png``."""
     from PIL import Image
 
     from ..assets.robots import default_qpos, get_robot
-    from ..world.camera import aim_head, fetch_head_camera
+    from ..world.camera import CameraSpec, aim_head, fetch_head_camera
     from ..world.compose import PlacedObject, compose_world
     from ..world.render import render, save_pngs
     from .files import load_scenes
@@ -41,7 +42,13 @@ def render_stage(scene_file: str | Path, out_dir: str | Path, camera=None, width
         head = None
         if camera is None and robot.head_camera:
             head = aim_head(world, data, np.mean([o.pose[:3] for o in s.objects], axis=0))
-        cam = camera if camera is not None else fetch_head_camera(world, data, width, height, hfov_deg)
+        if camera is not None:
+            cam = camera
+        elif robot.head_camera:
+            cam = fetch_head_camera(world, data, width, height, hfov_deg)
+        else:  # a fixed external camera (the Panda's), as a lab with that arm has
+            eye, target = robot.external_camera
+            cam = CameraSpec.look_at(eye, target, width=width, height=height, hfov_deg=hfov_deg)
         res = render(world, data, cam)
         paths = save_pngs(res, out_dir / f"scene_{s.scene_id:03d}")
         cam_file = out_dir / f"scene_{s.scene_id:03d}_camera.json"
