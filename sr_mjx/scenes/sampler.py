@@ -46,7 +46,7 @@ class SamplerConfig:
     spread: float = 0.05  # m of extra distance to the anchor
     tries: int = 12
     front_band: float = 0.12  # m: first object's cell within this of the nearest reachable x
-    min_reach_fraction: float = 0.5  # of yaws reachable at the lowest height
+    min_reach_fraction: float = 0.5  # of yaws reachable at the lowest height that has reachable cells
     table_margin: float = 0.02  # m: footprints this far inside the table edges
     pose_sampling: str = "probability"  # or "uniform"
 
@@ -98,7 +98,13 @@ def build_tables(models: list[ObjectModel], reach_map: ReachMap, cfg: SamplerCon
         raise SrMjxError(f"only {n - len(excluded)} objects have an allowed stable pose (excluded: {names}); a scene needs {N_OBJECTS}")
     object_logits = np.zeros(n, np.float32)
     object_logits[excluded] = -np.inf
-    frac = reach_map.fraction()[..., 0].astype(np.float32)
+    # The lowest target height with any reachable cell: 5 cm for the Fetch; the Panda, mounted at
+    # table-top height, reaches no top-down target 5 cm above the top under the mesh collision
+    # policy (measured, 4 cm grid; the scene job failed with "no reachable cell"), and 10 cm at
+    # 70 % of the cells.
+    fractions = reach_map.fraction()
+    level = next((h for h in range(fractions.shape[-1]) if np.any(fractions[..., h] >= cfg.min_reach_fraction)), 0)
+    frac = fractions[..., level].astype(np.float32)
     X, Y = np.meshgrid(reach_map.xs, reach_map.ys, indexing="ij")
     ok = frac >= cfg.min_reach_fraction
     cells = np.stack([X[ok], Y[ok]], axis=1).astype(np.float32)

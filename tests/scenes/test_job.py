@@ -44,3 +44,22 @@ def test_selected_scenes_are_valid_files(full_run):
     select_stage(CFG, d, n=6, count_range=(0, 4), require_plan=False)
     scenes, header = load_scenes(d / "scenes_selected.json")
     assert len(scenes) == 6 and all(len(s.objects) == 5 for s in scenes)
+
+
+def test_panda_chain_runs_through_selection_and_rendering(tmp_path):
+    """The Panda through the scene chain on a small job: its own reach map, screening, the whole-pick
+    OMPL filter, a selection and reference images from its fixed external camera."""
+    from sr_mjx.scenes.config import JobConfig
+    from sr_mjx.scenes.images import render_stage
+    from sr_mjx.scenes.job import generate, select_stage
+    from sr_mjx.scenes.plan_filter import plan_stage
+
+    cfg = JobConfig(robot="panda", n_candidates=256, chunk=256, seed=5, reach_resolution=0.04, max_planned=12, plan_workers=1)
+    counts = generate(cfg, tmp_path, progress=False)
+    assert counts["survivors"] > 0
+    plan_stage(cfg, tmp_path, progress=False)
+    select_stage(cfg, tmp_path, n=1, count_range=(0, 1), require_plan=True)
+    scenes, _ = load_scenes(tmp_path / "scenes_selected.json")
+    assert scenes and all(s.robot == "panda" and "ompl" in s.filters_passed for s in scenes)
+    written = render_stage(tmp_path / "scenes_selected.json", tmp_path / "images")
+    assert any(p.endswith("rgb.png") for p in written)
