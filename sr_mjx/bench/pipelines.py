@@ -46,6 +46,9 @@ PIPELINES = {
                  description="poses with 5 mm / 2 mm / 2 deg Gaussian error, no misses; offline grasps + top-down"),
         Pipeline("model_based_noisy", PoseNoise(sigma_xy=0.01, sigma_z=0.003, sigma_rot=np.radians(5.0), miss_prob=0.02),
                  description="poses with 1 cm / 3 mm / 5 deg Gaussian error and 2 % misses; offline grasps + top-down"),
+        Pipeline("model_based_trial_noise", PoseNoise(sigma_xy=0.005, sigma_z=0.0, sigma_rot=np.radians(3.0), yaw_only=True),
+                 description="the grasp database's trial noise (5 mm per table axis, 3 deg about the vertical): execution "
+                             "comparable with the database's predicted success; offline grasps + top-down"),
         Pipeline("model_based_noisy_high", PoseNoise(sigma_xy=0.02, sigma_z=0.005, sigma_rot=np.radians(10.0), miss_prob=0.05),
                  description="poses with 2 cm / 5 mm / 10 deg Gaussian error and 5 % misses; offline grasps + top-down"),
     )

@@ -17,7 +17,8 @@ from ..common.poses import pose_to_xyzquat, xyzquat_to_pose
 class PoseNoise:
     """Gaussian pose error: position error N(0, ``sigma_xy``) per table axis and N(0, ``sigma_z``)
     in height (m); orientation error a rotation by |N(0, ``sigma_rot``)| rad about a uniformly random
-    axis (``yaw_only``: about the vertical); each object missed (no estimate) with ``miss_prob``."""
+    axis (``yaw_only``: N(0, ``sigma_rot``) about the vertical, the grasp trials' model); each object
+    missed (no estimate) with ``miss_prob``."""
 
     sigma_xy: float = 0.0
     sigma_z: float = 0.0
@@ -66,7 +67,9 @@ def estimate_poses(true_poses, noise: PoseNoise, rng: np.random.Generator) -> li
         else:
             axis = rng.normal(size=3)
             axis /= np.linalg.norm(axis)
-        angle = abs(rng.normal(0.0, noise.sigma_rot)) if noise.sigma_rot else 0.0
+        angle = rng.normal(0.0, noise.sigma_rot) if noise.sigma_rot else 0.0
+        if not noise.yaw_only:  # about a uniformly random axis the sign carries no information
+            angle = abs(angle)
         if miss:
             out.append(None)
             continue

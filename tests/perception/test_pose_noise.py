@@ -48,3 +48,14 @@ def test_same_seed_same_estimates():
 def test_bad_noise_settings_are_refused(bad):
     with pytest.raises(SrMjxError):
         PoseNoise(**bad)
+
+
+def test_yaw_only_noise_turns_both_ways_about_the_vertical():
+    rng = np.random.default_rng(5)
+    noise = PoseNoise(sigma_rot=0.05, yaw_only=True)
+    yaws = []
+    for _ in range(400):
+        R = xyzquat_to_pose(estimate_poses(POSES[:1], noise, rng)[0])[:3, :3]
+        assert np.allclose(R[:, 2], [0, 0, 1], atol=1e-9)
+        yaws.append(np.arctan2(R[1, 0], R[0, 0]))
+    assert abs(np.mean(yaws)) < 0.01 and np.isclose(np.std(yaws), 0.05, rtol=0.15)
