@@ -17,7 +17,8 @@ def render_stage(scene_file: str | Path, out_dir: str | Path, camera=None, width
     turned to look at the objects' centroid), from its fixed external camera for a robot without
     a head (``RobotSpec.external_camera``: the Panda), or from ``camera`` (a ``CameraSpec``), a
     ``scene_<id>_camera.json`` with the intrinsics, the camera-to-world pose (OpenCV axes) and the
-    head angles (to set the real robot's head the same), plus ``contact_sheet.png``."""
+    head angles (to set the real robot's head the same), plus ``contact_sheet.png``, and a
+    placement sheet per scene (``placement``: PNG and PDF at 1:5) with ``placement_sheets.png``."""
     from PIL import Image
 
     from ..assets.robots import default_qpos, get_robot
@@ -65,4 +66,7 @@ def render_stage(scene_file: str | Path, out_dir: str | Path, camera=None, width
             sheet.paste(t, ((i % cols) * 320, (i // cols) * 240))
         sheet.save(out_dir / "contact_sheet.png")
         written.append(str(out_dir / "contact_sheet.png"))
+    from .placement import placement_stage
+
+    written += placement_stage(scenes, out_dir, ycb_root)
     return written
