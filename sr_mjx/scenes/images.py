@@ -22,7 +22,7 @@ def render_stage(scene_file: str | Path, out_dir: str | Path, camera=None, width
     from PIL import Image
 
     from ..assets.robots import default_qpos, get_robot
-    from ..world.camera import CameraSpec, aim_head, fetch_head_camera
+    from ..world.camera import CameraSpec, fetch_head_camera, frame_head
     from ..world.compose import PlacedObject, compose_world
     from ..world.render import render, save_pngs
     from .files import load_scenes
@@ -40,9 +40,13 @@ def render_stage(scene_file: str | Path, out_dir: str | Path, camera=None, width
         import mujoco
 
         mujoco.mj_forward(world.model, data)
-        head = None
+        head, unframed = None, []
         if camera is None and robot.head_camera:
-            head = aim_head(world, data, np.mean([o.pose[:3] for o in s.objects], axis=0))
+            verts = {o.object_id: _object_vertices(p.model, o.pose) for p, o in zip(placed, s.objects)}
+            *head, slack = frame_head(world, data, np.vstack(list(verts.values())), width, height, hfov_deg)
+            if slack < 0:  # say which objects the view cannot hold
+                cam0 = fetch_head_camera(world, data, width, height, hfov_deg)
+                unframed = [oid for oid, v in verts.items() if not _inside(cam0, v, width, height)]
         if camera is not None:
             cam = camera
         elif robot.head_camera:
@@ -55,7 +59,13 @@ def render_stage(scene_file: str | Path, out_dir: str | Path, camera=None, width
         cam_file = out_dir / f"scene_{s.scene_id:03d}_camera.json"
         atomic_write_json(cam_file, {"width": cam.width, "height": cam.height, "fx": cam.fx, "fy": cam.fy, "cx": cam.cx, "cy": cam.cy,
                                      "camera_to_world": np.round(cam.pose, 6).tolist(), "axes": "OpenCV (x right, y down, z forward)",
-                                     "head_pan_tilt_rad": None if head is None else [round(head[0], 4), round(head[1], 4)]})
+                                     "head_pan_tilt_rad": None if head is None else [round(head[0], 4), round(head[1], 4)],
+                                     "objects_not_fully_in_view": unframed})
+        if unframed:
+            import warnings
+
+            warnings.warn(f"scene {s.scene_id}: {', '.join(unframed)} not fully in the {width}x{height} view: the objects span more "
+                          f"than the camera's {hfov_deg:g} deg field of view from where the head stands", stacklevel=2)
         written += [str(p) for p in paths.values()] + [str(cam_file)]
         thumbs.append(Image.fromarray(res.rgb).resize((320, 240)))
     if thumbs:
@@ -70,3 +80,16 @@ def render_stage(scene_file: str | Path, out_dir: str | Path, camera=None, width
 
     written += placement_stage(scenes, out_dir, ycb_root)
     return written
+
+
+def _object_vertices(model, pose) -> np.ndarray:
+    """World vertices (N, 3) of an object's visual mesh at ``pose``."""
+    from ..common.poses import xyzquat_to_pose
+
+    T = xyzquat_to_pose(pose)
+    return np.asarray(model.visual.vertices) @ T[:3, :3].T + T[:3, 3]
+
+
+def _inside(cam, points, width: int, height: int) -> bool:
+    uv, z = cam.project(points)
+    return bool(np.all((z > 0) & (uv[:, 0] >= 0) & (uv[:, 0] < width) & (uv[:, 1] >= 0) & (uv[:, 1] < height)))

@@ -232,6 +232,31 @@ def aim_head(world, data: mujoco.MjData, target, pan_joint: str = "robot0:head_p
     return float(q[0]), float(q[1])
 
 
+def frame_head(world, data: mujoco.MjData, points, width: int = 640, height: int = 480, hfov_deg: float = 60.0,
+               margin_px: float = 16.0, iterations: int = 5) -> tuple[float, float, float]:
+    """Aim the head so the image box of ``points`` (world, (N, 3)) is centred in a ``width`` x
+    ``height`` view: first at their centroid, then at the world point behind the box's centre, a
+    few times. Updates ``data``; returns (pan, tilt, slack): ``slack`` is the smallest distance of a
+    projected point to the image border minus ``margin_px`` (px), negative when some point is
+    outside the frame or within the margin of its edge."""
+    pts = np.asarray(points, float)
+    target = pts.mean(axis=0)
+    pan, tilt = aim_head(world, data, target)
+    for _ in range(iterations):
+        cam = fetch_head_camera(world, data, width, height, hfov_deg)
+        uv, z = cam.project(pts)
+        centre = 0.5 * (uv.min(axis=0) + uv.max(axis=0))
+        depth = float(np.median(z))
+        ray = np.linalg.solve(cam.K, np.array([centre[0], centre[1], 1.0])) * depth
+        target = cam.pose[:3, :3] @ ray + cam.pose[:3, 3]
+        pan, tilt = aim_head(world, data, target)
+    cam = fetch_head_camera(world, data, width, height, hfov_deg)
+    uv, z = cam.project(pts)
+    border = np.minimum.reduce([uv[:, 0], width - 1 - uv[:, 0], uv[:, 1], height - 1 - uv[:, 1]])
+    worst = float(np.min(np.where(z > 0, border, -np.inf))) - margin_px
+    return pan, tilt, worst
+
+
 def depth_to_points(depth: np.ndarray, camera: CameraSpec, mask: np.ndarray | None = None) -> np.ndarray:
     """World points (N, 3) of the pixels with a valid depth (> 0 and finite), row-major order;
     ``mask`` (H, W) bool restricts them further."""

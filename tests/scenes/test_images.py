@@ -27,3 +27,18 @@ def test_panda_scene_renders_from_its_external_camera_with_every_object_in_view(
     assert np.all(z > 0) and np.all((uv >= 0) & (uv < [640, 480]))
     rgb = np.asarray(Image.open(next(p for p in written if p.endswith("rgb.png"))))
     assert rgb.std() > 5
+
+
+def test_objects_too_far_apart_for_the_head_camera_are_named(tmp_path):
+    """Two objects at the near corners of the table span more than the head camera's view: the
+    render says which are not fully in view instead of silently cutting them."""
+    import pytest
+
+    from tests.bench.helpers import make_scene
+
+    sc = make_scene(4, [("007_tuna_fish_can", 0, 0.46, 0.52, 0.0), ("005_tomato_soup_can", 0, 0.47, -0.52, 0.0)])
+    save_scenes(tmp_path / "wide.json", [sc])
+    with pytest.warns(UserWarning, match="not fully in the 640x480 view"):
+        render_stage(tmp_path / "wide.json", tmp_path / "img")
+    cam = json.loads((tmp_path / "img" / f"scene_{sc.scene_id:03d}_camera.json").read_text())
+    assert cam["objects_not_fully_in_view"]

@@ -51,3 +51,22 @@ def test_aim_head_centres_the_target(scene):
     for name, q in (("robot0:head_pan_joint", pan), ("robot0:head_tilt_joint", tilt)):
         lo, hi = world.model.jnt_range[world.model.joint(name).id]
         assert lo <= q <= hi, name
+
+
+def test_frame_head_centres_the_objects_box_with_every_point_in_view(scene):
+    """Framing a near and a far point: both project inside the frame, with their image box
+    centred better than aiming at their midpoint."""
+    from sr_mjx.world.camera import aim_head, frame_head
+
+    world, data, _ = scene
+    pts = np.array([[0.45, 0.1, 0.76], [1.05, -0.2, 0.76]])
+    d = mujoco.MjData(world.model)
+    d.qpos[:] = data.qpos
+    aim_head(world, d, pts.mean(axis=0))
+    uv0, _ = fetch_head_camera(world, d).project(pts)
+    pan, tilt, slack = frame_head(world, d, pts)
+    cam = fetch_head_camera(world, d)
+    uv, z = cam.project(pts)
+    assert slack > 0 and np.all(z > 0)
+    off = lambda u: np.abs(0.5 * (u.min(axis=0) + u.max(axis=0)) - [cam.cx, cam.cy]).max()  # noqa: E731
+    assert off(uv) < 2.0 and off(uv) <= off(uv0)
