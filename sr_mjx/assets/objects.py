@@ -208,3 +208,22 @@ def _load_cached(object_id: str, source: str, mesh_path: str) -> ObjectModel:
         fidelity = convex.surface_deviation(visual, parts)
         _save_geometry(cache_file, parts, poses, fidelity)
     return ObjectModel(object_id, entry.mass, source, str(path), visual, tuple(parts), poses, fidelity)
+
+
+def box_model(object_id: str, half_extents, mass: float = 0.2) -> ObjectModel:
+    """An axis-aligned box of ``half_extents`` (m) standing in for ``object_id``: what a model-free
+    pipeline knows of an object (a PCA box of its partial cloud, ``perception.model_free``)."""
+    import trimesh
+
+    from .stable_poses import StablePoses
+
+    half = np.asarray(half_extents, float)
+    if half.shape != (3,) or not np.all(np.isfinite(half)) or np.any(half <= 0):
+        from ..common.errors import MeshError
+
+        raise MeshError(f"box half extents of {object_id} must be 3 positive numbers, got {half_extents!r}")
+    box = trimesh.creation.box(extents=2 * half)
+    T = np.eye(4)
+    T[2, 3] = half[2]
+    return ObjectModel(object_id, float(mass), "box", f"box:{','.join(f'{v:.4f}' for v in half)}", box, (box,),
+                       StablePoses(T[None], np.ones(1), np.zeros(1)), {})

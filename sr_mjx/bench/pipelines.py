@@ -20,8 +20,9 @@ TOPDOWN_EXCLUDED = ("025_mug", "052_extra_large_clamp")  # SceneReplica never gr
 
 @dataclass(frozen=True)
 class Pipeline:
-    """One pipeline: ``perception`` (pose-error model), grasp source (``"model_based"``: the
-    offline set at the estimated pose), ``standoff`` (m), ``max_grasps`` offline grasps tried
+    """One pipeline: ``perception`` (pose-error model; unused by model-free pipelines), grasp source
+    (``"model_based"``: the offline set at the estimated pose; ``"model_free"``: the PCA top-down
+    grasp of the target's partial cloud among PCA boxes, ``perception.model_free``), ``standoff`` (m), ``max_grasps`` offline grasps tried
     (None: all), ``topdown``
     (the PCA top-down grasp when no offline grasp plans)."""
 
@@ -49,6 +50,9 @@ PIPELINES = {
         Pipeline("model_based_trial_noise", PoseNoise(sigma_xy=0.005, sigma_z=0.0, sigma_rot=np.radians(3.0), yaw_only=True),
                  description="the grasp database's trial noise (5 mm per table axis, 3 deg about the vertical): execution "
                              "comparable with the database's predicted success; offline grasps + top-down"),
+        Pipeline("model_free_topdown", ORACLE, grasps="model_free", standoff=0.15,
+                 description="the head camera's depth and segmentation of the simulated scene; PCA top-down grasp of the target's "
+                             "partial cloud, PCA boxes of the seen objects as obstacles (SceneReplica model-free, top-down only)"),
         Pipeline("model_based_noisy_high", PoseNoise(sigma_xy=0.02, sigma_z=0.005, sigma_rot=np.radians(10.0), miss_prob=0.05),
                  description="poses with 2 cm / 5 mm / 10 deg Gaussian error and 5 % misses; offline grasps + top-down"),
     )

@@ -46,6 +46,8 @@ class PickRequest:
     ycb_root: str | None = None
     stable_pose: int | None = None  # the target's stable pose when it rests as the scene placed it
     dropoff_pan_shift: float = 0.0  # rad added to the robot's drop-off pan angle (tests: a release outside the bin)
+    boxes: dict | None = None  # model-free: object id -> half extents of its PCA box (``estimates`` hold the box poses)
+    target_cloud: np.ndarray | None = None  # model-free: the target's partial cloud (N, 3), world frame
 
 
 @dataclass
@@ -104,11 +106,13 @@ def plan_request(req: PickRequest, planner_options: dict | None = None) -> PickP
     if est is None:
         return PickPlan(False, req.target, reason="target not recognised (no pose estimate)", estimated_missing=True)
     objects = [(oid, req.source, tuple(p)) for oid, p in req.estimates.items() if p is not None]
-    desc = WorldDescription(req.robot, req.table, objects, req.ycb_root)
+    desc = WorldDescription(req.robot, req.table, objects, req.ycb_root, boxes=dict(req.boxes or {}))
     planner = WorldPlanner.from_description(desc, **{**PLANNER_OPTIONS, **(planner_options or {})})
     seed_ompl(req.seed, force=True)
     planner.reseed(req.seed)
     config = PickConfig(standoff=req.pipeline.standoff, max_grasps=req.pipeline.max_grasps, dropoff_pan_shift=req.dropoff_pan_shift)
+    if req.pipeline.grasps == "model_free":
+        return _plan_model_free(req, planner, config, t0)
     from ..assets.objects import load_object
 
     believed = matching_stable_pose(load_object(req.target, req.source, req.ycb_root), est)
@@ -132,6 +136,23 @@ def plan_request(req: PickRequest, planner_options: dict | None = None) -> PickP
     if grasp is not None and grasp.startswith("offline:") and req.stable_pose is not None:
         out.predicted_success = float(_pose_success(req, req.stable_pose)[result.grasp_index])
     return out
+
+
+def _plan_model_free(req: PickRequest, planner, config: PickConfig, t0: float) -> PickPlan:
+    """Model-free: the PCA top-down grasp of the target's partial cloud, planned among the PCA
+    boxes of everything seen (SceneReplica's top-down model-free pipeline, Table 2 method 8)."""
+    from ..grasps.topdown import topdown_grasp
+
+    if req.target in TOPDOWN_EXCLUDED:
+        return PickPlan(False, req.target, failed_stage="standoff", reason=f"{req.target} is never grasped top-down (SceneReplica)",
+                        seconds=time.perf_counter() - t0)
+    td = topdown_grasp(req.target_cloud, planner.world.table.top_z, req.robot)
+    if not td.ok or td.width > TOPDOWN_MAX_WIDTH.get(req.robot, np.inf):
+        return PickPlan(False, req.target, failed_stage="standoff", grasps_available=0,
+                        reason=f"no top-down grasp fits the partial cloud: {td.reason if not td.ok else f'width {td.width:.3f} m'}",
+                        seconds=time.perf_counter() - t0)
+    result = plan_pick(planner, req.target, td.pose[None], config=config)
+    return _summary(req, result, "topdown" if result.success else None, 1, 1, time.perf_counter() - t0)
 
 
 def _pose_success(req: PickRequest, stable_pose: int) -> np.ndarray:

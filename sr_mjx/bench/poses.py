@@ -23,7 +23,8 @@ def estimates_by_object(rows: list[dict]) -> dict[str, list[dict]]:
     out: dict[str, list[dict]] = defaultdict(list)
     for r in rows:
         for oid, m in r["estimates"].items():
-            out[oid].append(m)
+            if m["missed"] or m.get("add_m") is not None:  # model-free runs see objects but estimate no pose
+                out[oid].append(m)
     return dict(sorted(out.items()))
 
 

@@ -32,6 +32,10 @@ PUBLISHED_MODEL_BASED = {
 }
 
 
+# Table 2, model-free top-down only (method 8), published for the fixed random order only.
+PUBLISHED_MODEL_FREE_TOPDOWN = {"MSMFormer + top-down": {"random": (56, 59)}}
+
+
 def load_run(out: str | Path) -> tuple[dict, list[dict]]:
     """(run.json settings, the pick records) of a run directory."""
     out = Path(out)
@@ -191,13 +195,15 @@ def write_report(out: str | Path) -> dict:
           f"reset between picks: {settings['reset_between_picks']}, perception threshold {settings['threshold_m']} m ADD-S.", "",
           "## Table 2: success out of the picks", "", _md(t2), ""]
     files["table2.csv"] = _csv(t2)
-    if settings["pipeline"]["grasps"] == "model_based":
+    published = PUBLISHED_MODEL_BASED if settings["pipeline"]["grasps"] == "model_based" else PUBLISHED_MODEL_FREE_TOPDOWN
+    if published:
         pub = [["real Fetch (supplement Table 2)", "order", "picks", "pick_and_place_success", "grasping_success"]]
-        for name, by_order in PUBLISHED_MODEL_BASED.items():
+        for name, by_order in published.items():
             for o in orders:
-                pp, gs = by_order[o]
-                pub.append([name, o, 100, f"{pp} / 100", f"{gs} / 100"])
-        md += ["Published real-robot numbers of the model-based pipelines, for comparison (real perception, real robot, "
+                if o in by_order:
+                    pp, gs = by_order[o]
+                    pub.append([name, o, 100, f"{pp} / 100", f"{gs} / 100"])
+        md += ["Published real-robot numbers of the corresponding pipelines, for comparison (real perception, real robot, "
                "the published 20 scenes; not a simulation):", "", _md(pub), ""]
     for o in orders:
         t = table34(rows, o)

@@ -25,13 +25,12 @@ import numpy as np
 from ..common.errors import SrMjxError
 from ..common.files import atomic_write_json
 from ..common.jsonl import append_jsonl, read_jsonl
-from ..perception.metrics import estimate_metrics
-from ..perception.pose_noise import estimate_poses
 from .episodes import EpisodeKey, EpisodeState, episode_keys, parse_orders
 from .execution import ExecutionWorld, PickRun, execute, pick_controls
 from .pipelines import get_pipeline
+from .perceive import perceive_pick
 from .planning import PickPlanner, PickRequest, ensure_grasp_sets
-from .records import judge_pick, model_points, parse_row
+from .records import judge_pick, parse_row
 from .settings import RunSettings, Timing, check_settings, file_sha256
 from .taxonomy import DEFAULT_THRESHOLD
 
@@ -108,26 +107,20 @@ class BenchmarkRun:
 
     # ----------------------------------------------------------------- one round
     def _requests(self, states: list[EpisodeState]) -> tuple[list[PickRequest], list[dict]]:
-        from ..assets.objects import load_object
-
         reqs, context = [], []
         for st in states:
             scene, k = st.scene, st.next_pick
             on_table = st.on_table()
             truth = {o.object_id: np.asarray(o.pose, float) for o in scene.objects} if self.settings.reset_between_picks else st.poses
             truth = {oid: truth[oid] for oid in on_table}
-            rng = np.random.default_rng(st.key.rng_seed(k, 0))
-            est = dict(zip(on_table, estimate_poses(np.stack([truth[o] for o in on_table]), self.pipeline.perception, rng))) if on_table else {}
-            metrics = {oid: estimate_metrics(model_points(load_object(oid, scene.source, self.ycb_root)), truth[oid], est[oid])
-                       for oid in on_table}
-            errors = {oid: np.inf if m["missed"] else m["add_s_m"] for oid, m in metrics.items()}
+            est, metrics, errors, boxes, cloud = perceive_pick(st, truth, on_table, self.pipeline, self._world(scene), self.ycb_root)
             target = st.target
             undisturbed = target in truth and bool(np.allclose(truth[target], next(o.pose for o in scene.objects
                                                                                    if o.object_id == target), atol=1e-4))
             stable = next(o.stable_pose for o in scene.objects if o.object_id == target) if undisturbed else None
             reqs.append(PickRequest(st.key.name, target, scene.robot, scene.table.to_dict(), scene.source,
                                     {o: (None if p is None else tuple(p)) for o, p in est.items()}, self.pipeline, str(self.grasp_dir),
-                                    st.key.rng_seed(k, 1), self.ycb_root, stable, self.settings.dropoff_pan_shift))
+                                    st.key.rng_seed(k, 1), self.ycb_root, stable, self.settings.dropoff_pan_shift, boxes, cloud))
             context.append({"truth": truth, "errors": errors, "metrics": metrics})
         return reqs, context
 

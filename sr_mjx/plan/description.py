@@ -24,16 +24,19 @@ class WorldDescription:
     table: dict = field(default_factory=dict)
     objects: list[tuple[str, str, tuple[float, ...]]] = field(default_factory=list)
     ycb_root: str | None = None  # for objects of source "ycb" (default: $SR_MJX_YCB_ROOT)
+    boxes: dict = field(default_factory=dict)  # object id -> half extents (m): the object is that box (model-free)
 
     def build(self) -> World:
-        """Compose the ``native`` world (objects loaded through the geometry cache)."""
-        from ..assets.objects import load_object
+        """Compose the ``native`` world (objects loaded through the geometry cache; those in
+        ``boxes`` replaced by boxes of those half extents, centred at their pose)."""
+        from ..assets.objects import box_model, load_object
 
         try:
             table = TableSpec(**self.table)
         except TypeError as exc:
             raise PlanningError(f"table fields must be among {list(TableSpec().to_dict())}; got {sorted(self.table)}") from exc
-        placed = [PlacedObject(load_object(oid, source, self.ycb_root), tuple(float(v) for v in pose)) for oid, source, pose in self.objects]
+        placed = [PlacedObject(box_model(oid, self.boxes[oid]) if oid in self.boxes else load_object(oid, source, self.ycb_root),
+                               tuple(float(v) for v in pose)) for oid, source, pose in self.objects]
         return compose_world(get_robot(self.robot), placed, table, variant="native")
 
     def to_dict(self) -> dict:

@@ -141,3 +141,9 @@ def test_panda_episode_runs_through_the_benchmark(tmp_path):
     rows = rows_of(run_bench(f, tmp_path / "run").out)
     assert [r["object"] for r in rows] == [CAN, GELATIN]
     assert rows[0]["type"] == "S" and rows[0]["versions"]["grasp_protocols"] == {f"panda/proxy/{CAN}": 3, f"panda/proxy/{GELATIN}": 3}
+
+
+def test_model_free_top_down_picks_from_the_partial_cloud(open_file, tmp_path):
+    r = first(run_bench(open_file, tmp_path, "model_free_topdown").out)
+    assert (r["object"], r["grasp"], r["type"]) == (CAN, "topdown", "S")
+    assert r["estimates"][CAN]["pixels"] > 500 and r["estimates"][CAN]["add_s_m"] is None
