@@ -194,6 +194,17 @@ def resting_contacts(world: World, body: str) -> tuple[tuple[str, str], ...]:
         if b in (b1, b2) and c.dist < 0.002 and not robot:
             other = b2 if b1 == b else b1
             out.add((body, m.body(other).name))
+    # Objects do not collide with each other in the composed world (collision policy), so touching
+    # (or, for over-approximated model-free boxes, overlapping) neighbours are found by distance.
+    mine = [g for g in range(m.ngeom) if m.geom_bodyid[g] == b and (m.geom_contype[g] or m.geom_conaffinity[g])]
+    fromto = np.zeros(6)
+    for other in world.object_bodies:
+        if other == body:
+            continue
+        ob = m.body(other).id
+        theirs = [g for g in range(m.ngeom) if m.geom_bodyid[g] == ob and (m.geom_contype[g] or m.geom_conaffinity[g])]
+        if any(mujoco.mj_geomDistance(m, d, g1, g2, 0.002, fromto) < 0.002 for g1 in mine for g2 in theirs):
+            out.add((body, other))
     return tuple(sorted(out))
 
 

@@ -54,3 +54,18 @@ def test_a_carried_object_collides_with_other_objects_and_the_table(planner):
         assert planner.checker.valid(q)
     finally:
         planner.checker.configure()
+
+
+def test_resting_contacts_include_a_touching_neighbour():
+    """Objects do not collide with each other in the composed world, yet a neighbour touching the
+    target (0.5 mm apart) is one of its resting contacts, as is the table under it."""
+    from sr_mjx.plan.checker import resting_contacts
+    from sr_mjx.plan.description import WorldDescription
+
+    half = (0.03, 0.03, 0.05)
+    desc = WorldDescription("fetch", TABLE.to_dict(), [("003_cracker_box", "proxy", (0.6, 0.0, 0.80, 0, 0, 0, 1)),
+                                                       ("004_sugar_box", "proxy", (0.6, 0.0605, 0.80, 0, 0, 0, 1)),
+                                                       ("005_tomato_soup_can", "proxy", (0.6, 0.3, 0.80, 0, 0, 0, 1))],
+                            boxes={"003_cracker_box": half, "004_sugar_box": half, "005_tomato_soup_can": half})
+    others = {b for _, b in resting_contacts(desc.build(), "003_cracker_box")}
+    assert others == {"004_sugar_box", "world"}  # the neighbour and the table (a world geom); not the far can
