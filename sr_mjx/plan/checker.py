@@ -182,8 +182,8 @@ class CollisionChecker:
 
 
 def resting_contacts(world: World, body: str) -> tuple[tuple[str, str], ...]:
-    """Body pairs (``body``, other) within 2 mm in the composed world (the table under it,
-    touching objects; robot links excluded)."""
+    """Body pairs (``body``, other) in contact in the composed world, or closer than the planner's
+    clearance (the table under it, touching objects; robot links excluded)."""
     m = world.model
     d = world.initial_data()
     b = m.body(body).id
@@ -194,16 +194,19 @@ def resting_contacts(world: World, body: str) -> tuple[tuple[str, str], ...]:
         if b in (b1, b2) and c.dist < 0.002 and not robot:
             other = b2 if b1 == b else b1
             out.add((body, m.body(other).name))
-    # Objects do not collide with each other in the composed world (collision policy), so touching
-    # (or, for over-approximated model-free boxes, overlapping) neighbours are found by distance.
-    mine = [g for g in range(m.ngeom) if m.geom_bodyid[g] == b and (m.geom_contype[g] or m.geom_conaffinity[g])]
+    # Objects collide neither with each other nor with static geometry in the composed world
+    # (collision policy), so what the target touches is found by distance: everything within the
+    # planner's clearance at the start (the checker would call it a collision from the first
+    # waypoint on; over-approximated model-free boxes can also overlap their neighbours).
+    collide = lambda g: bool(m.geom_contype[g] or m.geom_conaffinity[g]) and m.geom_contype[g] != mjcf.ROBOT_BIT  # noqa: E731
+    mine = [g for g in range(m.ngeom) if m.geom_bodyid[g] == b and collide(g)]
     fromto = np.zeros(6)
-    for other in world.object_bodies:
-        if other == body:
-            continue
+    for other in ["world", *world.object_bodies]:
         ob = m.body(other).id
-        theirs = [g for g in range(m.ngeom) if m.geom_bodyid[g] == ob and (m.geom_contype[g] or m.geom_conaffinity[g])]
-        if any(mujoco.mj_geomDistance(m, d, g1, g2, 0.002, fromto) < 0.002 for g1 in mine for g2 in theirs):
+        if ob == b:
+            continue
+        theirs = [g for g in range(m.ngeom) if m.geom_bodyid[g] == ob and collide(g) and m.geom_type[g] != mujoco.mjtGeom.mjGEOM_PLANE]
+        if any(mujoco.mj_geomDistance(m, d, g1, g2, CLEARANCE, fromto) < CLEARANCE for g1 in mine for g2 in theirs):
             out.add((body, other))
     return tuple(sorted(out))
 
