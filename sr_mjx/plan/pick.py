@@ -5,13 +5,12 @@ metres, radians, seconds.
 
 Stages (``STAGES``), with the values of SceneReplica's real runs (``PickConfig``):
 standoff (OMPL to 10 cm behind the grasp) -> approach (straight, target ignored; see
-``grasp_choice``) -> close (2 s: close at full force and hold) -> lift (25 cm straight up, the
+``grasp_choice``) -> close (2 s: squeeze with the robot's grip force and hold) -> lift (25 cm straight up, the
 object carried, its resting contacts allowed) -> wrist (turn the wrist roll by 30 deg) -> dropoff
 (OMPL to ``carried_dropoff``: the object above the robot's drop-off bin, the hand turned only
 about the vertical, so the grasp carries the same load as during the lift; carried) -> open ->
-retreat (10 cm back along the
-approach axis, else straight up, else none where both run into the robot; the object released and
-ignored) -> home (OMPL).
+retreat (10 cm back along the approach axis, else straight up, else none where both run into the
+robot; the object released and ignored) -> home (OMPL).
 """
 from __future__ import annotations
 
@@ -24,12 +23,11 @@ import numpy as np
 from ..assets.robots import RobotSpec
 from ..common.files import atomic_write_json, read_json
 from ..common.validate import Field
-from ..world.table import TableSpec
 from .cartesian import MIN_FRACTION, CartesianResult
 from .checker import Attachment, resting_contacts
 from .grasp_choice import MAX_SHORTFALL, GraspChoice, check_object, feasible_grasps
 from .planner import WorldPlanner
-from .poses import STANDOFF, top_down_pose
+from .poses import STANDOFF
 from .trajectory import Trajectory, hold
 
 STAGES = ("standoff", "approach", "close", "lift", "wrist", "dropoff", "open", "retreat", "home")
@@ -88,13 +86,6 @@ def carried_dropoff(planner: WorldPlanner, q_carry, ee_T_object, shift: float = 
     return out
 
 
-def default_dropoff(robot: RobotSpec, table: TableSpec) -> np.ndarray:
-    """The ee pose where the gripper opens: over the centre of the robot's drop-off bin,
-    ``release_height`` above the table top, pointing down, fingers closing along y."""
-    b = robot.dropoff
-    return top_down_pose([b.centre_x, b.centre_y, table.top_z + b.release_height], np.pi / 2)
-
-
 @dataclass
 class PickResult:
     """The planned pick. ``stages`` maps stage name -> ``Trajectory`` in execution order (only the
@@ -142,8 +133,8 @@ def plan_pick(planner: WorldPlanner, object_name: str, grasps_world, start_q=Non
     """Plan SceneReplica's pick of ``object_name`` (see the module docstring): grasps (N, 4, 4)
     world ee poses are tried in SceneReplica's order (``grasp_choice.feasible_grasps``) and the
     first whose every stage plans is taken. ``dropoff``: a 4x4 ee pose or an (n,) configuration
-    (default: ``pan_dropoff`` of the carrying configuration). Never raises for an infeasible
-    pick: the result says why."""
+    (default: ``carried_dropoff`` of the carrying configuration). Never raises for an
+    infeasible pick: the result says why."""
     check_object(planner, object_name)
     t0 = time.perf_counter()
     out = PickResult(False, object_name=object_name)
