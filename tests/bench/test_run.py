@@ -140,7 +140,8 @@ def test_panda_episode_runs_through_the_benchmark(tmp_path):
     f = write_scenes(tmp_path / "panda.json", [sc])
     rows = rows_of(run_bench(f, tmp_path / "run").out)
     assert [r["object"] for r in rows] == [CAN, GELATIN]
-    assert rows[0]["type"] == "S" and rows[0]["versions"]["grasp_protocols"] == {f"panda/proxy/{CAN}": 3, f"panda/proxy/{GELATIN}": 3}
+    assert rows[0]["versions"]["grasp_protocols"] == {f"panda/proxy/{CAN}": 3, f"panda/proxy/{GELATIN}": 3}
+    assert all(r["grasp"] and r["grasp_success"] for r in rows) and any(r["type"] == "S" for r in rows)
 
 
 def test_model_free_top_down_picks_from_the_partial_cloud(open_file, tmp_path):
