@@ -6,14 +6,13 @@ histogram in 10 deg bins. Writes ``poses.md``, ``poses.csv``, ``pose_curves.png`
 """
 from __future__ import annotations
 
-import io
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
-from ..common.errors import SrMjxError
-from ..common.files import atomic_write_bytes, atomic_write_text
+from ..common.charts import pyplot, save_figure
+from ..common.files import atomic_write_text
 from ..perception.curves import MAX_THRESHOLD, accuracy_curve, auc, rotation_histogram
 from .report import _csv, _md, load_run
 
@@ -43,10 +42,7 @@ def pose_table(by_object: dict[str, list[dict]]) -> list[list]:
 
 
 def curves_png(by_object: dict[str, list[dict]], path: Path, title: str) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     everything = [m for ms in by_object.values() for m in ms]
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), dpi=110)
@@ -70,18 +66,13 @@ def curves_png(by_object: dict[str, list[dict]], path: Path, title: str) -> Path
     axes[2].set_title("rotation error")
     fig.suptitle(title)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    plt.close(fig)
-    return atomic_write_bytes(path, buf.getvalue())
+    return save_figure(fig, path)
 
 
 def write_pose_report(out: str | Path) -> dict:
     """Write ``poses.md``, ``poses.csv`` and ``pose_curves.png`` into the run directory."""
     out = Path(out)
     settings, rows = load_run(out)
-    if not rows:
-        raise SrMjxError(f"{out}/picks.jsonl holds no picks yet; run the benchmark first")
     by_object = estimates_by_object(rows)
     table = pose_table(by_object)
     name = settings["pipeline"]["name"]

@@ -15,8 +15,9 @@ import io
 from collections import Counter, defaultdict
 from pathlib import Path
 
+from ..common.charts import pyplot, save_figure
 from ..common.errors import SrMjxError
-from ..common.files import atomic_write_bytes, atomic_write_text, read_json
+from ..common.files import atomic_write_text, read_json
 from ..common.jsonl import read_jsonl
 from .run import parse_row
 
@@ -37,11 +38,14 @@ PUBLISHED_MODEL_FREE_TOPDOWN = {"MSMFormer + top-down": {"random": (56, 59)}}
 
 
 def load_run(out: str | Path) -> tuple[dict, list[dict]]:
-    """(run.json settings, the pick records) of a run directory."""
+    """(run.json settings, the pick records) of a run directory that holds at least one pick."""
     out = Path(out)
     if not (out / "run.json").is_file():
         raise SrMjxError(f"{out} is not a benchmark run directory (no run.json); run `sr-mjx bench run --out {out}` first")
-    return read_json(out / "run.json", "benchmark run file"), read_jsonl(out / "picks.jsonl", parse_row)
+    rows = read_jsonl(out / "picks.jsonl", parse_row)
+    if not rows:
+        raise SrMjxError(f"{out}/picks.jsonl holds no picks yet; run the benchmark first")
+    return read_json(out / "run.json", "benchmark run file"), rows
 
 
 def _csv(rows: list[list]) -> str:
@@ -126,10 +130,7 @@ def calibration_bins(rows: list[dict]) -> list[list]:
 
 def reliability_png(rows: list[dict], path: Path) -> Path:
     """Reliability diagram: observed lift rate against the database's predicted success."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     bins = calibration_bins(rows)[1:]
     fig, ax = plt.subplots(figsize=(4.6, 4.4), dpi=110)
@@ -145,18 +146,12 @@ def reliability_png(rows: list[dict], path: Path) -> Path:
     ax.set_title("Grasp database vs execution", fontsize=10)
     ax.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    plt.close(fig)
-    return atomic_write_bytes(path, buf.getvalue())
+    return save_figure(fig, path)
 
 
 def bar_chart(rows: list[dict], order: str, path: Path) -> Path:
     """Per-object stacked bars of the outcome types for one order (matplotlib, PNG)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     t = table34(rows, order)[1:-1]
     names = [r[0] for r in t]
@@ -174,18 +169,13 @@ def bar_chart(rows: list[dict], order: str, path: Path) -> Path:
     ax.legend(ncol=5, loc="lower center", bbox_to_anchor=(0.5, 1.08), fontsize=8, frameon=False)
     ax.tick_params(axis="x", labelrotation=60, labelsize=8)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    plt.close(fig)
-    return atomic_write_bytes(path, buf.getvalue())
+    return save_figure(fig, path)
 
 
 def write_report(out: str | Path) -> dict:
     """Write every table (Markdown + CSV) and PNG into the run directory; returns their paths."""
     out = Path(out)
     settings, rows = load_run(out)
-    if not rows:
-        raise SrMjxError(f"{out}/picks.jsonl holds no picks yet; run the benchmark first")
     files = {}
     orders = [o for o in ("nearest_first", "random") if any(r["order"] == o for r in rows)]
     t2 = table2(rows)

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..common.charts import pyplot, save_figure
 from ..common.files import atomic_write_bytes
 from ..common.poses import xyzquat_to_pose
 
@@ -85,12 +86,9 @@ def _side_view(ax, model, stable_pose: int, at, size: float) -> None:
 
 def draw_sheet(scene, ycb_root=None):
     """The matplotlib figure of one scene's placement sheet (1:SCALE at 100 %)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from ..assets.objects import load_object
+
+    plt = pyplot()
 
     t = scene.table
     inch = 0.0254
@@ -128,16 +126,11 @@ def draw_sheet(scene, ycb_root=None):
 
 def save_sheet(scene, out_dir: str | Path, ycb_root=None) -> list[str]:
     """``scene_<id>_placement.png`` (200 dpi) and ``.pdf`` in ``out_dir``; returns their paths."""
-    import matplotlib.pyplot as plt
-
     out_dir = Path(out_dir)
     fig = draw_sheet(scene, ycb_root)
-    paths = []
-    for ext, kw in (("png", {"dpi": 200}), ("pdf", {})):
-        buf = io.BytesIO()
-        fig.savefig(buf, format=ext, **kw)
-        paths.append(str(atomic_write_bytes(out_dir / f"scene_{scene.scene_id:03d}_placement.{ext}", buf.getvalue())))
-    plt.close(fig)
+    paths = [str(save_figure(fig, out_dir / f"scene_{scene.scene_id:03d}_placement.{ext}", ext, close=False, **kw))
+             for ext, kw in (("png", {"dpi": 200}), ("pdf", {}))]
+    pyplot().close(fig)
     return paths
 
 
