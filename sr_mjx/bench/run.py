@@ -61,6 +61,8 @@ class BenchmarkRun:
             raise SrMjxError(f"--seeds must be at least 1, got {seeds}")
         if backend not in BACKENDS:
             raise SrMjxError(f"unknown backend {backend!r}; expected one of {', '.join(BACKENDS)}")
+        if backend == "mjx":  # refused before any work, not after the first round's planning
+            execute([], backend="mjx")
         if not (threshold > 0 and np.isfinite(threshold)):
             raise SrMjxError(f"perception threshold must be a positive number of metres, got {threshold}")
         self.scene_file, self.out = Path(scene_file), Path(out)

@@ -93,6 +93,7 @@ BAD_INPUTS = {
     "bench on a bad scene file": ["bench", "run", "--scenes", "{garbage}", "--out", "{tmp}/b"],
     "bench on a missing scene file": ["bench", "run", "--scenes", "{tmp}/none.json", "--out", "{tmp}/b"],
     "zero seeds": ["bench", "run", "--seeds", "0"],
+    "mjx whole-robot execution": ["bench", "run", "--scenes", "{list}", "--backend", "mjx", "--out", "{tmp}/b"],
     "zero threshold": ["bench", "run", "--threshold", "0"],
     "report without a run": ["bench", "report", "{tmp}"],
     "pose report without a run": ["bench", "poses", "{tmp}"],
