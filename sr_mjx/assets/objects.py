@@ -65,6 +65,11 @@ class ObjectModel:
     def hull_vertex_counts(self) -> list[int]:
         return [len(p.vertices) for p in self.collision_parts]
 
+    def collision_points(self, T: np.ndarray | None = None) -> np.ndarray:
+        """The collision parts' vertices (N, 3), moved by the 4x4 ``T`` (object frame if None)."""
+        pts = np.vstack([p.vertices for p in self.collision_parts])
+        return pts if T is None else pts @ np.asarray(T)[:3, :3].T + np.asarray(T)[:3, 3]
+
     def hull(self, max_vertices: int = MAX_HULL_VERTICES) -> trimesh.Trimesh:
         """One convex hull of all collision parts, at most ``max_vertices`` vertices."""
         return convex.bounded_hull(np.vstack([p.vertices for p in self.collision_parts]), max_vertices)

@@ -158,25 +158,32 @@ def _finger_drive(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
     eq.solref = np.array([2 * TIMESTEP, 1.0])
 
 
+_VELOCITY_GAINS: dict[tuple, np.ndarray] = {}  # (robot name, kp, home) -> kv per arm joint
+
+
 def _arm_velocity_feedforward(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
     """A velocity actuator per arm joint, ``kv (v_ref - qdot)``, beside its position servo: with the
     reference velocity as its control the pair is a PD servo with velocity feed-forward (no lag
     on a timed trajectory); with 0 it is plain damping. ``kv`` damps each joint critically for
-    its own inertia at home (``2 sqrt(kp M_ii)``)."""
-    model = spec.compile()
-    data = mujoco.MjData(model)
-    for name, value in zip(robot.arm_joints, robot.home):
-        data.qpos[model.jnt_qposadr[model.joint(name).id]] = value
-    mujoco.mj_forward(model, data)
-    M = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, data, M)
-    for name in robot.arm_joints:
-        d = model.jnt_dofadr[model.joint(name).id]
+    its own inertia at home (``2 sqrt(kp M_ii)``), computed once per robot (every world built
+    with the robot calls this)."""
+    key = (robot.name, robot.arm_kp, robot.home)
+    if key not in _VELOCITY_GAINS:
+        model = spec.compile()
+        data = mujoco.MjData(model)
+        for name, value in zip(robot.arm_joints, robot.home):
+            data.qpos[model.jnt_qposadr[model.joint(name).id]] = value
+        mujoco.mj_forward(model, data)
+        M = np.zeros((model.nv, model.nv))
+        mujoco.mj_fullM(model, data, M)
+        dofs = [model.jnt_dofadr[model.joint(name).id] for name in robot.arm_joints]
+        _VELOCITY_GAINS[key] = 2.0 * np.sqrt(robot.arm_kp * M[dofs, dofs])
+    for name, kv in zip(robot.arm_joints, _VELOCITY_GAINS[key]):
         act = spec.add_actuator()
         act.name = f"act:{name}:velocity"
         act.target = name
         act.trntype = mujoco.mjtTrn.mjTRN_JOINT
-        act.set_to_velocity(kv=float(2.0 * np.sqrt(robot.arm_kp * M[d, d])))
+        act.set_to_velocity(kv=float(kv))
         act.ctrlrange = np.array([-5.0, 5.0])
         act.ctrllimited = 1
 

@@ -25,7 +25,7 @@ import numpy as np
 from ..assets.gripper import SQUEEZE_TARGET
 from ..assets.robots import default_ctrl, default_qpos
 from ..common.errors import SrMjxError
-from ..world.compose import PlacedObject, World, compose_world, resting_pose
+from ..world.compose import World, resting_pose
 from ..world.table import TableSpec
 
 BACKENDS = ("native", "mjx")
@@ -50,12 +50,10 @@ class ExecutionWorld:
         """``objects``: (object id, source, pose) of every object of the scene; ``grip_force_scale``
         scales the fingers' force limit (tests and sensitivity studies)."""
         from ..assets.objects import load_object
-        from ..assets.robots import get_robot
+        from ..plan.description import WorldDescription
 
-        models = {oid: load_object(oid, source, ycb_root) for oid, source, _ in objects}
-        placed = [PlacedObject(models[oid], tuple(pose)) for oid, _, pose in objects]
-        world = compose_world(get_robot(robot), placed, TableSpec(**table), variant="native", impratio=IMPRATIO,
-                              integrator="implicitfast")
+        world = WorldDescription(robot, table, list(objects), ycb_root).build(impratio=IMPRATIO, integrator="implicitfast")
+        models = {oid: load_object(oid, source, ycb_root) for oid, source, _ in objects}  # the geometry cache's
         for j in world.robot.gripper_joints:
             world.model.actuator_forcerange[world.model.actuator(f"act:{j}").id] *= float(grip_force_scale)
         return cls(world, dict(zip(world.object_bodies, world.object_qpos_slices())), models)
@@ -139,10 +137,14 @@ class PickTrace:
 
     at: dict = field(default_factory=dict)
     ee_at: dict = field(default_factory=dict)  # mark name -> (3,) ee site position
-    final: np.ndarray | None = None
     touching_fingers: int = 0
     opening_after_lift: float | None = None
     error: str | None = None
+
+    @property
+    def final(self) -> np.ndarray | None:
+        """qpos at the end of the pick (after the settle)."""
+        return self.at.get("end")
 
 
 _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -162,7 +164,7 @@ def _rollout_group(runs: list[PickRun]) -> list[PickTrace]:
         data.qpos[:] = r.qpos0
         mujoco.mj_forward(model, data)
         mujoco.mj_getState(model, data, state0[i], _FULL)
-    states, _ = rollout.rollout(model, mujoco.MjData(model), state0, ctrl)
+    states, _ = rollout.rollout(model, data, state0, ctrl)
     return [_trace(r, states[i]) for i, r in enumerate(runs)]
 
 
@@ -174,7 +176,7 @@ def _trace(run: PickRun, states: np.ndarray) -> PickTrace:
         step = int(np.argmax(bad))
         stage = next((k for k, v in run.marks.items() if step < v), "end")
         return PickTrace(error=f"non-finite state at step {step} (stage {stage})")
-    out = PickTrace(at={k: qpos[v - 1].copy() for k, v in run.marks.items()}, final=qpos[run.marks["end"] - 1].copy())
+    out = PickTrace(at={k: qpos[v - 1].copy() for k, v in run.marks.items()})
     data = mujoco.MjData(model)
     site = model.site(run.world.world.robot.ee_site).id
     for k, q in out.at.items():
@@ -183,39 +185,42 @@ def _trace(run: PickRun, states: np.ndarray) -> PickTrace:
         out.ee_at[k] = data.site_xpos[site].copy()
     after_lift = run.marks.get("lift")
     if after_lift is not None:
-        out.touching_fingers, out.opening_after_lift = finger_contact(run.world, states[after_lift - 1], run.target)
+        out.touching_fingers, out.opening_after_lift = finger_contact(run.world, states[after_lift - 1], run.target, data)
     return out
 
 
-def finger_contact(ew: ExecutionWorld, state: np.ndarray, target: str) -> tuple[int, float]:
-    """(number of fingers, 0-2, in contact with ``target``; the finger opening in m) in a state."""
+def finger_contact(ew: ExecutionWorld, state: np.ndarray, target: str, data: mujoco.MjData | None = None) -> tuple[int, float]:
+    """(number of fingers, 0-2, in contact with ``target``; the finger opening in m) in a state
+    (``data``: scratch MjData of the world's model, overwritten)."""
     world, model = ew.world, ew.world.model
-    data = mujoco.MjData(model)
+    data = mujoco.MjData(model) if data is None else data
     mujoco.mj_setState(model, data, state, _FULL)
     mujoco.mj_forward(model, data)
     robot = world.robot
     finger_bodies = [model.joint(j).bodyid[0] for j in robot.gripper_joints]
     obj = model.body(target).id
-    touching = set()
-    for c in data.contact[: data.ncon]:
-        b1, b2 = model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2]
-        for fb in finger_bodies:
-            if {b1, b2} == {fb, obj}:
-                touching.add(fb)
+    pairs = {frozenset((model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2])) for c in data.contact[: data.ncon]}
+    touching = [fb for fb in finger_bodies if frozenset((fb, obj)) in pairs]
     opening = sum(float(data.qpos[model.jnt_qposadr[model.joint(j).id]]) for j in robot.gripper_joints)
     return len(touching), opening
 
 
-def execute(runs: list[PickRun], backend: str = "native", threads: int | None = None) -> list[PickTrace]:
-    """Execute ``runs`` and return one ``PickTrace`` each, in order. ``backend="native"``:
-    ``mujoco.rollout``, one call per scene model, calls spread over ``threads`` threads (default:
-    all cores). ``"mjx"`` is not offered for whole-robot execution: the mesh-collision Fetch world
-    does not compile for MJX in useful time on a CPU (``MEASUREMENTS.md``); it raises."""
+def check_backend(backend: str) -> None:
+    """Refuse a backend whole-robot execution cannot run: only ``"native"``. ``"mjx"`` is named but
+    not offered: the execution world keeps the robot's mesh collision geoms, which MJX does not
+    take (its worlds capsulise the robot, ``world.compose``)."""
     if backend not in BACKENDS:
         raise SrMjxError(f"unknown execution backend {backend!r}; expected one of {', '.join(BACKENDS)}")
     if backend == "mjx":
         raise SrMjxError("whole-robot execution runs on the native backend only: the robot's mesh collision world is not MJX-ready "
                          "(use --backend native)")
+
+
+def execute(runs: list[PickRun], backend: str = "native", threads: int | None = None) -> list[PickTrace]:
+    """Execute ``runs`` and return one ``PickTrace`` each, in order: ``mujoco.rollout``, one call
+    per scene model, calls spread over ``threads`` threads (default: all cores); ``backend`` as
+    ``check_backend`` allows."""
+    check_backend(backend)
     groups: dict[int, list[int]] = {}
     for i, r in enumerate(runs):
         groups.setdefault(id(r.world), []).append(i)

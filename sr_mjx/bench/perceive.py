@@ -9,9 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..perception.metrics import estimate_metrics
+from ..perception.metrics import estimate_metrics, model_points
 from ..perception.pose_noise import estimate_poses
-from .records import model_points
 
 
 def perceive_pick(st, truth: dict, on_table: list[str], pipeline, ew, ycb_root=None):

@@ -208,11 +208,6 @@ class PickPlanner:
         return self._pool.map(_run, requests, chunksize=1)
 
 
-def grasp_dir_for(scene_file: str | Path, grasp_dir=None) -> Path:
-    """Where a run reads its grasp sets: ``grasp_dir``, else the scene file's ``grasps/`` folder."""
-    return Path(grasp_dir) if grasp_dir is not None else Path(scene_file).parent / "grasps"
-
-
 def ensure_grasp_sets(scenes, grasp_dir: Path, require: bool, ycb_root=None) -> dict:
     """Every scene object's scored grasp set in ``grasp_dir`` and the trial protocol of each (to
     record). ``require``: every set must be there, scored for the object as loaded (a missing or

@@ -10,23 +10,11 @@ import numpy as np
 from .. import __version__
 from ..assets.robots import get_robot
 from ..common.validate import Field
-from .taxonomy import PickFacts, judge
+from .taxonomy import TYPES, PickFacts, judge
 
 ROW_FORMAT_VERSION = 1
 ROUND = 6  # decimals of stored poses
 OFF_TABLE_DROP = 0.05  # m below the top: an object this low has left the table
-
-
-_POINTS: dict = {}
-
-
-def model_points(model, n: int = 1000) -> np.ndarray:
-    """Up to ``n`` vertices of the object's visual mesh (object frame): the ADD-S model points."""
-    key = (model.object_id, model.source, model.mesh_path)
-    if key not in _POINTS:
-        v = np.asarray(model.visual.vertices, float)
-        _POINTS[key] = v[:: max(1, len(v) // n)][:n]
-    return _POINTS[key]
 
 
 def round_pose(p) -> list[float]:
@@ -41,7 +29,7 @@ def parse_row(f: Field) -> dict:
     d["order"].str()
     d["seed"].int(0)
     d["order_index"].int(0, 64)
-    d["type"].str(choices=("S", "PEF", "PLF", "EF", "SIM"))
+    d["type"].str(choices=TYPES)
     for oid, pose in d["poses_after"].dict(optional=tuple(d["poses_after"].value or ())).items():
         pose.pose()
     d["removed_after"].list(max_len=64)

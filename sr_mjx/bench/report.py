@@ -20,8 +20,8 @@ from ..common.errors import SrMjxError
 from ..common.files import atomic_write_text, read_json
 from ..common.jsonl import read_jsonl
 from .run import parse_row
+from .taxonomy import TYPES
 
-TYPES = ("S", "PEF", "PLF", "EF", "SIM")
 PHASE_COLUMNS = (("PEF", "pre"), ("PEF", "during"), ("PLF", "pre"), ("PLF", "during"), ("EF", "post"))
 ORDER_LABEL = {"nearest_first": "Near-to-far", "random": "Fixed random"}
 # The supplement's Table 2, model-based rows, real Fetch, 100 picks per order: (near-to-far, fixed)

@@ -26,7 +26,7 @@ from ..common.errors import SrMjxError
 from ..common.files import atomic_write_json
 from ..common.jsonl import append_jsonl, read_jsonl
 from .episodes import EpisodeKey, EpisodeState, episode_keys, parse_orders
-from .execution import ExecutionWorld, PickRun, execute, pick_controls
+from .execution import ExecutionWorld, PickRun, check_backend, execute, pick_controls
 from .pipelines import get_pipeline
 from .perceive import perceive_pick
 from .planning import PickPlanner, PickRequest, ensure_grasp_sets
@@ -52,17 +52,13 @@ class BenchmarkRun:
         processes (default: one per core) and ``threads`` execution threads (default: all cores)
         change the speed, never the records."""
         from ..scenes.files import load_scenes
-        from .execution import BACKENDS
         from .pipelines import Pipeline
 
         self.pipeline = pipeline if isinstance(pipeline, Pipeline) else get_pipeline(pipeline)
         self.orders = parse_orders(orders) if isinstance(orders, str) else parse_orders(",".join(orders))
         if int(seeds) < 1:
             raise SrMjxError(f"--seeds must be at least 1, got {seeds}")
-        if backend not in BACKENDS:
-            raise SrMjxError(f"unknown backend {backend!r}; expected one of {', '.join(BACKENDS)}")
-        if backend == "mjx":  # refused before any work, not after the first round's planning
-            execute([], backend="mjx")
+        check_backend(backend)  # before any work, not after the first round's planning
         if not (threshold > 0 and np.isfinite(threshold)):
             raise SrMjxError(f"perception threshold must be a positive number of metres, got {threshold}")
         self.scene_file, self.out = Path(scene_file), Path(out)

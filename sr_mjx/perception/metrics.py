@@ -9,6 +9,18 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 
+_POINTS: dict = {}  # (object id, source, mesh file) -> model points
+
+
+def model_points(model, n: int = 1000) -> np.ndarray:
+    """Up to ``n`` vertices of the object's visual mesh (object frame): the ADD-S model points."""
+    key = (model.object_id, model.source, model.mesh_path)
+    if key not in _POINTS:
+        v = np.asarray(model.visual.vertices, float)
+        _POINTS[key] = v[:: max(1, len(v) // n)][:n]
+    return _POINTS[key]
+
+
 def _apply(T: np.ndarray, points: np.ndarray) -> np.ndarray:
     return points @ T[:3, :3].T + T[:3, 3]
 

@@ -79,7 +79,7 @@ def footprint_hull(model: ObjectModel, pose_index: int) -> np.ndarray:
     """Exact (H, 2) CCW convex hull of the object's collision geometry in stable pose
     ``pose_index``, yaw 0, object XY origin at 0."""
     T = model.stable_poses.transforms[pose_index]
-    pts = np.vstack([p.vertices for p in model.collision_parts]) @ T[:3, :3].T + T[:3, 3]
+    pts = model.collision_points(T)
     xy = pts[:, :2]
     return xy[ConvexHull(xy).vertices]
 

@@ -62,7 +62,7 @@ def placements(scene, ycb_root=None) -> list[Placement]:
     for o in scene.objects:
         model = load_object(o.object_id, scene.source, ycb_root)
         T = xyzquat_to_pose(o.pose)
-        pts = np.vstack([p.vertices for p in model.collision_parts]) @ T[:3, :3].T + T[:3, 3]
+        pts = model.collision_points(T)
         hull = pts[:, :2][ConvexHull(pts[:, :2]).vertices]
         right, away = M @ (np.asarray(o.pose[:2]) - corner)
         out.append(Placement(o.object_id, float(right), float(away), float(np.degrees(scene_yaw(model, o.stable_pose, o.pose))),
@@ -75,7 +75,7 @@ def _side_view(ax, model, stable_pose: int, at, size: float) -> None:
     from scipy.spatial import ConvexHull
 
     T = model.stable_poses.transforms[stable_pose]
-    pts = np.vstack([p.vertices for p in model.collision_parts]) @ T[:3, :3].T + T[:3, 3]
+    pts = model.collision_points(T)
     xz = pts[:, [1, 2]] * np.array([-1.0, 1.0])
     hull = xz[ConvexHull(xz).vertices]
     span = max(np.ptp(hull[:, 0]), np.ptp(hull[:, 1]), 1e-6)

@@ -104,7 +104,7 @@ def _check_physics(scene, ids, where, ycb_root, grid_resolution) -> None:
         if o.stable_pose >= n:
             _fail(where, f"{o.object_id}: stable_pose {o.stable_pose} is out of range; the object has {n} stable poses (0..{n - 1})")
         T = xyzquat_to_pose(o.pose)
-        pts = np.vstack([p.vertices for p in model.collision_parts]) @ T[:3, :3].T + T[:3, 3]
+        pts = model.collision_points(T)
         up_stable = model.stable_poses.transforms[o.stable_pose][:3, :3].T @ [0.0, 0.0, 1.0]
         up_file = T[:3, :3].T @ [0.0, 0.0, 1.0]
         tilt = float(np.degrees(np.arccos(np.clip(up_stable @ up_file, -1.0, 1.0))))
