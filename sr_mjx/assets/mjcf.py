@@ -92,11 +92,14 @@ def add_object_body(
     visual: trimesh.Trimesh | None = None,
     rgba=(0.8, 0.6, 0.3, 1.0),
     free: bool = True,
+    texture=None,
 ):
     """Add a free-floating object body made of convex collision ``parts`` (object frame).
 
     ``mass`` (kg) is spread over the parts in proportion to their volume, so MuJoCo computes the
     inertia of a uniform-density object from the parts. ``quat_wxyz`` is MuJoCo's w-first order.
+    ``texture`` (a ``textures.ObjectTexture``) replaces the flat-coloured ``visual`` by the scan's
+    textured mesh.
     """
     body = spec.worldbody.add_body()
     body.name = name
@@ -117,7 +120,15 @@ def add_object_body(
         g.condim = 4
         g.rgba = np.array(rgba, dtype=np.float64)
         set_object_collision(g)
-    if visual is not None:
+    if texture is not None:
+        g = body.add_geom()
+        g.name = f"{name}:vis"
+        g.type = mujoco.mjtGeom.mjGEOM_MESH
+        g.meshname = add_textured_mesh(spec, f"{name}:vis", texture)
+        g.material = f"{name}:vis"
+        g.rgba = np.ones(4)
+        set_visual_only(g)
+    elif visual is not None:
         mesh_name = add_mesh_asset(spec, f"{name}:vis", visual)
         g = body.add_geom()
         g.name = f"{name}:vis"
@@ -126,3 +137,25 @@ def add_object_body(
         g.rgba = np.array(rgba, dtype=np.float64)
         set_visual_only(g)
     return body
+
+
+def add_textured_mesh(spec: mujoco.MjSpec, name: str, texture) -> str:
+    """Register a ``textures.ObjectTexture`` as a mesh with texture coordinates, its image as a
+    2-D texture and a material ``name`` using it; returns the mesh name."""
+    asset = spec.add_mesh()
+    asset.name = name
+    asset.uservert = np.asarray(texture.vertices, dtype=np.float64).ravel().tolist()
+    asset.userface = np.asarray(texture.faces, dtype=np.int32).ravel().tolist()
+    asset.usertexcoord = np.asarray(texture.texcoords, dtype=np.float64).ravel().tolist()
+    tex = spec.add_texture()
+    tex.name = name
+    tex.type = mujoco.mjtTexture.mjTEXTURE_2D
+    tex.file = str(texture.image_path)
+    mat = spec.add_material()
+    mat.name = name
+    textures = list(mat.textures)
+    textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = name
+    mat.textures = textures
+    mat.specular = 0.2
+    mat.shininess = 0.2
+    return name

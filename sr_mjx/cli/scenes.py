@@ -1,8 +1,9 @@
-"""``sr-mjx scenes generate|plan|select|render|replica|run``: the scene job, stage by stage or all
+"""``sr-mjx scenes generate|plan|select|render|overlay|replica|run``: the scene job, stage by stage or all
 at once. Stages after ``generate`` read the job's settings from ``OUT/job.json``."""
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import replace
 from pathlib import Path
@@ -41,8 +42,60 @@ def _select_args(p) -> None:
     p.add_argument("--no-plan", action="store_true", help="select among settled survivors without the OMPL filter")
 
 
+def _camera_args(p) -> None:
+    c = p.add_argument_group("camera (unset: the Fetch's head camera framed on the objects, the Panda's fixed external camera)")
+    c.add_argument("--camera", default=None, metavar="FILE", help="a camera JSON (intrinsics + camera_to_world), as the renders write")
+    c.add_argument("--intrinsics", default=None, metavar="W,H,FX,FY,CX,CY", help="image size and pinhole intrinsics in pixels")
+    c.add_argument("--camera-pose", default=None, metavar="X,Y,Z,QX,QY,QZ,QW",
+                   help="camera-to-world pose, OpenCV axes (x right, y down, z forward), metres")
+    c.add_argument("--look-at", default=None, metavar="EX,EY,EZ,TX,TY,TZ", help="camera at E looking at T (world frame, metres, z up)")
+
+
+def _numbers(text: str, n: int, option: str) -> list[float]:
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise SrMjxError(f"{option} needs {n} comma-separated numbers, got {text!r}") from None
+    if len(vals) != n or not all(math.isfinite(v) for v in vals):
+        raise SrMjxError(f"{option} needs {n} finite comma-separated numbers, got {text!r}")
+    return vals
+
+
+def camera_choice(args):
+    """(camera, intrinsics) from the camera options, checked before any work: a ``CameraSpec``
+    or None (the robot's own camera), and intrinsics ``(w, h, fx, fy, cx, cy)`` or None."""
+    import numpy as np
+
+    from ..common.poses import xyzquat_to_pose
+    from ..world.camera import CameraSpec, look_at_pose
+    from ..world.camera_file import load_camera_file
+
+    given = [o for o in ("camera", "camera_pose", "look_at") if getattr(args, o, None)]
+    if len(given) > 1:
+        raise SrMjxError(f"give one camera pose: --{given[0].replace('_', '-')} and --{given[1].replace('_', '-')} both set it")
+    intrinsics = None
+    if getattr(args, "intrinsics", None):
+        w, h, fx, fy, cx, cy = _numbers(args.intrinsics, 6, "--intrinsics")
+        if not (w.is_integer() and h.is_integer()):
+            raise SrMjxError(f"--intrinsics width and height must be whole pixels, got {w:g}x{h:g}")
+        intrinsics = (int(w), int(h), fx, fy, cx, cy)
+        CameraSpec(*intrinsics, np.eye(4))  # the numbers make a camera (positive focal lengths, size)
+    if not given:
+        return None, intrinsics
+    if given[0] == "camera":
+        camera = load_camera_file(args.camera)
+    elif given[0] == "camera_pose":
+        camera = CameraSpec.from_fov(640, 480, 60.0, xyzquat_to_pose(_numbers(args.camera_pose, 7, "--camera-pose")))
+    else:
+        v = _numbers(args.look_at, 6, "--look-at")
+        camera = CameraSpec.from_fov(640, 480, 60.0, look_at_pose(v[:3], v[3:]))
+    if intrinsics is not None:
+        camera = CameraSpec(*intrinsics, camera.pose)
+    return camera, None
+
+
 def register(sub) -> None:
-    g = sub.add_parser("scenes", help="scene generation: generate | plan | select | render | replica | run").add_subparsers(
+    g = sub.add_parser("scenes", help="scene generation: generate | plan | select | render | overlay | replica | run").add_subparsers(
         dest="action", required=True, metavar="STAGE")
     p = add_parser(g, "generate", "sample candidates and screen them through footprints, reach and settle (streamed, resumable)")
     _out(p), _screening(p), _generate_args(p), add_json(p)
@@ -58,16 +111,25 @@ def register(sub) -> None:
     p.add_argument("--scenes", default=None, metavar="FILE", help="scene-set file (unset: OUT/scenes_selected.json)")
     p.add_argument("--images", default=None, metavar="DIR", help="where the images go (unset: OUT/images)")
     p.add_argument("--ycb-root", default=None, metavar="DIR", help="YCB meshes for scenes of source ycb (unset: the job's, or SR_MJX_YCB_ROOT)")
-    add_json(p)
+    _camera_args(p), add_json(p)
     p.set_defaults(func=cmd_render)
+    p = add_parser(g, "overlay", "set-up aid: a photo from the real camera blended with a scene's reference render, object outlines on top")
+    p.add_argument("--scene", required=True, metavar="FILE", help="scene-set file")
+    p.add_argument("--scene-id", required=True, type=integer(0, 10**9), help="the scene to set up")
+    p.add_argument("--live", required=True, metavar="IMAGE", help="photo from the real camera (same size and pose as the render's camera)")
+    p.add_argument("--out-image", default=None, metavar="FILE", help="where the overlay PNG goes (unset: beside the photo, *_overlay.png)")
+    p.add_argument("--alpha", type=float, default=0.5, help="weight of the reference render in the blend (0..1)")
+    p.add_argument("--ycb-root", default=None, metavar="DIR", help="YCB meshes for scenes of source ycb (or SR_MJX_YCB_ROOT)")
+    _camera_args(p), add_json(p)
+    p.set_defaults(func=cmd_overlay)
     p = add_parser(g, "replica", "the SceneReplica-20 replica: the published object lists and pick orders, screened by the same filters")
     _out(p), _screening(p)
     p.add_argument("--reference", default=str(REFERENCE), metavar="FILE", help="the published scene list (object lists and both pick orders)")
     p.add_argument("--no-plan", action="store_true", help="skip the OMPL filter")
-    add_json(p)
+    _camera_args(p), add_json(p)
     p.set_defaults(func=cmd_replica)
     p = add_parser(g, "run", "the whole job: generate, plan, select and render")
-    _out(p), _screening(p), _generate_args(p), _plan_args(p), _select_args(p), add_json(p)
+    _out(p), _screening(p), _generate_args(p), _plan_args(p), _select_args(p), _camera_args(p), add_json(p)
     p.set_defaults(func=cmd_run)
 
 
@@ -125,11 +187,25 @@ def cmd_render(args) -> dict:
 
     out = Path(args.out)
     cfg = load_job_config(out) if (out / "job.json").is_file() else None
+    camera, intrinsics = camera_choice(args)
     check_writable_dir(args.images or out / "images", "image directory")
     ycb_root = args.ycb_root or (cfg.ycb_root if cfg else None) or os.environ.get("SR_MJX_YCB_ROOT")
-    files = render_stage(args.scenes or out / "scenes_selected.json", args.images or out / "images",
-                         source=cfg.source if cfg else "proxy", ycb_root=ycb_root)
+    files = render_stage(args.scenes or out / "scenes_selected.json", args.images or out / "images", camera=camera,
+                         source=cfg.source if cfg else "proxy", ycb_root=ycb_root, intrinsics=intrinsics)
     return _done(args, {"render": len(files)})
+
+
+def cmd_overlay(args) -> dict:
+    from ..common.files import check_writable_file
+    from ..scenes.overlay import overlay_stage
+
+    camera, intrinsics = camera_choice(args)
+    if intrinsics is not None:
+        raise SrMjxError("--intrinsics needs a camera pose for an overlay: give --camera FILE (the render's camera JSON) or --camera-pose")
+    live = Path(args.live)
+    out = check_writable_file(args.out_image or live.with_name(f"{live.stem}_overlay.png"), "overlay image (--out-image)")
+    ycb_root = args.ycb_root or os.environ.get("SR_MJX_YCB_ROOT")
+    return _done(args, overlay_stage(args.scene, args.scene_id, live, out, camera=camera, alpha=args.alpha, ycb_root=ycb_root))
 
 
 def cmd_replica(args) -> dict:
@@ -137,9 +213,11 @@ def cmd_replica(args) -> dict:
     from ..scenes.replica import load_reference, replica_stage
 
     load_reference(args.reference)  # a bad reference fails before any work
+    camera, intrinsics = camera_choice(args)
     cfg, out = _new_job(args), _out_dir(args)
     result = {"replica": replica_stage(cfg, out, args.reference, plan=not args.no_plan)}
-    result["render"] = len(render_stage(out / "scenes_replica.json", out / "images_replica", source=cfg.source, ycb_root=cfg.ycb_root))
+    result["render"] = len(render_stage(out / "scenes_replica.json", out / "images_replica", camera=camera, source=cfg.source,
+                                        ycb_root=cfg.ycb_root, intrinsics=intrinsics))
     return _done(args, result)
 
 
@@ -150,9 +228,11 @@ def cmd_run(args) -> dict:
 
     if args.min_count > args.max_count:
         raise SrMjxError(f"--min-count {args.min_count} is larger than --max-count {args.max_count}")
+    camera, intrinsics = camera_choice(args)
     cfg, out = _new_job(args), _out_dir(args)
     result = {"generate": generate(cfg, out, resume=args.resume, progress=not args.json)}
     result["plan"] = plan_stage(cfg, out, progress=not args.json)
     result["select"] = _select(cfg, args)
-    result["render"] = len(render_stage(out / "scenes_selected.json", out / "images", source=cfg.source, ycb_root=cfg.ycb_root))
+    result["render"] = len(render_stage(out / "scenes_selected.json", out / "images", camera=camera, source=cfg.source,
+                                        ycb_root=cfg.ycb_root, intrinsics=intrinsics))
     return _done(args, result)

@@ -25,8 +25,10 @@ from ..assets import mjcf
 from ..assets.capsules import link_capsules
 from ..assets.objects import ObjectModel
 from ..assets.robots import RobotSpec
+from ..assets.textures import object_texture
 from ..common.errors import WorldError
 from ..common.poses import quat_wxyz_from_matrix
+from .appearance import FLOOR_RGBA, apply_neutral_look
 from .table import TableSpec, add_table
 
 VARIANTS = ("native", "mjx")
@@ -102,7 +104,7 @@ def add_floor(spec: mujoco.MjSpec) -> None:
     floor.name = "floor"
     floor.type = mujoco.mjtGeom.mjGEOM_PLANE
     floor.size = np.array([3.0, 3.0, 0.1])
-    floor.rgba = np.array([0.3, 0.3, 0.32, 1.0])
+    floor.rgba = np.array(FLOOR_RGBA)
     mjcf.set_static_collision(floor)
 
 
@@ -169,6 +171,7 @@ def compose_world(
     mjx_hull_vertices: int = 32,
     impratio: float = 1.0,
     integrator: str = "euler",
+    textured: bool = False,
 ) -> World:
     """Table + robot (or none) + objects at their poses, compiled.
 
@@ -181,11 +184,17 @@ def compose_world(
     (``"euler"`` or ``"implicitfast"``): the defaults suit scene settling; pick-and-place execution
     uses the grasp-trial world's 10 and implicitfast (``bench.execution``).
 
+    ``textured`` (native only): draw scanned objects with their own textures
+    (``assets.textures``; reference renders), proxies keep their flat palette colours. It loads
+    one texture image per object, so planning and physics worlds leave it off.
+
     ``contact_cap`` (MJX only) sets ``max_contact_points``: MJX then keeps only that many deepest
     contacts per condim group; leave it None to keep all.
     """
     if variant not in VARIANTS:
         raise WorldError(f"unknown world variant {variant!r}; expected one of {VARIANTS}")
+    if textured and variant != "native":
+        raise WorldError("textured worlds are native only (MJX worlds carry no visual geometry)")
     spec = robot.spec() if robot is not None else mujoco.MjSpec()
     spec.modelname = f"sr_mjx_{robot.name if robot else 'table'}_{variant}"
     spec.option.timestep = timestep
@@ -199,6 +208,7 @@ def compose_world(
         _capsulise_robot(spec, robot)
     if variant == "mjx":
         _drop_visuals(spec)
+    apply_neutral_look(spec)
     spec.visual.global_.offwidth = 1920
     spec.visual.global_.offheight = 1440
     add_floor(spec)
@@ -215,12 +225,14 @@ def compose_world(
         name = oid if k == 0 else f"{oid}#{k}"
         rgba = (*palette[i % len(palette)], 1.0)
         visual = placed.model.visual if variant == "native" else None
+        texture = object_texture(placed.model) if textured and variant == "native" else None
         parts = list(placed.model.collision_parts)
         if variant == "mjx" and mjx_object_geometry == "hull":
             parts = [placed.model.hull(mjx_hull_vertices)]
         elif variant == "mjx" and mjx_object_geometry != "parts":
             raise WorldError(f"mjx_object_geometry must be 'hull' or 'parts', got {mjx_object_geometry!r}")
-        mjcf.add_object_body(spec, name, parts, placed.model.mass, placed.pose[:3], placed.quat_wxyz, visual=visual, rgba=rgba)
+        mjcf.add_object_body(spec, name, parts, placed.model.mass, placed.pose[:3], placed.quat_wxyz, visual=visual, rgba=rgba,
+                             texture=texture)
         names.append(name)
         sources.append(placed.model.source)
     if variant == "mjx":

@@ -10,6 +10,7 @@ import numpy as np
 
 from ..assets import mjcf
 from ..common.errors import WorldError
+from .appearance import TABLE_LEG_RGBA, TABLE_TOP_RGBA
 
 
 @dataclass(frozen=True)
@@ -66,7 +67,7 @@ def add_table(spec: mujoco.MjSpec, table: TableSpec, legs: bool = True) -> None:
     top.type = mujoco.mjtGeom.mjGEOM_BOX
     top.size = np.array([table.size_x / 2, table.size_y / 2, table.thickness / 2])
     top.pos = np.array([table.centre_x, table.centre_y, table.height - table.thickness / 2])
-    top.rgba = np.array([0.55, 0.42, 0.30, 1.0])
+    top.rgba = np.array(TABLE_TOP_RGBA)
     top.friction = np.array(mjcf.OBJECT_FRICTION)
     mjcf.set_static_collision(top)
     if not legs:
@@ -78,5 +79,5 @@ def add_table(spec: mujoco.MjSpec, table: TableSpec, legs: bool = True) -> None:
         leg.type = mujoco.mjtGeom.mjGEOM_BOX
         leg.size = np.array([0.025, 0.025, leg_h / 2])
         leg.pos = np.array([table.centre_x + sx * (table.size_x / 2 - 0.04), table.centre_y + sy * (table.size_y / 2 - 0.04), leg_h / 2])
-        leg.rgba = np.array([0.35, 0.27, 0.2, 1.0])
+        leg.rgba = np.array(TABLE_LEG_RGBA)
         mjcf.set_static_collision(leg)

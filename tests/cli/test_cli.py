@@ -82,6 +82,16 @@ BAD_INPUTS = {
     "missing reference": ["scenes", "replica", "--reference", "{tmp}/none.json", "--out", "{tmp}/rep"],
     "bad reference": ["scenes", "replica", "--reference", "{list}", "--out", "{tmp}/rep"],
     "render a bad scene file": ["scenes", "render", "--scenes", "{garbage}", "--out", "{tmp}/r"],
+    "two camera poses": ["scenes", "run", "--camera", "{list}", "--look-at", "1,0,1,0.8,0,0.75", "--out", "{tmp}/run"],
+    "camera file is a list": ["scenes", "run", "--camera", "{list}", "--out", "{tmp}/run"],
+    "short camera pose": ["scenes", "run", "--camera-pose", "1,2,3", "--out", "{tmp}/run"],
+    "zero focal length": ["scenes", "render", "--intrinsics", "640,480,0,0,320,240", "--out", "{tmp}/r"],
+    "fractional image size": ["scenes", "replica", "--intrinsics", "640.5,480,500,500,320,240", "--out", "{tmp}/rep"],
+    "overlay of a missing scene file": ["scenes", "overlay", "--scene", "{tmp}/none.json", "--scene-id", "3", "--live", "{file}"],
+    "overlay photo unreadable": ["scenes", "overlay", "--scene", "{scenes}", "--scene-id", "3", "--live", "{file}",
+                                 "--out-image", "{tmp}/o.png"],
+    "overlay of an absent scene id": ["scenes", "overlay", "--scene", "{scenes}", "--scene-id", "9", "--live", "{file}",
+                                      "--out-image", "{tmp}/o.png"],
     "grasp plot without a set": ["grasps", "plot", "--objects", "025_mug", "--out", "{tmp}/g"],
     "unknown grasp object": ["grasps", "generate", "--objects", "999_ghost"],
     "zero grasp count": ["grasps", "generate", "--count", "0"],
@@ -107,8 +117,47 @@ def test_bad_input_is_one_line_and_exit_2(case, capsys, tmp_path):
     (tmp_path / "list.json").write_text("[1, 2]")
     (tmp_path / "garbage.json").write_bytes(b"\xff\x00{")
     subs = {"{tmp}": str(tmp_path), "{file}": str(tmp_path / "file"), "{list}": str(tmp_path / "list.json"),
-            "{garbage}": str(tmp_path / "garbage.json")}
+            "{garbage}": str(tmp_path / "garbage.json"), "{scenes}": str(tmp_path / "scenes.json")}
+    if "{scenes}" in " ".join(BAD_INPUTS[case]):
+        from sr_mjx.scenes.files import save_scenes
+        from tests.scenes.helpers import valid_scene
+
+        save_scenes(tmp_path / "scenes.json", [valid_scene(3)])
     argv = [a for a in BAD_INPUTS[case]]
     for k, v in subs.items():
         argv = [a.replace(k, v) for a in argv]
     _run_bad(argv, capsys)
+
+
+def test_overlay_of_a_render_with_its_own_photo_and_camera(capsys, tmp_path):
+    """Render a scene, then overlay its own RGB as the "live" photo from its camera JSON: the
+    overlay is written beside the photo with the render's size."""
+    import numpy as np
+    from PIL import Image
+
+    from sr_mjx.scenes.files import save_scenes
+    from tests.scenes.helpers import valid_scene
+
+    save_scenes(tmp_path / "scenes.json", [valid_scene(3)])
+    assert main(["scenes", "render", "--scenes", str(tmp_path / "scenes.json"), "--images", str(tmp_path / "img"),
+                 "--out", str(tmp_path), "--json"]) == 0
+    photo = tmp_path / "img" / "scene_003_rgb.png"
+    assert main(["scenes", "overlay", "--scene", str(tmp_path / "scenes.json"), "--scene-id", "3", "--live", str(photo),
+                 "--camera", str(tmp_path / "img" / "scene_003_camera.json"), "--json"]) == 0
+    out = np.asarray(Image.open(tmp_path / "img" / "scene_003_rgb_overlay.png"))
+    assert out.shape == np.asarray(Image.open(photo)).shape
+
+
+def test_render_from_a_given_pose_and_intrinsics_writes_that_camera(capsys, tmp_path):
+    import json
+
+    from sr_mjx.scenes.files import save_scenes
+    from tests.scenes.helpers import valid_scene
+
+    save_scenes(tmp_path / "scenes.json", [valid_scene(3)])
+    assert main(["scenes", "render", "--scenes", str(tmp_path / "scenes.json"), "--images", str(tmp_path / "img"),
+                 "--out", str(tmp_path), "--look-at", "1.6,0.3,1.5,0.6,0,0.75", "--intrinsics", "320,240,300,310,160,120",
+                 "--json"]) == 0
+    cam = json.loads((tmp_path / "img" / "scene_003_camera.json").read_text())
+    assert (cam["width"], cam["height"], cam["fx"], cam["fy"], cam["cx"], cam["cy"]) == (320, 240, 300, 310, 160, 120)
+    assert cam["camera_to_world"][0][3] == 1.6 and cam["head_pan_tilt_rad"] is None

@@ -135,3 +135,28 @@ def test_world_without_visual_geoms_draws_collision_geoms(small_mjx_world):
     for i, name in enumerate(world.object_bodies):
         assert (res.segmentation == i).sum() > 30, name
     assert res.rgb[res.segmentation == 0].mean() > 0
+
+
+def test_textured_render_differs_inside_the_object_mask_only(table, ycb_root):
+    """The sugar box drawn with its scan's texture: the pixels inside its mask change (the
+    flat palette colour becomes the printed box), the pixels away from it stay the same."""
+    from sr_mjx.assets.objects import load_object
+    from sr_mjx.world.compose import PlacedObject, resting_pose
+    from scipy.ndimage import binary_dilation, binary_erosion
+
+    model = load_object("004_sugar_box", "ycb", ycb_root)
+    placed = [PlacedObject(model, resting_pose(model, 0, 0.7, 0.0, 0.4, table))]
+    cam = CameraSpec.look_at((0.25, 0.0, 1.3), (0.7, 0.0, table.top_z), width=320, height=240, hfov_deg=45.0)
+    images = []
+    for textured in (False, True):
+        world = compose_world(None, placed, table, textured=textured)
+        images.append(render(world, world.initial_data(), cam))
+    flat, tex = images
+    np.testing.assert_array_equal(flat.segmentation, tex.segmentation)
+    mask = flat.object_mask(0)
+    assert mask.sum() > 500
+    inside = binary_erosion(mask, iterations=2)
+    outside = ~binary_dilation(mask, iterations=2)
+    diff = np.abs(flat.rgb.astype(int) - tex.rgb.astype(int)).sum(axis=2)
+    assert np.mean(diff[inside] > 30) > 0.8
+    assert np.all(diff[outside] == 0)
