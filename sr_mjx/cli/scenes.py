@@ -223,12 +223,13 @@ def cmd_replica(args) -> dict:
 
 def cmd_run(args) -> dict:
     from ..scenes.images import render_stage
-    from ..scenes.job import generate
+    from ..scenes.job import check_set_request, generate
     from ..scenes.plan_filter import plan_stage
 
     if args.min_count > args.max_count:
         raise SrMjxError(f"--min-count {args.min_count} is larger than --max-count {args.max_count}")
     camera, intrinsics = camera_choice(args)
+    check_set_request(args.n, args.candidates, args.max_planned, require_plan=not args.no_plan)
     cfg, out = _new_job(args), _out_dir(args)
     result = {"generate": generate(cfg, out, resume=args.resume, progress=not args.json)}
     result["plan"] = plan_stage(cfg, out, progress=not args.json)

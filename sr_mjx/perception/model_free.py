@@ -1,8 +1,8 @@
 """Model-free perception (SceneReplica supplement A): what the robot's camera sees of the scene as
 it is now, and the boxes a model-free pipeline plans around.
 
-The head camera (the Fetch's, framed on the objects on the table, arm stowed) renders depth and
-segmentation of the simulated truth; each object's partial cloud is back-projected from its mask
+The robot's camera (the Fetch's head camera framed on the objects on the table, the Panda's fixed
+external camera; arm stowed) renders depth and segmentation of the simulated truth; each object's partial cloud is back-projected from its mask
 (an object with fewer than ``MIN_PIXELS`` visible pixels is missed). Each cloud becomes a
 PCA-oriented box (``grasps.topdown.pca_obstacle_box``: the XY principal axes, extruded from the
 table to the cloud's top), which is all the planner knows of that object, and the target's cloud
@@ -43,18 +43,15 @@ class SeenObject:
 def perceive(ew, qpos: np.ndarray, on_table: list[str], width: int = 640, height: int = 480, hfov_deg: float = 60.0,
              min_pixels: int = MIN_PIXELS) -> dict[str, SeenObject]:
     """Render the execution world ``ew`` (``bench.execution.ExecutionWorld``) at ``qpos`` with the
-    arm stowed and the head framed on the ``on_table`` objects; one ``SeenObject`` each."""
+    arm stowed, from the robot's camera (``camera.robot_camera``: the head framed on the
+    ``on_table`` objects); one ``SeenObject`` each."""
     from ..assets.robots import default_qpos
     from ..grasps.topdown import pca_obstacle_box
-    from ..world.camera import fetch_head_camera, frame_head
+    from ..world.camera import robot_camera
     from ..world.render import object_point_cloud, render
 
     world, model = ew.world, ew.world.model
     robot = world.robot
-    if not robot.head_camera:
-        from ..common.errors import SrMjxError
-
-        raise SrMjxError(f"model-free perception renders the robot's head camera; {robot.name} has none")
     data = mujoco.MjData(model)
     q = default_qpos(robot, model, arm_q=robot.stow)
     for oid, sl in ew.slices.items():
@@ -62,8 +59,7 @@ def perceive(ew, qpos: np.ndarray, on_table: list[str], width: int = 640, height
     data.qpos[:] = q
     mujoco.mj_forward(model, data)
     pts = np.vstack([ew.object_pose(q, o)[:3][None] for o in on_table])
-    frame_head(world, data, pts, width, height, hfov_deg)
-    cam = fetch_head_camera(world, data, width, height, hfov_deg)
+    cam, _ = robot_camera(world, data, pts, width, height, hfov_deg)
     res = render(world, data, cam, what=("depth", "segmentation"))
     out = {}
     for oid in on_table:

@@ -34,7 +34,7 @@ def scene_view(scene, camera=None, width: int = 640, height: int = 480, hfov_deg
     import mujoco
 
     from ..assets.robots import default_qpos, get_robot
-    from ..world.camera import CameraSpec, fetch_head_camera, frame_head
+    from ..world.camera import CameraSpec, robot_camera
     from ..world.compose import PlacedObject, compose_world
 
     robot = get_robot(scene.robot)
@@ -49,12 +49,8 @@ def scene_view(scene, camera=None, width: int = 640, height: int = 480, hfov_deg
         width, height, fx = int(intrinsics[0]), int(intrinsics[1]), float(intrinsics[2])
         hfov_deg = float(np.degrees(2.0 * np.arctan(width / (2.0 * fx))))
     head = None
-    if camera is None and robot.head_camera:
-        head = tuple(frame_head(world, data, np.vstack(list(verts.values())), width, height, hfov_deg)[:2])
-        camera = fetch_head_camera(world, data, width, height, hfov_deg)
-    elif camera is None:  # a fixed external camera (the Panda's), as a lab with that arm has
-        eye, target = robot.external_camera
-        camera = CameraSpec.look_at(eye, target, width=width, height=height, hfov_deg=hfov_deg)
+    if camera is None:
+        camera, head = robot_camera(world, data, np.vstack(list(verts.values())), width, height, hfov_deg)
     if intrinsics is not None and camera is not None:
         camera = CameraSpec(*intrinsics, camera.pose)
     unframed = [oid for oid, v in verts.items() if not _inside(camera, v, camera.width, camera.height)]
@@ -74,7 +70,7 @@ def render_stage(scene_file: str | Path, out_dir: str | Path, camera=None, width
     from ..world.render import render, save_pngs
     from .files import load_scenes
 
-    scenes, _ = load_scenes(scene_file)
+    scenes, _ = load_scenes(scene_file, ycb_root=ycb_root)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written, thumbs = [], []

@@ -172,6 +172,16 @@ def survivor_scene(row: dict, scene_id: int, cfg: JobConfig, table: TableSpec, f
                  {"chunk": row["chunk"], "index": row["index"]})
 
 
+def check_set_request(n: int, n_candidates: int | None = None, max_planned: int | None = None, require_plan: bool = True) -> None:
+    """Fail at once when a job can only fail at its selection: fewer candidates, or fewer scenes
+    sent to the OMPL filter, than scenes to select."""
+    if n_candidates is not None and n_candidates < n:
+        raise SrMjxError(f"--candidates {n_candidates} cannot give {n} scenes (--n): at most one scene per candidate")
+    if require_plan and max_planned is not None and max_planned < n:
+        raise SrMjxError(f"--max-planned {max_planned} sends fewer scenes to the OMPL filter than the {n} to select (--n); "
+                         "raise it or pass --no-plan")
+
+
 def select_stage(cfg: JobConfig, out: str | Path, n: int = 20, count_range=(5, 7), seed: int = 0, require_plan: bool = True) -> dict:
     """Select ``n`` scenes from the survivors (those with an OMPL plan when ``require_plan``);
     writes ``scenes_selected.json`` and ``selection_summary.json``."""

@@ -73,7 +73,7 @@ def overlay_stage(scene_file: str | Path, scene_id: int, live_image: str | Path,
     from .files import load_scenes
     from .images import scene_view
 
-    scenes, _ = load_scenes(scene_file)
+    scenes, _ = load_scenes(scene_file, ycb_root=ycb_root)
     chosen = [s for s in scenes if s.scene_id == scene_id]
     if not chosen:
         raise RenderError(f"scene file {str(scene_file)!r} has no scene {scene_id} (it has {sorted(s.scene_id for s in scenes)})")

@@ -257,6 +257,24 @@ def frame_head(world, data: mujoco.MjData, points, width: int = 640, height: int
     return pan, tilt, worst
 
 
+def robot_camera(world, data: mujoco.MjData, points, width: int = 640, height: int = 480,
+                 hfov_deg: float = 60.0) -> tuple[CameraSpec, tuple[float, float] | None]:
+    """The robot's own camera on the world points ``points`` (N, 3): the head camera turned so
+    their image box is centred (``frame_head``; ``data`` is updated, (pan, tilt) rad returned),
+    or, for a robot without a head, its fixed external camera (``RobotSpec.external_camera``,
+    head angles None). Both ``width`` x ``height`` with ``hfov_deg`` horizontal field of view."""
+    robot = getattr(world, "robot", None)
+    if robot is None:
+        raise RenderError("a world without a robot has no robot camera; give a camera")
+    if robot.head_camera:
+        pan, tilt, _ = frame_head(world, data, points, width, height, hfov_deg)
+        return fetch_head_camera(world, data, width, height, hfov_deg), (pan, tilt)
+    if robot.external_camera is None:
+        raise RenderError(f"robot {robot.name!r} has neither a head camera nor an external camera; give a camera")
+    eye, target = robot.external_camera
+    return CameraSpec.look_at(eye, target, width=width, height=height, hfov_deg=hfov_deg), None
+
+
 def depth_to_points(depth: np.ndarray, camera: CameraSpec, mask: np.ndarray | None = None) -> np.ndarray:
     """World points (N, 3) of the pixels with a valid depth (> 0 and finite), row-major order;
     ``mask`` (H, W) bool restricts them further."""

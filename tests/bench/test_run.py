@@ -148,3 +148,16 @@ def test_model_free_top_down_picks_from_the_partial_cloud(open_file, tmp_path):
     r = first(run_bench(open_file, tmp_path, "model_free_topdown").out)
     assert (r["object"], r["grasp"], r["type"]) == (CAN, "topdown", "S")
     assert r["estimates"][CAN]["pixels"] > 500 and r["estimates"][CAN]["add_s_m"] is None
+
+
+def test_panda_model_free_top_down_episode(tmp_path):
+    from .conftest import open_scene
+    from .helpers import write_scenes
+
+    sc = open_scene()
+    sc.robot = "panda"
+    f = write_scenes(tmp_path / "panda.json", [sc])
+    rows = rows_of(run_bench(f, tmp_path / "run", "model_free_topdown").out)
+    assert [r["object"] for r in rows] == [CAN, GELATIN]
+    assert all(r["estimates"][r["object"]]["pixels"] > 300 for r in rows)
+    assert rows[0]["grasp"] == "topdown" and rows[0]["type"] == "S"

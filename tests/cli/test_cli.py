@@ -78,6 +78,8 @@ BAD_INPUTS = {
     "zero candidates": ["scenes", "generate", "--candidates", "0"],
     "zero chunk": ["scenes", "generate", "--chunk", "0"],
     "unwritable job dir": ["scenes", "generate", "--out", "{file}/job"],
+    "fewer candidates than scenes": ["scenes", "run", "--candidates", "10", "--out", "{tmp}/run"],
+    "fewer planned than scenes": ["scenes", "run", "--max-planned", "5", "--out", "{tmp}/run"],
     "counts reversed": ["scenes", "run", "--min-count", "7", "--max-count", "5", "--out", "{tmp}/run"],
     "missing reference": ["scenes", "replica", "--reference", "{tmp}/none.json", "--out", "{tmp}/rep"],
     "bad reference": ["scenes", "replica", "--reference", "{list}", "--out", "{tmp}/rep"],

@@ -32,3 +32,15 @@ def test_an_object_hidden_behind_others_is_missed():
     ew, q = _world(sc)
     seen = perceive(ew, q, [o.object_id for o in sc.objects])
     assert seen["007_tuna_fish_can"].missed and not seen["003_cracker_box"].missed
+
+
+def test_panda_sees_the_objects_from_its_fixed_external_camera():
+    """The Panda has no head: its model-free perception renders its fixed external camera."""
+    sc = open_scene()
+    sc.robot = "panda"
+    ew, q = _world(sc)
+    seen = perceive(ew, q, [o.object_id for o in sc.objects])
+    for o in sc.objects:
+        s = seen[o.object_id]
+        assert not s.missed and s.pixels > 300
+        assert np.linalg.norm(s.centre[:2] - np.asarray(o.pose[:2])) < 0.03

@@ -42,3 +42,22 @@ def test_objects_too_far_apart_for_the_head_camera_are_named(tmp_path):
         render_stage(tmp_path / "wide.json", tmp_path / "img")
     cam = json.loads((tmp_path / "img" / f"scene_{sc.scene_id:03d}_camera.json").read_text())
     assert cam["objects_not_fully_in_view"]
+
+
+def test_a_scene_of_real_scans_renders_with_the_ycb_directory(tmp_path, ycb_root):
+    """A scene file of source ycb is read (and physics-checked) with the scans the caller names:
+    the render stage passes its YCB directory on to the scene loader."""
+    from sr_mjx.assets.objects import load_object
+    from sr_mjx.scenes.files import Scene, SceneObject
+    from sr_mjx.world.compose import resting_pose
+    from sr_mjx.world.table import TableSpec
+
+    table = TableSpec()
+    model = load_object("004_sugar_box", "ycb", ycb_root)
+    pose = list(resting_pose(model, 0, 0.62, 0.0, 0.3, table))
+    x0, y0 = table.centre_x - table.size_x / 2 + 0.02, table.centre_y - table.size_y / 2 + 0.02
+    obj = SceneObject("004_sugar_box", pose, 0, [int(round((pose[0] - x0) / 0.01)), int(round((pose[1] - y0) / 0.01))])
+    sc = Scene(5, "fetch", table, [obj], ["004_sugar_box"], ["004_sugar_box"], seed=0, source="ycb")
+    save_scenes(tmp_path / "ycb.json", [sc])
+    written = render_stage(tmp_path / "ycb.json", tmp_path / "img", source="ycb", ycb_root=str(ycb_root))
+    assert any(p.endswith("scene_005_rgb.png") for p in written)
