@@ -323,9 +323,12 @@ PANDA = RobotSpec(
     hand_bodies=("panda0_link7", "panda0_leftfinger", "panda0_rightfinger"),
     build=_build_panda,
     dropoff=DropoffBin(0.25, -0.45),  # beside the pedestal, on its right, off the table
-    # A fixed RGB-D camera across the table from the arm, 0.65 m above its top, looking at its
-    # centre: the reference images of a lab with a table-mounted Panda (SceneReplica D.2).
-    external_camera=((1.55, 0.0, 1.40), (0.75, 0.0, 0.75)),
+    # A fixed RGB-D camera across the table from the arm, 1.01 m above its top, looking at its
+    # centre: the reference images of a lab with a table-mounted Panda (SceneReplica D.2). At
+    # 640x480 and 60 deg horizontal field of view it holds the whole top and 25 cm above it with
+    # a 19 px margin, as it must: the Panda reaches cells across the table's full width (the
+    # earlier pose, 1.55 m / 1.40 m, cut objects near the side edges in 2 of 20 scenes).
+    external_camera=((2.12, 0.0, 1.76), (0.8, 0.0, 0.75)),
 )
 
 

@@ -70,3 +70,19 @@ def test_frame_head_centres_the_objects_box_with_every_point_in_view(scene):
     assert slack > 0 and np.all(z > 0)
     off = lambda u: np.abs(0.5 * (u.min(axis=0) + u.max(axis=0)) - [cam.cx, cam.cy]).max()  # noqa: E731
     assert off(uv) < 2.0 and off(uv) <= off(uv0)
+
+
+def test_the_panda_fixed_camera_holds_the_whole_table_top(table):
+    """The Panda reaches across the table's full width, so its fixed camera must see the whole
+    top and 25 cm above it, with a margin."""
+    from sr_mjx.assets.robots import PANDA
+    from sr_mjx.world.camera import robot_camera
+    from sr_mjx.world.compose import compose_world
+
+    world = compose_world(PANDA, [], table)
+    cam, head = robot_camera(world, world.initial_data(), np.zeros((1, 3)))
+    corners = [(table.centre_x + sx * table.size_x / 2, table.centre_y + sy * table.size_y / 2, table.top_z + h)
+               for sx in (-1, 1) for sy in (-1, 1) for h in (0.0, 0.25)]
+    uv, z = cam.project(np.array(corners))
+    assert head is None and np.all(z > 0)
+    assert uv[:, 0].min() > 10 and uv[:, 0].max() < cam.width - 10 and uv[:, 1].min() > 10 and uv[:, 1].max() < cam.height - 10
