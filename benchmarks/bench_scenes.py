@@ -4,10 +4,10 @@
 - sampling + footprints + reach: the JAX sampler (jit + vmap) at two batch sizes; the same
   function jitted and called once per candidate; and a sequential Python baseline with shapely
   polygons (one candidate at a time, same placement rules, exact polygon distance);
-- settle: the native batched rollout (threads, 16-object model) against a sequential
-  one-candidate-at-a-time mj_step loop;
-- ``--end-to-end``: a timed ``sr-mjx scenes run`` (10,000 candidates -> OMPL -> 20 selected and
-  rendered scenes) in a fresh directory, with its per-stage figures.
+- settle with the early exit against the full 0.5 s on the same candidates (verdict agreement);
+- ``--planned FILE``: OMPL seconds per object and per scene (median, p95) of a job's verdicts;
+- ``--end-to-end``: timed ``sr-mjx scenes run`` in fresh directories, set mode and screening mode
+  (the whole screen before selection) on the same seed and candidates, with per-stage figures.
 
 Writes benchmarks/results/scenes.json. Needs shapely for the baseline (``pip install shapely``).
 """
@@ -86,29 +86,94 @@ def shapely_candidate(rng: np.random.Generator, models, tables, cfg: SamplerConf
     return True
 
 
-def end_to_end() -> dict:
-    """Time `sr-mjx scenes run` from an empty directory (the reach map is computed inside the timing)."""
+def end_to_end(mode: str, candidates: int, max_planned: int | None = None) -> dict:
+    """Time `sr-mjx scenes run --mode MODE` from an empty directory (reach map, compiles, grasp
+    sets, screening, selection and renders all inside the timing)."""
     with tempfile.TemporaryDirectory() as tmp:
+        argv = [sys.executable, "-m", "sr_mjx.cli", "scenes", "run", "--out", tmp, "--mode", mode, "--candidates", str(candidates), "--json"]
+        if max_planned is not None:
+            argv += ["--max-planned", str(max_planned)]
         t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-m", "sr_mjx.cli", "scenes", "run", "--out", tmp, "--json"], capture_output=True, text=True)
+        proc = subprocess.run(argv, capture_output=True, text=True)
         wall = time.perf_counter() - t0
         if proc.returncode != 0:
             raise SystemExit(f"scenes run failed:\n{proc.stderr[-2000:]}")
         summary = json.loads((Path(tmp) / "selection_summary.json").read_text())
-        progress = [json.loads(line) for line in (Path(tmp) / "progress.jsonl").read_text().splitlines()]
         selected = json.loads((Path(tmp) / "scenes_selected.json").read_text())
         n_images = len(list((Path(tmp) / "images").glob("*_rgb.png")))
-    return {"wall_s": round(wall, 1), "candidates": summary["filters"]["sampled"], "sample_s": round(sum(p["sample_s"] for p in progress), 2),
-            "settle_s": round(sum(p["settle_s"] for p in progress), 2), "filters": summary["filters"], "planned": summary.get("planned"),
-            "plan_pool": summary.get("pool"), "count_range_used": summary.get("count_range_used"), "score_nats": summary.get("score_nats"),
-            "random_valid_mean": summary.get("random_valid_mean"), "random_valid_max": summary.get("random_valid_max"),
-            "object_counts": summary.get("object_counts"), "selected": len(selected["scenes"]), "rgb_images": n_images,
-            "note": "wall time from an empty directory: includes the reach map, JAX compiles, grasp-set copy, settle, OMPL, selection and renders"}
+        planned = Path(tmp) / "planned.jsonl"
+        ompl = ompl_times(planned) if planned.is_file() and planned.stat().st_size else None
+        out = {"mode": mode, "wall_s": round(wall, 1), "candidates": candidates, "max_planned": max_planned, "filters": summary["filters"],
+               "score_nats": summary.get("score_nats"), "random_valid_mean": summary.get("random_valid_mean"),
+               "count_range_used": summary.get("count_range_used"), "selected": len(selected["scenes"]), "rgb_images": n_images,
+               "ompl": ompl}
+        if mode == "set":
+            out.update({"pool": summary["pool"], "checked": summary["checked"], "swaps": summary["swaps"],
+                        "polishing_swaps": summary.get("polishing_swaps"), "stage_s": summary["seconds"]})
+        else:
+            progress = [json.loads(line) for line in (Path(tmp) / "progress.jsonl").read_text().splitlines()]
+            out.update({"pool": summary.get("pool"), "planned": summary.get("planned"),
+                        "stage_s": {"sample": round(sum(p["sample_s"] for p in progress), 2), "settle": round(sum(p["settle_s"] for p in progress), 2)}})
+    return out
+
+
+def settle_side_by_side(models, tables, cfg, n: int) -> dict:
+    """The same ``n`` candidates settled with the early exit and for the full 0.5 s: throughput,
+    verdict agreement, final-pose differences and when the early exit let candidates go."""
+    from dataclasses import replace
+
+    from sr_mjx.scenes.settle import DROP_HEIGHT, SettleConfig, _settle_native
+
+    sw = SettleWorld(models, TableSpec())
+    c = sample_candidates(tables, cfg, jax.random.PRNGKey(2), 4 * n)
+    v = np.flatnonzero(c.valid)[:n]
+    res = {}
+    early, full = SettleConfig(), replace(SettleConfig(), check_every_s=0.0)
+    settle_candidates(sw, c.objects[v[:8]], c.poses[v[:8]], c.yaws[v[:8]], c.xy[v[:8]], early)  # thread pool warm-up
+    for name, sc in (("early_exit", early), ("full", full)):
+        t0 = time.perf_counter()
+        ok, final, reasons = settle_candidates(sw, c.objects[v], c.poses[v], c.yaws[v], c.xy[v], sc)
+        dt = time.perf_counter() - t0
+        res[name] = {"candidates": len(v), "seconds": round(dt, 2), "candidates_per_s": round(len(v) / dt, 1), "passed": int(ok.sum()),
+                     "_ok": ok, "_final": final}
+    res["verdict_agreement"] = float(np.mean(res["early_exit"]["_ok"] == res["full"]["_ok"]))
+    diff = np.linalg.norm(res["early_exit"]["_final"][..., :3] - res["full"]["_final"][..., :3], axis=-1)
+    res["final_position_difference_mm"] = {"median": round(float(np.median(diff)) * 1e3, 3), "max": round(float(diff.max()) * 1e3, 3)}
+    qpos = np.array([sw.candidate_qpos(c.objects[b], c.poses[b], c.yaws[b], c.xy[b])[0] for b in v])
+    steps = _settle_native(sw, c.objects[v], qpos, int(round(early.seconds / sw.world.model.opt.timestep)), early)[2]
+    t = steps * sw.world.model.opt.timestep
+    res["early_exit"]["exit_time_s"] = {"median": round(float(np.median(t)), 3), "p95": round(float(np.percentile(t, 95)), 3),
+                                        "max": round(float(t.max()), 3), "ran_full": int((t >= early.seconds - 1e-9).sum())}
+    for name in ("early_exit", "full"):
+        del res[name]["_ok"], res[name]["_final"]
+    res["speedup"] = round(res["early_exit"]["candidates_per_s"] / res["full"]["candidates_per_s"], 2)
+    res["drop_height_m"] = DROP_HEIGHT
+    res["note"] = ("drop 5 mm above the resting pose (free fall 32 ms, so no object starts in contact); blocks of 0.04 s; a candidate "
+                   "leaves once every placed object is below a quarter of the rest thresholds at two block ends in a row, after "
+                   "0.08 s at least; the full run is 250 steps of 2 ms")
+    return res
+
+
+def ompl_times(planned: Path) -> dict:
+    """Per object and per scene, median and 95th percentile OMPL seconds of a job's verdicts."""
+    rows = [json.loads(line) for line in planned.read_text().splitlines() if line.strip()]
+    per_obj = [v["seconds"] for r in rows for v in r["objects"].values() if "seconds" in v]
+    per_scene = [r["seconds"] for r in rows]
+    feas = [r["seconds"] for r in rows if r["feasible"]]
+
+    def stats(x):
+        return {"n": len(x), "median_s": round(float(np.median(x)), 3), "p95_s": round(float(np.percentile(x, 95)), 3)} if x else None
+
+    return {"file": str(planned), "per_object": stats(per_obj), "per_scene": stats(per_scene), "per_feasible_scene": stats(feas)}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--end-to-end", action="store_true")
+    ap.add_argument("--settle-candidates", type=int, default=1024)
+    ap.add_argument("--candidates", type=int, default=10000, help="candidates of the end-to-end runs")
+    ap.add_argument("--max-planned", type=int, default=800, help="survivors the screening-mode run sends to OMPL")
+    ap.add_argument("--planned", default=None, help="a job's planned.jsonl for the OMPL per-object and per-scene times")
     args = ap.parse_args()
     rmap = ReachMap.load(RESULTS / "reach_fetch_map")
     models = [load_object(o, "proxy") for o in object_ids()]
@@ -134,25 +199,13 @@ def main() -> None:
     ok = [shapely_candidate(rng, models, tables, cfg) for _ in range(n)]
     out["sampler_sequential_python_shapely"] = {"candidates_per_s": round(n / (time.perf_counter() - t0), 1), "valid_fraction": float(np.mean(ok))}
     best = max(v["candidates_per_s"] for v in out["sampler_jax"].values())
+    out["sampler_jax"]["best_candidates_per_s"] = best
     out["sampler_speedup_vs_shapely"] = round(best / out["sampler_sequential_python_shapely"]["candidates_per_s"], 1)
-    # settle: batched native rollout vs a sequential mj_step loop
-    sw = SettleWorld(models, TableSpec())
-    c = sample_candidates(tables, cfg, jax.random.PRNGKey(2), 4096)
-    v = np.flatnonzero(c.valid)[:512]
-    t0 = time.perf_counter()
-    ok, _, _ = settle_candidates(sw, c.objects[v], c.poses[v], c.yaws[v], c.xy[v])
-    dt = time.perf_counter() - t0
-    out["settle_native_batch"] = {"candidates": len(v), "candidates_per_s": round(len(v) / dt, 1), "passed": float(ok.mean())}
-
-    t0 = time.perf_counter()
-    for b in v[:64]:
-        mb = sw.world.model
-        d = mujoco.MjData(mb)
-        d.qpos[:], _ = sw.candidate_qpos(c.objects[b], c.poses[b], c.yaws[b], c.xy[b])
-        mujoco.mj_step(mb, d, nstep=int(0.5 / mb.opt.timestep))
-    out["settle_sequential_loop"] = {"candidates": 64, "candidates_per_s": round(64 / (time.perf_counter() - t0), 1)}
-    if args.end_to_end:
-        out["end_to_end"] = end_to_end()
+    out["settle"] = settle_side_by_side(models, tables, cfg, args.settle_candidates)
+    if args.planned:
+        out["ompl"] = ompl_times(Path(args.planned))
+    if args.end_to_end:  # the set mode against screening (the code before the set mode), same seed and candidates
+        out["end_to_end"] = {"set": end_to_end("set", args.candidates), "screening": end_to_end("screening", args.candidates, args.max_planned)}
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "scenes.json").write_text(json.dumps(out, indent=1))
     print(json.dumps(out, indent=1))

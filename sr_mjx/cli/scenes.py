@@ -128,8 +128,12 @@ def register(sub) -> None:
     p.add_argument("--no-plan", action="store_true", help="skip the OMPL filter")
     _camera_args(p), add_json(p)
     p.set_defaults(func=cmd_replica)
-    p = add_parser(g, "run", "the whole job: generate, plan, select and render")
-    _out(p), _screening(p), _generate_args(p), _plan_args(p), _select_args(p), _camera_args(p), add_json(p)
+    p = add_parser(g, "run", "the whole job: a screened, selected and rendered scene set")
+    _out(p), _screening(p), _generate_args(p), _plan_args(p), _select_args(p), _camera_args(p)
+    p.add_argument("--mode", choices=("set", "screening"), default="set",
+                   help="set: cheap filters on every candidate, select, then settle and OMPL only the chosen scenes (swapping out "
+                        "failures); screening: every candidate through every filter (generate, plan, select)")
+    add_json(p)
     p.set_defaults(func=cmd_run)
 
 
@@ -229,11 +233,19 @@ def cmd_run(args) -> dict:
     if args.min_count > args.max_count:
         raise SrMjxError(f"--min-count {args.min_count} is larger than --max-count {args.max_count}")
     camera, intrinsics = camera_choice(args)
-    check_set_request(args.n, args.candidates, args.max_planned, require_plan=not args.no_plan)
+    set_mode = args.mode == "set"
+    if set_mode and args.no_plan:
+        raise SrMjxError("--no-plan selects among settled survivors without OMPL: it needs --mode screening")
+    check_set_request(args.n, args.candidates, None if set_mode else args.max_planned, require_plan=not args.no_plan)
     cfg, out = _new_job(args), _out_dir(args)
-    result = {"generate": generate(cfg, out, resume=args.resume, progress=not args.json)}
-    result["plan"] = plan_stage(cfg, out, progress=not args.json)
-    result["select"] = _select(cfg, args)
+    if set_mode:
+        from ..scenes.set_mode import set_mode as run_set_mode
+
+        result = {"set": run_set_mode(cfg, out, args.n, (args.min_count, args.max_count), resume=args.resume, progress=not args.json)}
+    else:
+        result = {"generate": generate(cfg, out, resume=args.resume, progress=not args.json)}
+        result["plan"] = plan_stage(cfg, out, progress=not args.json)
+        result["select"] = _select(cfg, args)
     result["render"] = len(render_stage(out / "scenes_selected.json", out / "images", camera=camera, source=cfg.source,
                                         ycb_root=cfg.ycb_root, intrinsics=intrinsics))
     return _done(args, result)

@@ -50,6 +50,8 @@ def load_job_config(out) -> JobConfig:
     path = Path(out) / "job.json"
     if not path.is_file():
         raise FileFormatError(f"no job in {str(out)!r} ({path.name} is missing): run `sr-mjx scenes generate --out {out}` first")
-    top = Field(read_json(path, "job file"), str(path)).dict(required=("job", "sr_mjx"))
+    top = Field(read_json(path, "job file"), str(path)).dict(required=("job", "sr_mjx"), optional=("mode",))
+    if "mode" in top:
+        top["mode"].str(choices=("set", "screening"))
     top["sr_mjx"].str(max_len=100)
     return parse_job_config(top["job"])

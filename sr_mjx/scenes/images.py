@@ -58,21 +58,25 @@ def scene_view(scene, camera=None, width: int = 640, height: int = 480, hfov_deg
 
 
 def render_stage(scene_file: str | Path, out_dir: str | Path, camera=None, width: int = 640, height: int = 480, hfov_deg: float = 60.0,
-                 source: str = "proxy", ycb_root: str | None = None, intrinsics=None) -> list[str]:
+                 source: str = "proxy", ycb_root: str | None = None, intrinsics=None, sheet_workers: int = 2) -> list[str]:
     """RGB, depth and segmentation PNGs per scene from the camera ``scene_view`` chooses (or
     ``camera``, a ``CameraSpec``, or the robot's camera with other ``intrinsics``), a
     ``scene_<id>_camera.json`` with the intrinsics, the camera-to-world pose (OpenCV axes) and the
     head angles (to set the real robot's head the same; ``world.camera_file``), plus ``contact_sheet.png``, and a placement sheet per scene
-    (``placement``: PNG and PDF at 1:5) with ``placement_sheets.png``."""
+    (``placement``: PNG and PDF at 1:5, drawn in ``sheet_workers`` processes while the images
+    render) with ``placement_sheets.png``."""
     from PIL import Image
 
     from ..world.camera_file import camera_record
     from ..world.render import render, save_pngs
     from .files import load_scenes
 
+    from .placement import collect_sheets, start_sheets
+
     scenes, _ = load_scenes(scene_file, ycb_root=ycb_root)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    sheets = start_sheets(scenes, out_dir, ycb_root, workers=sheet_workers)  # drawn meanwhile in other processes
     written, thumbs = [], []
     for s in scenes:
         view = scene_view(s, camera, width, height, hfov_deg, source, ycb_root, intrinsics)
@@ -100,9 +104,7 @@ def render_stage(scene_file: str | Path, out_dir: str | Path, camera=None, width
             sheet.paste(t, ((i % cols) * 320, (i // cols) * 240))
         sheet.save(out_dir / "contact_sheet.png")
         written.append(str(out_dir / "contact_sheet.png"))
-    from .placement import placement_stage
-
-    written += placement_stage(scenes, out_dir, ycb_root)
+    written += collect_sheets(sheets, out_dir)
     return written
 
 

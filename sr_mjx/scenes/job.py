@@ -46,19 +46,50 @@ from .settle import SettleConfig, SettleWorld, settle_candidates
 
 def load_or_compute_reach(out: Path, robot: str, table: TableSpec, resolution: float) -> ReachMap:
     """The job's reach map: ``out/reach_<robot>`` when it was made for this table and resolution
-    by this version, else computed (and saved) again."""
+    by this version, else the user cache's copy (``reach_cache_key``), else computed (and saved
+    in both places)."""
+    from ..common import cache
+
     stem = out / f"reach_{robot}"
+    config = ReachConfig(resolution=resolution)
     if stem.with_suffix(".npz").is_file():
         try:
             rmap = ReachMap.load(stem)
         except FileFormatError as exc:
             warnings.warn(f"recomputing the reach map: {exc}", stacklevel=2)
         else:
-            if rmap.config == ReachConfig(resolution=resolution) and rmap.table == table:
+            if rmap.config == config and rmap.table == table:
                 return rmap
-    rmap = compute_reach_map(robot, table, ReachConfig(resolution=resolution))
+    cached = cache.cache_root() / "reach" / f"{robot}-{reach_cache_key(robot, table, config)}"
+    if cached.with_suffix(".npz").is_file():
+        try:
+            rmap = ReachMap.load(cached)
+        except FileFormatError:
+            pass
+        else:
+            if rmap.config == config and rmap.table == table:
+                rmap.save(stem)
+                return rmap
+    rmap = compute_reach_map(robot, table, config)
     rmap.save(stem)
+    cached.parent.mkdir(parents=True, exist_ok=True)
+    rmap.save(cached)
     return rmap
+
+
+def reach_cache_key(robot: str, table: TableSpec, config: ReachConfig) -> str:
+    """What a reach map depends on: robot, table, settings, the code that computes it (the reach
+    package, the robot models and collision policy, hashed) and the versions of MuJoCo and
+    gymnasium-robotics (the robot files)."""
+    from importlib import metadata
+
+    from ..common import cache
+
+    src = Path(__file__).resolve().parents[1]
+    files = sorted((src / "reach").glob("*.py")) + [src / "assets" / f for f in ("robots.py", "capsules.py", "gripper.py", "mjcf.py")] + \
+        [src / "world" / "collision_policy.py", src / "world" / "compose.py"]
+    versions = [metadata.version(p) for p in ("mujoco", "gymnasium-robotics", "jax")]
+    return cache.cache_key(robot, repr(table.to_dict()), repr(config), __version__, *versions, *(f.read_bytes() for f in files))
 
 
 class Screener:
@@ -76,22 +107,52 @@ class Screener:
         self.tables = build_tables(self.models, self.reach, sampler, pose_masks=mask)
         self.settle_world = SettleWorld(self.models, table)
 
-    def screen_chunk(self, key, batch: int, fixed_objects=None, n_keep: int | None = None) -> tuple[list[dict], dict]:
-        """Sample ``batch`` candidates (one compiled shape), keep the first ``n_keep`` (default all)
-        and filter them; survivors as dict rows and per-filter counts."""
+    def sample_chunk(self, key, batch: int, fixed_objects=None, n_keep: int | None = None):
+        """Sample ``batch`` candidates (one compiled shape) and keep the first ``n_keep`` (default
+        all): the candidates (``sampler.Candidates``), the indices that passed footprints and
+        reach, and the counts."""
         t0 = time.perf_counter()
         c = sample_candidates(self.tables, self.sampler_cfg, key, batch, fixed_objects)
-        t_sample = time.perf_counter() - t0
         n_keep = batch if n_keep is None else min(int(n_keep), batch)
         reject = c.reject[:n_keep]
         counts = {"sampled": n_keep, "rejected_footprint": int((reject == REJECT_FOOTPRINT).sum()),
-                  "rejected_reach": int((reject == REJECT_REACH).sum())}
-        v = np.flatnonzero(c.valid[:n_keep])
+                  "rejected_reach": int((reject == REJECT_REACH).sum()), "sample_s": round(time.perf_counter() - t0, 3)}
+        return c, np.flatnonzero(c.valid[:n_keep]), counts
+
+    def pool_rows(self, c, valid) -> list[dict]:
+        """Rows (``rows.parse_pool_row``) of the candidates ``valid`` of ``c``: objects, stable
+        poses, yaws, XY positions (m) and reach-map cells, before settling."""
+        res = self.reach.config.resolution
+        origin = np.array([self.reach.xs[0], self.reach.ys[0]])
+        out = []
+        for b in valid:
+            xy = c.xy[b]
+            out.append({"index": int(b), "objects": [self.ids[o] for o in c.objects[b]], "stable_poses": c.poses[b].tolist(),
+                        "yaws": c.yaws[b].tolist(), "xy": np.asarray(xy, float).round(6).tolist(),
+                        "cells": np.round((xy - origin) / res).astype(int).tolist()})
+        return out
+
+    def settle_rows(self, rows: list[dict]) -> tuple[np.ndarray, np.ndarray | None, list[str]]:
+        """Settle the candidates described by pool ``rows`` (one batched rollout): (passed (B,),
+        final poses (B, N, 7) [x y z qx qy qz qw], reasons)."""
+        if not rows:
+            return np.zeros(0, bool), None, []
+        index = {o: k for k, o in enumerate(self.ids)}
+        objects = np.array([[index[o] for o in r["objects"]] for r in rows])
+        poses = np.array([r["stable_poses"] for r in rows])
+        yaws = np.array([r["yaws"] for r in rows], float)
+        xy = np.array([r["xy"] for r in rows], float)
+        ok, final, reasons = settle_candidates(self.settle_world, objects, poses, yaws, xy, self.settle_cfg)
+        return ok, final, list(reasons)
+
+    def screen_chunk(self, key, batch: int, fixed_objects=None, n_keep: int | None = None) -> tuple[list[dict], dict]:
+        """Sample ``batch`` candidates (one compiled shape), keep the first ``n_keep`` (default all)
+        and filter them; survivors as dict rows and per-filter counts."""
+        c, v, counts = self.sample_chunk(key, batch, fixed_objects, n_keep)
         t0 = time.perf_counter()
         ok, final, reasons = settle_candidates(self.settle_world, c.objects[v], c.poses[v], c.yaws[v], c.xy[v], self.settle_cfg) if len(v) else (np.zeros(0, bool), None, [])
         t_settle = time.perf_counter() - t0
-        counts.update({"rejected_settle": int((~ok).sum()), "passed_settle": int(ok.sum()),
-                       "sample_s": round(t_sample, 3), "settle_s": round(t_settle, 3)})
+        counts.update({"rejected_settle": int((~ok).sum()), "passed_settle": int(ok.sum()), "settle_s": round(t_settle, 3)})
         rows = []
         res = self.reach.config.resolution
         for k in np.flatnonzero(ok):
@@ -185,7 +246,7 @@ def check_set_request(n: int, n_candidates: int | None = None, max_planned: int 
 def select_stage(cfg: JobConfig, out: str | Path, n: int = 20, count_range=(5, 7), seed: int = 0, require_plan: bool = True) -> dict:
     """Select ``n`` scenes from the survivors (those with an OMPL plan when ``require_plan``);
     writes ``scenes_selected.json`` and ``selection_summary.json``."""
-    from .select import select_scenes
+    from .select import select_relaxed
 
     out = Path(out)
     if n < 1 or count_range[0] > count_range[1] or count_range[0] < 0:
@@ -200,23 +261,7 @@ def select_stage(cfg: JobConfig, out: str | Path, n: int = 20, count_range=(5, 7
     if len(rows) < n:
         raise SrMjxError(f"only {len(rows)} candidate scenes passed every filter in {str(out)!r}; need {n} (generate more candidates)")
     objs, poses = [r["objects"] for r in rows], [r["stable_poses"] for r in rows]
-    lo, hi = count_range
-    used, note = (lo, hi), None
-    while True:  # relax the lower count bound only as far as the pool forces, and say so
-        try:
-            sel = select_scenes(objs, poses, object_ids(), n, used, seed)
-            break
-        except SrMjxError:
-            if used[0] == 0 and used[1] >= n:
-                raise
-            used = (used[0] - 1, used[1]) if used[0] > 0 else (0, used[1] + 1)
-    if used != (lo, hi):
-        from collections import Counter
-
-        avail = Counter(o for r in objs for o in r)
-        scarce = {o: avail.get(o, 0) for o in object_ids() if avail.get(o, 0) < lo}
-        note = (f"count range {count_range} is infeasible for this pool; used {used}. Objects in fewer than {lo} passing scenes: {scarce}"
-                if scarce else f"count range {count_range} is infeasible for this pool; used {used}")
+    sel, used, note = select_relaxed(objs, poses, object_ids(), n, count_range, seed)
     scenes = [survivor_scene(rows[i], k, cfg, table, filters) for k, i in enumerate(sel.chosen)]
     summary = {"filters": summed_counts(out), "planned": len(read_jsonl(out / "planned.jsonl", parse_planned_row)), "pool": len(rows),
                "count_range_requested": list(count_range), "count_range_used": list(used), "note": note, **sel.summary()}

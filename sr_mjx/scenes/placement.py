@@ -129,20 +129,45 @@ def save_sheet(scene, out_dir: str | Path, ycb_root=None) -> list[str]:
     out_dir = Path(out_dir)
     fig = draw_sheet(scene, ycb_root)
     paths = [str(save_figure(fig, out_dir / f"scene_{scene.scene_id:03d}_placement.{ext}", ext, close=False, **kw))
-             for ext, kw in (("png", {"dpi": 200}), ("pdf", {}))]
+             for ext, kw in (("png", {"dpi": 200, "pil_kwargs": {"compress_level": 1}}), ("pdf", {}))]
     pyplot().close(fig)
     return paths
 
 
-def placement_stage(scenes, out_dir: str | Path, ycb_root=None) -> list[str]:
-    """Sheets of every scene and ``placement_sheets.png``, a contact sheet of them all."""
-    from PIL import Image
+def placement_stage(scenes, out_dir: str | Path, ycb_root=None, workers: int = 0) -> list[str]:
+    """Sheets of every scene and ``placement_sheets.png``, a contact sheet of them all.
+    ``workers`` > 1 draws the sheets in that many processes (matplotlib holds the GIL)."""
+    return collect_sheets(start_sheets(scenes, out_dir, ycb_root, workers), out_dir)
 
+
+def start_sheets(scenes, out_dir: str | Path, ycb_root=None, workers: int = 0):
+    """Begin drawing the sheets: in worker processes when ``workers`` > 1 (so the caller can do
+    other work meanwhile), else at once. Hand the result to ``collect_sheets``."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    scenes = list(scenes)
+    if workers > 1 and len(scenes) > 2:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        pool = ProcessPoolExecutor(min(workers, len(scenes)), mp_context=mp.get_context("spawn"))
+        return pool, [pool.submit(save_sheet, s, out_dir, ycb_root) for s in scenes]
+    return None, [save_sheet(s, out_dir, ycb_root) for s in scenes]
+
+
+def collect_sheets(started, out_dir: str | Path) -> list[str]:
+    """Wait for ``start_sheets``'s sheets and write ``placement_sheets.png``; returns every path."""
+    from PIL import Image
+
+    pool, jobs = started
+    try:
+        per_scene = [j.result() for j in jobs] if pool is not None else jobs
+    finally:
+        if pool is not None:
+            pool.shutdown()
+    out_dir = Path(out_dir)
     written, thumbs = [], []
-    for s in scenes:
-        paths = save_sheet(s, out_dir, ycb_root)
+    for paths in per_scene:
         written += paths
         im = Image.open(paths[0]).convert("RGB")
         thumbs.append(im.resize((400, int(400 * im.height / im.width))))

@@ -2,7 +2,10 @@
 
 - ``progress.jsonl``: one row per finished chunk, its filter counts and stage seconds;
 - ``survivors.jsonl``: one row per candidate that passed footprints, reach and settle;
-- ``planned.jsonl``: the OMPL verdict of one survivor.
+- ``planned.jsonl``: the OMPL verdict of one survivor;
+- set mode (``set_mode``): ``pool_progress.jsonl`` (one row per sampled chunk: counts of the cheap
+  filters), ``pool.jsonl`` (one row per candidate that passed footprints and reach, before
+  settling) and ``settled.jsonl`` (the settle verdict of each pool candidate checked).
 
 A row with a missing, unknown or mistyped field is an error naming the file and the line.
 """
@@ -57,3 +60,34 @@ def parse_planned_row(f: Field) -> dict:
         d["feasible"].fail("the scene is marked feasible but one of its objects is not")
     return {"chunk": d["chunk"].int(-10**9, 10**9), "index": d["index"].int(0, 2**31), "feasible": feasible,
             "objects": verdicts, "seconds": d["seconds"].float(0.0, 1e7, unit="s")}
+
+
+POOL_COUNT_KEYS = ("sampled", "rejected_footprint", "rejected_reach", "pooled")
+
+
+def parse_pool_progress_row(f: Field) -> dict:
+    d = f.dict(required=("chunk",) + POOL_COUNT_KEYS + ("sample_s",))
+    row = {"chunk": d["chunk"].int(0, 10**9), **{k: d[k].int(0, 10**9) for k in POOL_COUNT_KEYS},
+           "sample_s": d["sample_s"].float(0.0, 1e7, unit="s")}
+    if row["rejected_footprint"] + row["rejected_reach"] + row["pooled"] != row["sampled"]:
+        f.fail("the filter counts do not add up to 'sampled'")
+    return row
+
+
+def parse_pool_row(f: Field) -> dict:
+    d = f.dict(required=("chunk", "index", "objects", "stable_poses", "yaws", "xy", "cells"))
+    objects = [o.str(choices=CATALOGUE) for o in d["objects"].list(min_len=1, max_len=MAX_OBJECTS)]
+    n = len(objects)
+    if len(set(objects)) != n:
+        d["objects"].fail("an object appears more than once")
+    return {"chunk": d["chunk"].int(0, 10**9), "index": d["index"].int(0, 2**31), "objects": objects,
+            "stable_poses": [p.int(0, 63) for p in d["stable_poses"].list(length=n)],
+            "yaws": [y.float(-10.0, 10.0, unit="rad") for y in d["yaws"].list(length=n)],
+            "xy": [xy.vector(2, -100.0, 100.0).tolist() for xy in d["xy"].list(length=n)],
+            "cells": [[c.int(0, 100_000) for c in cell.list(length=2)] for cell in d["cells"].list(length=n)]}
+
+
+def parse_settled_row(f: Field) -> dict:
+    d = f.dict(required=("chunk", "index", "passed", "reason"))
+    return {"chunk": d["chunk"].int(0, 10**9), "index": d["index"].int(0, 2**31), "passed": d["passed"].bool(),
+            "reason": d["reason"].str(max_len=1000)}

@@ -5,7 +5,8 @@ chosen objects are put at their sampled poses, ``DROP_HEIGHT`` above contact, an
 parked ``PARK_Z`` m up, far from everything and from each other: they fall freely during the
 settle (1.2 m in 0.5 s) and cost no contacts. One model serves every candidate on both backends
 (per-candidate model copies with weightless parked objects took 15 GB for one 4,096-candidate
-chunk of the YCB scans). After ``SETTLE_S`` seconds a candidate passes when every
+chunk of the YCB scans). After ``SETTLE_S`` seconds (or once every placed object is well at rest: the early exit of
+``SettleConfig``) a candidate passes when every
 placed object moved at most ``max_shift`` m (from its resting pose), turned at most
 ``max_turn_deg``, is still on the table top, is at rest (linear speed below ``max_rest_speed``
 m/s and angular below ``max_rest_spin`` rad/s at the end: an object still rocking or sliding
@@ -41,6 +42,12 @@ class SettleConfig:
     max_rest_spin: float = 0.3  # rad/s at the end of the settle
     seconds: float = SETTLE_S
     backend: str = "native"
+    # Early exit (native backend): the rollout runs in blocks of ``check_every_s``; a candidate
+    # whose placed objects are all below a quarter of the rest thresholds at two block ends in a
+    # row (after at least ``min_seconds``) has settled and leaves the batch, and its state then
+    # is its final one. 0 turns the early exit off (every candidate runs ``seconds``).
+    check_every_s: float = 0.04
+    min_seconds: float = 0.08
 
 
 class SettleWorld:
@@ -75,6 +82,38 @@ def _angle_between(qa_wxyz: np.ndarray, qb_wxyz: np.ndarray) -> np.ndarray:
     return np.degrees(2 * np.arccos(np.clip(d, -1, 1)))
 
 
+def _settle_native(sw: SettleWorld, objects: np.ndarray, qpos: np.ndarray, nstep: int, cfg: SettleConfig):
+    """Native rollout in blocks with the early exit of ``SettleConfig``: (final qpos (B, nq),
+    final qvel (B, nv), steps run per candidate (B,))."""
+    m = sw.world.model
+    B = len(qpos)
+    state = full_physics_states(m, qpos)
+    block = nstep if cfg.check_every_s <= 0 else max(1, int(round(cfg.check_every_s / m.opt.timestep)))
+    min_steps = int(round(cfg.min_seconds / m.opt.timestep))
+    dof = np.array([[sw.vel_slices[o].start for o in row] for row in objects])  # (B, N) first dof of each placed object
+    steps = np.zeros(B, int)
+    calm = np.zeros(B, int)  # consecutive block ends at rest
+    active = np.arange(B)
+    while active.size and steps[active[0]] < nstep:
+        k = min(block, nstep - int(steps[active[0]]))
+        states = native_rollout_states(m, state[active], np.zeros((len(active), k, m.nu)))
+        state[active] = states[:, -1]
+        steps[active] += k
+        if cfg.check_every_s <= 0:
+            continue
+        _, v = split_state(m, state[active])
+        d = dof[active]
+        lin = np.stack([v[np.arange(len(active))[:, None], d + j] for j in range(3)], axis=-1)
+        ang = np.stack([v[np.arange(len(active))[:, None], d + 3 + j] for j in range(3)], axis=-1)
+        rest = (np.linalg.norm(lin, axis=-1).max(axis=1) < 0.25 * cfg.max_rest_speed) & \
+               (np.linalg.norm(ang, axis=-1).max(axis=1) < 0.25 * cfg.max_rest_spin)
+        calm[active] = np.where(rest, calm[active] + 1, 0)
+        done = (calm[active] >= 2) & (steps[active] >= min_steps)
+        active = active[~done]
+    q_end, v_end = split_state(m, state)
+    return q_end.copy(), v_end.copy(), steps
+
+
 def settle_candidates(sw: SettleWorld, objects, poses, yaws, xy, cfg: SettleConfig = SettleConfig()):
     """(passed (B,), final object poses (B, N, 7) as [x y z qx qy qz qw], reasons (B,) str)."""
     m = sw.world.model
@@ -85,8 +124,7 @@ def settle_candidates(sw: SettleWorld, objects, poses, yaws, xy, cfg: SettleConf
         qpos[b], targets[b] = sw.candidate_qpos(objects[b], poses[b], yaws[b], xy[b])
     nstep = int(round(cfg.seconds / m.opt.timestep))
     if cfg.backend == "native":
-        states = native_rollout_states(m, full_physics_states(m, qpos), np.zeros((B, nstep, m.nu)))
-        q_end, v_end = split_state(m, states[:, -1])
+        q_end, v_end, _ = _settle_native(sw, objects, qpos, nstep, cfg)
     else:
         q_end, v_end = rollout(sw.world, qpos, np.zeros((B, m.nv)), np.zeros((B, m.nu)), nstep, backend=cfg.backend)
     final = np.empty((B, N, 7))

@@ -52,13 +52,29 @@ def _try_backend(cls, model: mujoco.MjModel, width: int, height: int):
     return gl, ctx
 
 
+_SHARED: dict[tuple[int, int], object] = {}  # one GL context per image size, reused by every model
+
+
+def is_shared(gl) -> bool:
+    """Whether ``gl`` is a process-wide shared context (freed at exit, not by its users)."""
+    return any(gl is g for g in _SHARED.values())
+
+
 def new_contexts(model: mujoco.MjModel, width: int, height: int):
-    """(GL context, MjrContext) for ``model``; the first backend that works is kept for the
-    process (PyOpenGL binds one platform per process)."""
+    """(GL context, MjrContext) for ``model``. The GL context of an image size is made once and
+    shared (only the MjrContext is per model: making the GL context cost ~0.17 s a render on
+    llvmpipe); the first backend that works is kept for the process (PyOpenGL binds one platform
+    per process)."""
     global _GL_CLASS, GL_BACKEND
     if _GL_CLASS is not None:
+        gl = _SHARED.get((width, height))
+        if gl is not None:
+            gl.make_current()
+            return gl, mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150.value)
         try:
-            return _try_backend(_GL_CLASS, model, width, height)
+            gl, ctx = _try_backend(_GL_CLASS, model, width, height)
+            _SHARED[(width, height)] = gl
+            return gl, ctx
         except Exception as exc:  # noqa: BLE001
             raise RenderBackendError(f"MuJoCo could not create a {width}x{height} offscreen render context with {GL_BACKEND}: {exc}") from exc
     errors = []
@@ -78,6 +94,7 @@ def new_contexts(model: mujoco.MjModel, width: int, height: int):
                     os.environ["PYOPENGL_PLATFORM"] = saved
             continue
         _GL_CLASS, GL_BACKEND = cls, name
+        _SHARED[(width, height)] = out[0]
         return out
     raise RenderBackendError(
         "no offscreen OpenGL backend works on this machine; rendering needs EGL (Mesa: Debian packages libegl1 "
@@ -85,3 +102,13 @@ def new_contexts(model: mujoco.MjModel, width: int, height: int):
         "MUJOCO_GL=osmesa). Tried " + "; ".join(errors))
 
 
+
+
+def free_shared() -> None:
+    """Free the shared GL contexts (at exit, after every MjrContext in them)."""
+    while _SHARED:
+        _, gl = _SHARED.popitem()
+        try:
+            gl.free()
+        except Exception:  # noqa: BLE001 - best effort at exit
+            pass

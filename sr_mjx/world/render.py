@@ -43,7 +43,7 @@ import numpy as np
 
 from ..common.errors import RenderError
 from .camera import CameraSpec, depth_to_points
-from .gl import GL_LOCK, new_contexts
+from .gl import GL_LOCK, free_shared, is_shared, new_contexts
 
 WHAT = ("rgb", "depth", "segmentation")
 
@@ -122,7 +122,7 @@ class _Offscreen:
             except Exception:  # noqa: BLE001 - best effort at exit
                 pass
         self.ctx = None
-        if self.gl is not None:
+        if self.gl is not None and not is_shared(self.gl):
             try:
                 self.gl.free()
             except Exception:  # noqa: BLE001
@@ -263,7 +263,13 @@ def close_renderers() -> None:
             r.close()
 
 
-atexit.register(close_renderers)
+def _close_all() -> None:
+    close_renderers()
+    with GL_LOCK:
+        free_shared()
+
+
+atexit.register(_close_all)
 
 
 @dataclass(eq=False)
