@@ -23,12 +23,10 @@ import time
 from pathlib import Path
 
 import jax
-import mujoco
 import numpy as np
 
 from sr_mjx.assets.catalogue import object_ids
 from sr_mjx.assets.objects import load_object
-from sr_mjx.reach.map import ReachMap
 from sr_mjx.scenes.sampler import (
     SamplerConfig,
     build_tables,
@@ -117,7 +115,7 @@ def end_to_end(mode: str, candidates: int, max_planned: int | None = None) -> di
     return out
 
 
-def settle_side_by_side(models, tables, cfg, n: int) -> dict:
+def settle_side_by_side(models, rmap, tables, cfg, n: int) -> dict:
     """The same ``n`` candidates settled with the early exit and for the full 0.5 s: throughput,
     verdict agreement, final-pose differences and when the early exit let candidates go."""
     from dataclasses import replace
@@ -127,7 +125,7 @@ def settle_side_by_side(models, tables, cfg, n: int) -> dict:
     sw = SettleWorld(models, TableSpec())
     c = sample_candidates(tables, cfg, jax.random.PRNGKey(2), 4 * n)
     v = np.flatnonzero(c.valid)[:n]
-    res = {}
+    res = {"stress": settle_stress(models, rmap, cfg, sw, n // 2)}
     early, full = SettleConfig(), replace(SettleConfig(), check_every_s=0.0)
     settle_candidates(sw, c.objects[v[:8]], c.poses[v[:8]], c.yaws[v[:8]], c.xy[v[:8]], early)  # thread pool warm-up
     for name, sc in (("early_exit", early), ("full", full)):
@@ -139,8 +137,9 @@ def settle_side_by_side(models, tables, cfg, n: int) -> dict:
     res["verdict_agreement"] = float(np.mean(res["early_exit"]["_ok"] == res["full"]["_ok"]))
     diff = np.linalg.norm(res["early_exit"]["_final"][..., :3] - res["full"]["_final"][..., :3], axis=-1)
     res["final_position_difference_mm"] = {"median": round(float(np.median(diff)) * 1e3, 3), "max": round(float(diff.max()) * 1e3, 3)}
-    qpos = np.array([sw.candidate_qpos(c.objects[b], c.poses[b], c.yaws[b], c.xy[b])[0] for b in v])
-    steps = _settle_native(sw, c.objects[v], qpos, int(round(early.seconds / sw.world.model.opt.timestep)), early)[2]
+    loaded = [sw.candidate_qpos(c.objects[b], c.poses[b], c.yaws[b], c.xy[b]) for b in v]
+    qpos, targets = np.array([q for q, _ in loaded]), np.array([t for _, t in loaded])
+    steps = _settle_native(sw, c.objects[v], qpos, int(round(early.seconds / sw.world.model.opt.timestep)), early, targets)[2]
     t = steps * sw.world.model.opt.timestep
     res["early_exit"]["exit_time_s"] = {"median": round(float(np.median(t)), 3), "p95": round(float(np.percentile(t, 95)), 3),
                                         "max": round(float(t.max()), 3), "ran_full": int((t >= early.seconds - 1e-9).sum())}
@@ -148,10 +147,27 @@ def settle_side_by_side(models, tables, cfg, n: int) -> dict:
         del res[name]["_ok"], res[name]["_final"]
     res["speedup"] = round(res["early_exit"]["candidates_per_s"] / res["full"]["candidates_per_s"], 2)
     res["drop_height_m"] = DROP_HEIGHT
-    res["note"] = ("drop 5 mm above the resting pose (free fall 32 ms, so no object starts in contact); blocks of 0.04 s; a candidate "
-                   "leaves once every placed object is below a quarter of the rest thresholds at two block ends in a row, after "
-                   "0.08 s at least; the full run is 250 steps of 2 ms")
+    res["note"] = ("drop 1 mm above the resting pose (a 14 ms fall); blocks of 0.02 s; a candidate leaves once every placed object "
+                   "is below half the rest thresholds at two block ends in a row, after 0.04 s at least; the full run is 250 steps "
+                   "of 2 ms")
     return res
+
+
+def settle_stress(models, rmap, cfg, sw, n: int) -> dict:
+    """Verdict agreement of the early exit with the full run where settling fails: candidates
+    sampled with footprints allowed to overlap by up to 1.5 cm (clearance -0.015 m), so objects
+    push each other, tip and slide."""
+    from dataclasses import replace
+
+    from sr_mjx.scenes.settle import SettleConfig
+
+    loose = replace(cfg, clearance=-0.015)
+    c = sample_candidates(build_tables(models, rmap, loose), loose, jax.random.PRNGKey(3), 4 * n)
+    v = np.flatnonzero(c.valid)[:n]
+    ok_e, _, why_e = settle_candidates(sw, c.objects[v], c.poses[v], c.yaws[v], c.xy[v], SettleConfig())
+    ok_f, _, why_f = settle_candidates(sw, c.objects[v], c.poses[v], c.yaws[v], c.xy[v], replace(SettleConfig(), check_every_s=0.0))
+    return {"candidates": len(v), "rejected_full": int((~ok_f).sum()), "rejected_early_exit": int((~ok_e).sum()),
+            "verdict_agreement": float(np.mean(ok_e == ok_f)), "reasons_full": sorted({r.split(" ")[0] for r in why_f if r != "ok"})}
 
 
 def ompl_times(planned: Path) -> dict:
@@ -175,7 +191,10 @@ def main() -> None:
     ap.add_argument("--max-planned", type=int, default=800, help="survivors the screening-mode run sends to OMPL")
     ap.add_argument("--planned", default=None, help="a job's planned.jsonl for the OMPL per-object and per-scene times")
     args = ap.parse_args()
-    rmap = ReachMap.load(RESULTS / "reach_fetch_map")
+    from sr_mjx.scenes.job import load_or_compute_reach
+
+    with tempfile.TemporaryDirectory() as tmp:  # the job's map (from the user cache when there)
+        rmap = load_or_compute_reach(Path(tmp), "fetch", TableSpec(), 0.01)
     models = [load_object(o, "proxy") for o in object_ids()]
     cfg = SamplerConfig()
     tables = build_tables(models, rmap, cfg)
@@ -201,7 +220,7 @@ def main() -> None:
     best = max(v["candidates_per_s"] for v in out["sampler_jax"].values())
     out["sampler_jax"]["best_candidates_per_s"] = best
     out["sampler_speedup_vs_shapely"] = round(best / out["sampler_sequential_python_shapely"]["candidates_per_s"], 1)
-    out["settle"] = settle_side_by_side(models, tables, cfg, args.settle_candidates)
+    out["settle"] = settle_side_by_side(models, rmap, tables, cfg, args.settle_candidates)
     if args.planned:
         out["ompl"] = ompl_times(Path(args.planned))
     if args.end_to_end:  # the set mode against screening (the code before the set mode), same seed and candidates

@@ -122,6 +122,32 @@ def polygons_overlap(a, b, clearance: float = 0.0):
     return ~(_separated_by_edges_of(a, b, clearance) | _separated_by_edges_of(b, a, clearance))
 
 
+def footprint_edges(polys: np.ndarray):
+    """Outward unit normals (..., K, 2), offsets n . v (..., K) and validity (..., K) of CCW
+    polygons (..., K, 2), numpy, for the sampler's tables (normals at yaw 0, origin)."""
+    polys = np.asarray(polys, np.float64)
+    e = np.roll(polys, -1, axis=-2) - polys
+    length = np.linalg.norm(e, axis=-1)
+    n = np.stack([e[..., 1], -e[..., 0]], axis=-1) / np.maximum(length, 1e-12)[..., None]
+    return n.astype(np.float32), np.sum(n * polys, axis=-1).astype(np.float32), length > 1e-9
+
+
+def moved_edges(normals, offsets, R, xy):
+    """Edges of a footprint rotated by ``R`` (2, 2) and moved to each of ``xy`` (T, 2): the
+    rotated normals (K, 2) and the offsets (T, K) (a rotation turns the normals; a translation
+    t adds n . t to each offset)."""
+    n = normals @ R.T
+    return n, offsets[None, :] + xy @ n.T
+
+
+def overlap_with_edges(a, na, da, oka, b, nb, db, okb, clearance: float = 0.0):
+    """``polygons_overlap`` with both polygons' edges given (normals, offsets, validity), so
+    they are computed once per polygon instead of once per pair."""
+    sep_a = jnp.any(oka & ((b @ na.T).min(axis=0) - da >= clearance))
+    sep_b = jnp.any(okb & ((a @ nb.T).min(axis=0) - db >= clearance))
+    return ~(sep_a | sep_b)
+
+
 def polygons_overlap_np(a: np.ndarray, b: np.ndarray, clearance: float = 0.0) -> bool:
     """Pure numpy twin of ``polygons_overlap`` (tests and the sequential baseline)."""
     def separated(p, q):

@@ -26,9 +26,10 @@ from ..assets.objects import ObjectModel
 from ..reach.map import ReachMap
 from .footprints import (
     MAX_VERTICES,
+    footprint_edges,
     footprint_polygon,
-    polygons_overlap,
-    transform_polygon,
+    moved_edges,
+    overlap_with_edges,
 )
 
 N_OBJECTS = 5
@@ -63,6 +64,9 @@ class SamplerTables(NamedTuple):
     grid: np.ndarray  # (x0, y0, resolution)
     table_box: np.ndarray  # (xmin, xmax, ymin, ymax) inner bounds for footprints
     object_logits: np.ndarray  # (n_obj,) 0, or -inf for an object that is never chosen
+    normals: np.ndarray  # (n_obj, MAX_POSES, MAX_VERTICES, 2) outward unit edge normals at yaw 0
+    offsets: np.ndarray  # (n_obj, MAX_POSES, MAX_VERTICES) n . v of each edge at yaw 0, origin
+    edge_ok: np.ndarray  # (n_obj, MAX_POSES, MAX_VERTICES) edges of non-zero length
 
 
 def build_tables(models: list[ObjectModel], reach_map: ReachMap, cfg: SamplerConfig, pose_masks=None) -> SamplerTables:
@@ -117,7 +121,8 @@ def build_tables(models: list[ObjectModel], reach_map: ReachMap, cfg: SamplerCon
     box = np.array([t.centre_x - t.size_x / 2 + cfg.table_margin, t.centre_x + t.size_x / 2 - cfg.table_margin,
                     t.centre_y - t.size_y / 2 + cfg.table_margin, t.centre_y + t.size_y / 2 - cfg.table_margin], np.float32)
     grid = np.array([reach_map.xs[0], reach_map.ys[0], reach_map.config.resolution], np.float32)
-    return SamplerTables(fp, logits, radius, cells, cells[front], frac, grid, box, object_logits)
+    normals, offsets, edge_ok = footprint_edges(fp)
+    return SamplerTables(fp, logits, radius, cells, cells[front], frac, grid, box, object_logits, normals, offsets, edge_ok)
 
 
 class Candidates(NamedTuple):
@@ -166,26 +171,43 @@ def sample_candidate(t: SamplerTables, cfg: SamplerConfig, key, fixed_objects=No
     ok_all = jnp.array(True)
     reject = jnp.array(REJECT_NONE)
 
-    def choose(xy_tries, poly0, yaw, placed_poly, n_placed):
-        polys_t = jax.vmap(lambda p: transform_polygon(poly0, p, yaw))(xy_tries)
+    normals0 = jnp.asarray(t.normals)[objs, poses]  # (N, K, 2) edge normals at yaw 0
+    offsets0 = jnp.asarray(t.offsets)[objs, poses]
+    edge_ok = jnp.asarray(t.edge_ok)[objs, poses]
+    placed_n = jnp.zeros((N_OBJECTS, MAX_VERTICES, 2))
+    placed_d = jnp.zeros((N_OBJECTS, MAX_VERTICES))
+
+    def choose(xy_tries, i, placed_poly, placed_n, placed_d, n_placed):
+        # The try polygons and their edges: rotated once per object, moved per try (the SAT's
+        # normals are not recomputed per pair).
+        c, s = jnp.cos(yaws[i]), jnp.sin(yaws[i])
+        R = jnp.array([[c, -s], [s, c]])
+        rot = polys[i] @ R.T
+        polys_t = rot[None] + xy_tries[:, None, :]  # (T, K, 2)
+        n_rot, d_tries = moved_edges(normals0[i], offsets0[i], R, xy_tries)  # (K, 2), (T, K)
         on_table = jax.vmap(lambda p: _on_table(t, p))(polys_t)
 
         if n_placed == 0:
             free = on_table
         else:  # n_placed is static: compare with the placed footprints only
-            def clear(p):
-                return ~jnp.any(jax.vmap(lambda q: polygons_overlap(p, q, cfg.clearance))(placed_poly[:n_placed]))
+            def clear(p, d):
+                hit = jax.vmap(lambda q, qn, qd, qok: overlap_with_edges(p, n_rot, d, edge_ok[i], q, qn, qd, qok, cfg.clearance))(
+                    placed_poly[:n_placed], placed_n[:n_placed], placed_d[:n_placed], placed_ok[:n_placed])
+                return ~jnp.any(hit)
 
-            free = on_table & jax.vmap(clear)(polys_t)
+            free = on_table & jax.vmap(clear)(polys_t, d_tries)
         reach_ok = _reach_lookup(t, xy_tries) >= cfg.min_reach_fraction
         good = free & reach_ok
         idx = jnp.argmax(good)
         code = jnp.where(jnp.any(good), REJECT_NONE, jnp.where(jnp.any(free), REJECT_REACH, REJECT_FOOTPRINT))
-        return xy_tries[idx], polys_t[idx], jnp.any(good), code
+        return xy_tries[idx], polys_t[idx], n_rot, d_tries[idx], jnp.any(good), code
 
-    p0, poly0, ok0, code0 = choose(xy_try0, polys[0], yaws[0], placed_poly, 0)
+    placed_ok = edge_ok
+
+    p0, poly0, n0, d0, ok0, code0 = choose(xy_try0, 0, placed_poly, placed_n, placed_d, 0)
     xy = xy.at[0].set(p0)
     placed_poly = placed_poly.at[0].set(poly0)
+    placed_n, placed_d = placed_n.at[0].set(n0), placed_d.at[0].set(d0)
     ok_all = ok0
     reject = code0
     keys = jax.random.split(k_place, N_OBJECTS)
@@ -197,25 +219,40 @@ def sample_candidate(t: SamplerTables, cfg: SamplerConfig, key, fixed_objects=No
         dist = jax.random.uniform(kd, (cfg.tries,), minval=0.6, maxval=1.0) * rsum + jax.random.uniform(kd, (cfg.tries,), maxval=cfg.spread)
         raw = xy[anchor] + dist[:, None] * jnp.stack([jnp.cos(theta), jnp.sin(theta)], axis=1)
         snapped = jnp.round((raw - origin) / res) * res + origin
-        pi, polyi, oki, codei = choose(snapped, polys[i], yaws[i], placed_poly, i)
+        pi, polyi, ni, di, oki, codei = choose(snapped, i, placed_poly, placed_n, placed_d, i)
         xy = xy.at[i].set(pi)
         placed_poly = placed_poly.at[i].set(polyi)
+        placed_n, placed_d = placed_n.at[i].set(ni), placed_d.at[i].set(di)
         reject = jnp.where(ok_all & ~oki, codei, reject)
         ok_all = ok_all & oki
     return objs, poses, yaws, xy, ok_all, reject
 
 
+SUB_BATCH = 2048  # candidates per vmapped block inside one call (lax.map over blocks)
+
+
 @lru_cache(maxsize=8)
-def _batched(cfg: SamplerConfig, tables_id: int, fixed: bool):
+def _batched(cfg: SamplerConfig, tables_id: int, fixed: bool, sub: int | None = None):
+    """jit of the vmapped sampler; with ``sub``, a ``lax.map`` over blocks of ``sub`` candidates.
+    Measured (16,384 candidates, 2 cores): one vmap over all 27k candidates/s, blocks of 1,024 /
+    2,048 / 4,096 35k / 38k / 33k: the vmap of the whole batch materialises every intermediate
+    (3.8 GB of memory traffic per call, ``cost_analysis``), a block's stay in cache."""
     from ..common.cache import enable_jax_compilation_cache
 
     enable_jax_compilation_cache()
     tables = _TABLES[tables_id]
     if fixed:
-        fn = lambda keys, objs: jax.vmap(lambda k, o: sample_candidate(tables, cfg, k, o))(keys, objs)  # noqa: E731
+        one = jax.vmap(lambda k, o: sample_candidate(tables, cfg, k, o))
     else:
-        fn = lambda keys: jax.vmap(lambda k: sample_candidate(tables, cfg, k))(keys)  # noqa: E731
-    return jax.jit(fn)
+        one = jax.vmap(lambda k: sample_candidate(tables, cfg, k))
+    if sub is None:
+        return jax.jit(one)
+
+    def blocked(*args):
+        out = jax.lax.map(lambda a: one(*a), tuple(x.reshape((-1, sub) + x.shape[1:]) for x in args))
+        return tuple(o.reshape((-1,) + o.shape[2:]) for o in out)
+
+    return jax.jit(blocked)
 
 
 _TABLES: dict[int, SamplerTables] = {}
@@ -225,9 +262,10 @@ def sample_candidates(tables: SamplerTables, cfg: SamplerConfig, key, batch: int
     """``batch`` candidates from ``key`` (jit + vmap, compiled once per tables/config/batch)."""
     _TABLES.setdefault(id(tables), tables)
     keys = jax.random.split(key, batch)
+    sub = SUB_BATCH if batch > SUB_BATCH and batch % SUB_BATCH == 0 else None
     if fixed_objects is None:
-        out = _batched(cfg, id(tables), False)(keys)
+        out = _batched(cfg, id(tables), False, sub)(keys)
     else:
         objs = jnp.broadcast_to(jnp.asarray(fixed_objects, jnp.int32), (batch, N_OBJECTS))
-        out = _batched(cfg, id(tables), True)(keys, objs)
+        out = _batched(cfg, id(tables), True, sub)(keys, objs)
     return Candidates(*[np.asarray(o) for o in out])

@@ -24,7 +24,7 @@ from ..world.compose import PlacedObject, compose_world, resting_pose
 from ..world.sim import full_physics_states, native_rollout_states, rollout, split_state
 from ..world.table import TableSpec
 
-DROP_HEIGHT = 0.005
+DROP_HEIGHT = 0.001  # m: a 14 ms fall; the resting poses are exact to float rounding and margins are 0, so no object starts in contact
 
 
 SETTLE_S = 0.5
@@ -43,11 +43,14 @@ class SettleConfig:
     seconds: float = SETTLE_S
     backend: str = "native"
     # Early exit (native backend): the rollout runs in blocks of ``check_every_s``; a candidate
-    # whose placed objects are all below a quarter of the rest thresholds at two block ends in a
-    # row (after at least ``min_seconds``) has settled and leaves the batch, and its state then
-    # is its final one. 0 turns the early exit off (every candidate runs ``seconds``).
-    check_every_s: float = 0.04
-    min_seconds: float = 0.08
+    # whose placed objects are all below ``rest_fraction`` of the rest thresholds at two block
+    # ends in a row (after at least ``min_seconds``) has settled and leaves the batch, and its
+    # state then is its final one. 0 turns the early exit off (every candidate runs ``seconds``).
+    # Measured (benchmarks/bench_scenes.py): candidates leave at 0.10 s, with the verdicts and
+    # final poses of the full 0.5 s.
+    check_every_s: float = 0.02
+    min_seconds: float = 0.04
+    rest_fraction: float = 0.5  # of max_rest_speed / max_rest_spin that counts as settled early
 
 
 class SettleWorld:
@@ -82,15 +85,19 @@ def _angle_between(qa_wxyz: np.ndarray, qb_wxyz: np.ndarray) -> np.ndarray:
     return np.degrees(2 * np.arccos(np.clip(d, -1, 1)))
 
 
-def _settle_native(sw: SettleWorld, objects: np.ndarray, qpos: np.ndarray, nstep: int, cfg: SettleConfig):
+def _settle_native(sw: SettleWorld, objects: np.ndarray, qpos: np.ndarray, nstep: int, cfg: SettleConfig, targets=None):
     """Native rollout in blocks with the early exit of ``SettleConfig``: (final qpos (B, nq),
-    final qvel (B, nv), steps run per candidate (B,))."""
+    final qvel (B, nv), steps run per candidate (B,)). With ``targets`` (B, N, 7 resting poses),
+    a candidate leaves early only while every object is within half of ``max_shift`` and
+    ``max_turn_deg`` of its target: one near a limit runs the full time (a slow creep could still
+    carry it over)."""
     m = sw.world.model
     B = len(qpos)
     state = full_physics_states(m, qpos)
     block = nstep if cfg.check_every_s <= 0 else max(1, int(round(cfg.check_every_s / m.opt.timestep)))
     min_steps = int(round(cfg.min_seconds / m.opt.timestep))
     dof = np.array([[sw.vel_slices[o].start for o in row] for row in objects])  # (B, N) first dof of each placed object
+    adr = np.array([[sw.slices[o].start for o in row] for row in objects])  # (B, N) first qpos index
     steps = np.zeros(B, int)
     calm = np.zeros(B, int)  # consecutive block ends at rest
     active = np.arange(B)
@@ -105,8 +112,18 @@ def _settle_native(sw: SettleWorld, objects: np.ndarray, qpos: np.ndarray, nstep
         d = dof[active]
         lin = np.stack([v[np.arange(len(active))[:, None], d + j] for j in range(3)], axis=-1)
         ang = np.stack([v[np.arange(len(active))[:, None], d + 3 + j] for j in range(3)], axis=-1)
-        rest = (np.linalg.norm(lin, axis=-1).max(axis=1) < 0.25 * cfg.max_rest_speed) & \
-               (np.linalg.norm(ang, axis=-1).max(axis=1) < 0.25 * cfg.max_rest_spin)
+        rest = (np.linalg.norm(lin, axis=-1).max(axis=1) < cfg.rest_fraction * cfg.max_rest_speed) & \
+               (np.linalg.norm(ang, axis=-1).max(axis=1) < cfg.rest_fraction * cfg.max_rest_spin)
+        if targets is not None:
+            q, _ = split_state(m, state[active])
+            rows = np.arange(len(active))[:, None]
+            a = adr[active]
+            pos = np.stack([q[rows, a + j] for j in range(3)], axis=-1)
+            quat = np.stack([q[rows, a + 3 + j] for j in range(4)], axis=-1)  # w x y z
+            tg = targets[active]
+            shift = np.linalg.norm(pos - tg[..., :3], axis=-1).max(axis=1)
+            turn = _angle_between(quat, tg[..., [6, 3, 4, 5]]).max(axis=1)
+            rest &= (shift < 0.5 * cfg.max_shift) & (turn < 0.5 * cfg.max_turn_deg)
         calm[active] = np.where(rest, calm[active] + 1, 0)
         done = (calm[active] >= 2) & (steps[active] >= min_steps)
         active = active[~done]
@@ -124,7 +141,7 @@ def settle_candidates(sw: SettleWorld, objects, poses, yaws, xy, cfg: SettleConf
         qpos[b], targets[b] = sw.candidate_qpos(objects[b], poses[b], yaws[b], xy[b])
     nstep = int(round(cfg.seconds / m.opt.timestep))
     if cfg.backend == "native":
-        q_end, v_end, _ = _settle_native(sw, objects, qpos, nstep, cfg)
+        q_end, v_end, _ = _settle_native(sw, objects, qpos, nstep, cfg, targets)
     else:
         q_end, v_end = rollout(sw.world, qpos, np.zeros((B, m.nv)), np.zeros((B, m.nu)), nstep, backend=cfg.backend)
     final = np.empty((B, N, 7))
@@ -153,9 +170,11 @@ def settle_candidates(sw: SettleWorld, objects, poses, yaws, xy, cfg: SettleConf
         else:
             data.qpos[:] = q_end[b]
             mujoco.mj_forward(m, data)
-            bodies = {m.body(sw.world.object_bodies[o]).id for o in objects[b]}
-            depth = [-c.dist for c in data.contact[: data.ncon]
-                     if m.geom_bodyid[c.geom1] in bodies and m.geom_bodyid[c.geom2] in bodies and m.geom_bodyid[c.geom1] != m.geom_bodyid[c.geom2]]
-            if depth and max(depth) > cfg.max_penetration:
-                passed[b], reasons[b] = False, f"objects interpenetrate by {max(depth) * 1000:.1f} mm"
+            n = data.ncon
+            b1, b2 = m.geom_bodyid[data.contact.geom1[:n]], m.geom_bodyid[data.contact.geom2[:n]]
+            placed = sw.body_ids[objects[b]]
+            between = np.isin(b1, placed) & np.isin(b2, placed) & (b1 != b2)
+            depth = -data.contact.dist[:n][between]
+            if depth.size and depth.max() > cfg.max_penetration:
+                passed[b], reasons[b] = False, f"objects interpenetrate by {depth.max() * 1000:.1f} mm"
     return passed, final, reasons

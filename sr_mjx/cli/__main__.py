@@ -1,0 +1,6 @@
+"""``python -m sr_mjx.cli``: the same as the ``sr-mjx`` command."""
+import sys
+
+from . import main
+
+sys.exit(main())
