@@ -33,6 +33,9 @@ ASSETS_DIR = Path(__file__).resolve().parents[2] / "assets"  # the repository's 
 PROXY_DIR = ASSETS_DIR / "objects"
 
 
+BUILTIN_GEOMETRY_DIR = ASSETS_DIR / "geometry"  # derived geometry of the proxies, as the cache holds it (scripts/make_builtin_caches.py)
+
+
 YCB_SUBDIRS = ("google_16k", "tsdf", "poisson")
 
 
@@ -199,12 +202,17 @@ def _load_cached(object_id: str, source: str, mesh_path: str) -> ObjectModel:
     key = cache.cache_key(path.read_bytes(), source, str(entry.mass), str(MAX_HULL_VERTICES), entry.collision, str(entry.parts),
                           str(GEOMETRY_VERSION))
     cache_file = cache.geometry_cache_dir() / f"{object_id}-{source}-{key}.npz"
+    shipped = BUILTIN_GEOMETRY_DIR / cache_file.name  # the proxies' entries ship with the package
+    if not cache_file.is_file() and shipped.is_file():
+        cache_file = shipped
     poses = None
     if cache_file.is_file():
         try:
             parts, poses, fidelity = _load_geometry(cache_file)
         except Exception:
-            cache_file.unlink(missing_ok=True)  # a torn or stale entry is recomputed
+            if cache_file != shipped:
+                cache_file.unlink(missing_ok=True)  # a torn or stale entry is recomputed
+            cache_file = cache.geometry_cache_dir() / shipped.name
             poses = None
     if poses is None:
         if parts is None:

@@ -44,10 +44,14 @@ from .sampler import (
 from .settle import SettleConfig, SettleWorld, settle_candidates
 
 
+BUILTIN_REACH_DIR = Path(__file__).resolve().parents[2] / "assets" / "reach"  # scripts/make_builtin_caches.py
+
+
 def load_or_compute_reach(out: Path, robot: str, table: TableSpec, resolution: float) -> ReachMap:
     """The job's reach map: ``out/reach_<robot>`` when it was made for this table and resolution
-    by this version, else the user cache's copy (``reach_cache_key``), else computed (and saved
-    in both places)."""
+    by this version, else the user cache's copy or the one that ships for the default table at
+    1 cm (both under ``reach_cache_key``, so a change of code or versions recomputes), else
+    computed (and saved in the job and the cache)."""
     from ..common import cache
 
     stem = out / f"reach_{robot}"
@@ -60,13 +64,14 @@ def load_or_compute_reach(out: Path, robot: str, table: TableSpec, resolution: f
         else:
             if rmap.config == config and rmap.table == table:
                 return rmap
-    cached = cache.cache_root() / "reach" / f"{robot}-{reach_cache_key(robot, table, config)}"
-    if cached.with_suffix(".npz").is_file():
-        try:
-            rmap = ReachMap.load(cached)
-        except FileFormatError:
-            pass
-        else:
+    name = f"{robot}-{reach_cache_key(robot, table, config)}"
+    cached = cache.cache_root() / "reach" / name
+    for source in (cached, BUILTIN_REACH_DIR / name):  # the user cache, then the maps that ship (default table, 1 cm)
+        if source.with_suffix(".npz").is_file():
+            try:
+                rmap = ReachMap.load(source)
+            except FileFormatError:
+                continue
             if rmap.config == config and rmap.table == table:
                 rmap.save(stem)
                 return rmap

@@ -117,3 +117,21 @@ def test_cavities_stay_open(object_id, ycb_root):
     m = load_object(object_id, "ycb", ycb_root)
     closed, probes = closed_cavity_fraction(m.visual, m.collision_parts)
     assert probes > 500 and closed < 0.01, (closed, probes)
+
+
+def test_shipped_proxy_geometry_matches_the_current_proxies_and_parameters(tmp_path, monkeypatch):
+    """Every proxy's derived geometry ships under the key of today's mesh and parameters (else
+    a first run recomputes it: rerun scripts/make_builtin_caches.py), and loading from it gives
+    the same stable poses as computing afresh would store."""
+    import sr_mjx.assets.objects as objects
+    from sr_mjx.assets.catalogue import object_ids
+
+    monkeypatch.setenv("SR_MJX_CACHE_DIR", str(tmp_path))  # an empty user cache
+    objects._load_cached.cache_clear()
+    try:
+        for oid in object_ids():
+            model = objects.load_object(oid, "proxy")
+            assert len(model.stable_poses) >= 1
+        assert not list((tmp_path / "geometry").glob("*.npz")), "a proxy's geometry was recomputed: its shipped entry is stale"
+    finally:
+        objects._load_cached.cache_clear()

@@ -63,3 +63,15 @@ def test_panda_chain_runs_through_selection_and_rendering(tmp_path):
     assert scenes and all(s.robot == "panda" and "ompl" in s.filters_passed for s in scenes)
     written = render_stage(tmp_path / "scenes_selected.json", tmp_path / "images")
     assert any(p.endswith("rgb.png") for p in written)
+
+
+def test_shipped_reach_maps_match_the_current_code(tmp_path, monkeypatch):
+    """The Fetch and Panda maps of the default table at 1 cm ship under today's key (else a first
+    run recomputes them: rerun scripts/make_builtin_caches.py)."""
+    from sr_mjx.reach.map import ReachConfig
+    from sr_mjx.scenes.job import BUILTIN_REACH_DIR, reach_cache_key
+    from sr_mjx.world.table import TableSpec
+
+    for robot in ("fetch", "panda"):
+        name = f"{robot}-{reach_cache_key(robot, TableSpec(), ReachConfig(resolution=0.01))}"
+        assert (BUILTIN_REACH_DIR / f"{name}.npz").is_file(), f"no shipped {robot} reach map for the current code"
