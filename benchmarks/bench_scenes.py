@@ -223,6 +223,10 @@ def main() -> None:
     out["settle"] = settle_side_by_side(models, rmap, tables, cfg, args.settle_candidates)
     if args.planned:
         out["ompl"] = ompl_times(Path(args.planned))
+    previous = json.loads((RESULTS / "scenes.json").read_text()) if (RESULTS / "scenes.json").is_file() else {}
+    for part in ("end_to_end", "ompl"):  # parts not rerun this time are kept from the last run that made them
+        if part in previous and part not in out:
+            out[part] = {**previous[part], "kept_from_an_earlier_run": True} if isinstance(previous[part], dict) else previous[part]
     if args.end_to_end:  # the set mode against screening (the code before the set mode), same seed and candidates
         out["end_to_end"] = {"set": end_to_end("set", args.candidates), "screening": end_to_end("screening", args.candidates, args.max_planned)}
     RESULTS.mkdir(parents=True, exist_ok=True)

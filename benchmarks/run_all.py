@@ -2,7 +2,8 @@
 """Every benchmark in one go: a guard for the known JAX trap first, then each benchmark script in
 its own process (one after the other, so none shares the cores with another), then one JSON with
 the machine's description and versions (``benchmarks/results/run_all.json``) and one table of
-the headline figures, so a regression shows at once.
+the headline figures, so a regression shows at once. Each benchmark runs with its own default
+settings and writes its usual result file, so those files stay the canonical figures.
 
 The guard: on jax >= 0.7.1 MJX on the CPU is hundreds of times slower (or deadlocks;
 ``shared/docs/MEASUREMENTS.md``). An unbatched, jitted ``mjx.kinematics`` of a 7-link chain takes
@@ -96,12 +97,12 @@ BENCHMARKS = {
         ("settle, early exit", ("settle", "early_exit", "candidates_per_s"), "cand/s"),
         ("settle, full 0.5 s", ("settle", "full", "candidates_per_s"), "cand/s"),
         ("settle verdict agreement early/full", ("settle", "verdict_agreement"), "")]),
-    "plan": ("bench_plan.py", ["--queries", "100"], "plan.json", [
+    "plan": ("bench_plan.py", [], "plan.json", [
         ("standoff query median", ("checker_kinematics_collision", "median_ms"), "ms"),
         ("standoff query p95", ("checker_kinematics_collision", "p95_ms"), "ms")]),
-    "trials": ("bench_trials.py", ["--mjx-batches", "64"], "trials.json", [
+    "trials": ("bench_trials.py", [], "trials.json", [
         ("grasp trials native, 2 threads", ("native", "2", "trials_per_s"), "trials/s"),
-        ("grasp trials MJX, batch 64", ("mjx", "64", "trials_per_s"), "trials/s")]),
+        ("grasp trials MJX, batch 256", ("mjx", "256", "trials_per_s"), "trials/s")]),
     "episodes": ("bench_episodes.py", [], "bench_episodes.json", [
         ("benchmark episodes, batched", ("batched", "picks_per_s"), "picks/s"),
         ("benchmark episodes, sequential", ("sequential", "picks_per_s"), "picks/s")]),

@@ -66,3 +66,13 @@ def rewrite_jsonl(path: Path, rows: list[dict]) -> None:
     """Replace the whole file by ``rows`` atomically (a crash leaves the old file or the new one)."""
     atomic_write_text(path, "".join(json.dumps(r, allow_nan=False) + "\n" for r in rows))
 
+
+
+def sum_fields(rows: list[dict], skip: tuple[str, ...] = ("chunk",)) -> dict:
+    """Field-wise sums of the numeric rows of a progress file (the fields in ``skip`` left out)."""
+    total: dict[str, float] = {}
+    for r in rows:
+        for k, v in r.items():
+            if k not in skip:
+                total[k] = total.get(k, 0) + v
+    return total

@@ -70,7 +70,6 @@ def render_stage(scene_file: str | Path, out_dir: str | Path, camera=None, width
     from ..world.camera_file import camera_record
     from ..world.render import render, save_pngs
     from .files import load_scenes
-
     from .placement import collect_sheets, start_sheets
 
     scenes, _ = load_scenes(scene_file, ycb_root=ycb_root)

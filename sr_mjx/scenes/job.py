@@ -27,7 +27,7 @@ from ..assets.objects import load_object
 from ..assets.robots import get_robot
 from ..common.errors import FileFormatError, SrMjxError
 from ..common.files import atomic_write_json, check_writable_dir
-from ..common.jsonl import append_jsonl, read_jsonl, rewrite_jsonl
+from ..common.jsonl import append_jsonl, read_jsonl, rewrite_jsonl, sum_fields
 from ..reach.map import ReachConfig, ReachMap, compute_reach_map
 from ..world.table import TableSpec
 from .config import JobConfig, load_job_config
@@ -42,7 +42,6 @@ from .sampler import (
     sample_candidates,
 )
 from .settle import SettleConfig, SettleWorld, settle_candidates
-
 
 BUILTIN_REACH_DIR = Path(__file__).resolve().parents[2] / "assets" / "reach"  # scripts/make_builtin_caches.py
 
@@ -220,12 +219,7 @@ def generate(cfg: JobConfig, out: str | Path, resume: bool = False, progress: bo
 
 
 def summed_counts(out: Path) -> dict:
-    total: dict[str, float] = {}
-    for r in read_jsonl(Path(out) / "progress.jsonl", parse_progress_row):
-        for k, v in r.items():
-            if k != "chunk":
-                total[k] = total.get(k, 0) + v
-    return total
+    return sum_fields(read_jsonl(Path(out) / "progress.jsonl", parse_progress_row))
 
 
 def survivor_scene(row: dict, scene_id: int, cfg: JobConfig, table: TableSpec, filters: list[str]) -> Scene:

@@ -31,17 +31,24 @@ def parse_progress_row(f: Field) -> dict:
     return row
 
 
-def parse_survivor_row(f: Field) -> dict:
-    d = f.dict(required=("chunk", "index", "objects", "stable_poses", "yaws", "poses", "cells"))
+def _candidate_fields(f: Field, extra: tuple[str, ...]) -> tuple[dict, dict, int]:
+    """The fields every candidate row has (chunk, index, objects, stable poses, yaws, cells),
+    checked, plus the ``extra`` keys unparsed: (row, extra fields, object count)."""
+    d = f.dict(required=("chunk", "index", "objects", "stable_poses", "yaws", "cells") + extra)
     objects = [o.str(choices=CATALOGUE) for o in d["objects"].list(min_len=1, max_len=MAX_OBJECTS)]
     n = len(objects)
     if len(set(objects)) != n:
         d["objects"].fail("an object appears more than once")
-    return {"chunk": d["chunk"].int(0, 10**9), "index": d["index"].int(0, 2**31), "objects": objects,
-            "stable_poses": [p.int(0, 63) for p in d["stable_poses"].list(length=n)],
-            "yaws": [y.float(-10.0, 10.0, unit="rad") for y in d["yaws"].list(length=n)],
-            "poses": [p.pose().tolist() for p in d["poses"].list(length=n)],
-            "cells": [[c.int(0, 100_000) for c in cell.list(length=2)] for cell in d["cells"].list(length=n)]}
+    row = {"chunk": d["chunk"].int(0, 10**9), "index": d["index"].int(0, 2**31), "objects": objects,
+           "stable_poses": [p.int(0, 63) for p in d["stable_poses"].list(length=n)],
+           "yaws": [y.float(-10.0, 10.0, unit="rad") for y in d["yaws"].list(length=n)],
+           "cells": [[c.int(0, 100_000) for c in cell.list(length=2)] for cell in d["cells"].list(length=n)]}
+    return row, {k: d[k] for k in extra}, n
+
+
+def parse_survivor_row(f: Field) -> dict:
+    row, extra, n = _candidate_fields(f, ("poses",))
+    return {**row, "poses": [p.pose().tolist() for p in extra["poses"].list(length=n)]}
 
 
 def parse_planned_row(f: Field) -> dict:
@@ -75,16 +82,8 @@ def parse_pool_progress_row(f: Field) -> dict:
 
 
 def parse_pool_row(f: Field) -> dict:
-    d = f.dict(required=("chunk", "index", "objects", "stable_poses", "yaws", "xy", "cells"))
-    objects = [o.str(choices=CATALOGUE) for o in d["objects"].list(min_len=1, max_len=MAX_OBJECTS)]
-    n = len(objects)
-    if len(set(objects)) != n:
-        d["objects"].fail("an object appears more than once")
-    return {"chunk": d["chunk"].int(0, 10**9), "index": d["index"].int(0, 2**31), "objects": objects,
-            "stable_poses": [p.int(0, 63) for p in d["stable_poses"].list(length=n)],
-            "yaws": [y.float(-10.0, 10.0, unit="rad") for y in d["yaws"].list(length=n)],
-            "xy": [xy.vector(2, -100.0, 100.0).tolist() for xy in d["xy"].list(length=n)],
-            "cells": [[c.int(0, 100_000) for c in cell.list(length=2)] for cell in d["cells"].list(length=n)]}
+    row, extra, n = _candidate_fields(f, ("xy",))
+    return {**row, "xy": [xy.vector(2, -100.0, 100.0).tolist() for xy in extra["xy"].list(length=n)]}
 
 
 def parse_settled_row(f: Field) -> dict:

@@ -27,7 +27,7 @@ from .. import __version__
 from ..assets.catalogue import object_ids
 from ..common.errors import SrMjxError
 from ..common.files import atomic_write_json, check_writable_dir
-from ..common.jsonl import append_jsonl, read_jsonl, rewrite_jsonl
+from ..common.jsonl import append_jsonl, read_jsonl, rewrite_jsonl, sum_fields
 from ..world.table import TableSpec
 from .config import JobConfig, load_job_config
 from .files import save_scenes
@@ -74,11 +74,7 @@ def build_pool(screener, cfg: JobConfig, out: Path, progress: bool = True) -> tu
             bar.update(batch)
     if bar is not None:
         bar.close()
-    total: dict[str, float] = {}
-    for r in read_jsonl(prog_path, parse_pool_progress_row):
-        for k, v in r.items():
-            if k != "chunk":
-                total[k] = total.get(k, 0) + v
+    total = sum_fields(read_jsonl(prog_path, parse_pool_progress_row))
     pool = sorted(read_jsonl(pool_path, parse_pool_row), key=lambda r: (r["chunk"], r["index"]))
     return pool, total
 
@@ -140,7 +136,7 @@ class _Checks:
         t0 = time.perf_counter()
         gdir = str(self.screener.grasp_dir)
         args = [(r, self.cfg.robot, self.cfg.source, TableSpec().to_dict(), gdir, self.cfg.ycb_root) for r in todo]
-        results = self._pool.imap(plan_survivor, args, chunksize=1) if self._pool is not None and len(args) > 1 else map(plan_survivor, args)
+        results = self._pool.imap(plan_survivor, args, chunksize=1) if self._pool is not None else map(plan_survivor, args)
         for res in results:
             append_jsonl(self.out / "planned.jsonl", [res])
             self.planned[(res["chunk"], res["index"])] = res
@@ -150,9 +146,12 @@ class _Checks:
     def __enter__(self) -> "_Checks":
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, exc_type, *exc) -> None:
         if self._pool is not None:
-            self._pool.close()
+            if exc_type is None:
+                self._pool.close()
+            else:  # an error or an interrupt: do not wait for the plans still running
+                self._pool.terminate()
             self._pool.join()
             self._pool = None
 
