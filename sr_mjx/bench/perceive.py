@@ -1,7 +1,8 @@
 """The perception step of a pick: what the pipeline believes about every object still on the
 table, and how wrong it is. Model-based pipelines draw pose estimates from their error model
 (``perception.pose_noise``) with the episode's seed for this pick and are scored by ADD / ADD-S
-(``perception.metrics``); model-free ones see the scene through the head camera
+(``perception.metrics``; rotation errors ignore turns about a symmetry axis,
+``perception.symmetry``); model-free ones see the scene through the head camera
 (``perception.model_free``) and plan among PCA boxes, with no pose to be wrong (a missed object is
 an infinite error). World frame, metres.
 """
@@ -10,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..perception.metrics import estimate_metrics, model_points
+from ..perception.symmetry import symmetry_axis
 from ..perception.pose_noise import estimate_poses
 
 
@@ -33,6 +35,7 @@ def perceive_pick(st, truth: dict, on_table: list[str], pipeline, ew, ycb_root=N
         return est, metrics, errors, boxes, None if target is None or target.missed else target.cloud
     rng = np.random.default_rng(st.key.rng_seed(st.next_pick, 0))
     est = dict(zip(on_table, estimate_poses(np.stack([truth[o] for o in on_table]), pipeline.perception, rng))) if on_table else {}
-    metrics = {o: estimate_metrics(model_points(load_object(o, st.scene.source, ycb_root)), truth[o], est[o]) for o in on_table}
+    models = {o: load_object(o, st.scene.source, ycb_root) for o in on_table}
+    metrics = {o: estimate_metrics(model_points(models[o]), truth[o], est[o], symmetry_axis(models[o])) for o in on_table}
     errors = {o: np.inf if m["missed"] else m["add_s_m"] for o, m in metrics.items()}
     return est, metrics, errors, None, None

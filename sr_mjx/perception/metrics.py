@@ -48,13 +48,17 @@ def translation_error(T_true: np.ndarray, T_est: np.ndarray) -> float:
     return float(np.linalg.norm(T_true[:3, 3] - T_est[:3, 3]))
 
 
-def estimate_metrics(points: np.ndarray, true_pose, estimated_pose) -> dict:
+def estimate_metrics(points: np.ndarray, true_pose, estimated_pose, symmetry_axis: np.ndarray | None = None) -> dict:
     """Every metric of one estimate (poses ``[x y z qx qy qz qw]``; None: missed), rounded to
-    0.1 mm / 0.01 deg: ``{"missed", "add_m", "add_s_m", "rotation_deg", "translation_m"}``."""
+    0.1 mm / 0.01 deg: ``{"missed", "add_m", "add_s_m", "rotation_deg", "translation_m"}``.
+    With the object's ``symmetry_axis`` (object frame, ``symmetry.symmetry_axis``) the rotation
+    error ignores turns about it."""
     from ..common.poses import xyzquat_to_pose
+    from .symmetry import symmetric_rotation_error
 
     if estimated_pose is None:
         return {"missed": True, "add_m": None, "add_s_m": None, "rotation_deg": None, "translation_m": None}
     T, E = xyzquat_to_pose(true_pose), xyzquat_to_pose(estimated_pose)
     return {"missed": False, "add_m": round(add(points, T, E), 5), "add_s_m": round(add_s(points, T, E), 5),
-            "rotation_deg": round(float(np.degrees(rotation_error(T, E))), 2), "translation_m": round(translation_error(T, E), 5)}
+            "rotation_deg": round(float(np.degrees(symmetric_rotation_error(T, E, symmetry_axis))), 2),
+            "translation_m": round(translation_error(T, E), 5)}

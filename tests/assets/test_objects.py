@@ -76,6 +76,7 @@ def test_geometry_cache_is_reused(tmp_path, monkeypatch):
     from sr_mjx.assets import objects
 
     monkeypatch.setenv("SR_MJX_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(objects, "BUILTIN_GEOMETRY_DIR", tmp_path / "no_shipped_entries")
     objects._load_cached.cache_clear()
     first = load_object("009_gelatin_box", "proxy")
     files = list((tmp_path / "geometry").glob("009_gelatin_box-proxy-*.npz"))
