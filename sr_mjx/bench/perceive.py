@@ -25,7 +25,9 @@ def perceive_pick(st, truth: dict, on_table: list[str], pipeline, ew, ycb_root=N
         from ..perception.model_free import perceive
 
         removed = {o.object_id for o in st.scene.objects if o.object_id not in truth}
-        seen = perceive(ew, ew.initial_qpos({**st.poses, **truth}, removed), on_table) if on_table else {}
+        rng = np.random.default_rng(st.key.rng_seed(st.next_pick, 2))
+        seen = perceive(ew, ew.initial_qpos({**st.poses, **truth}, removed), on_table, mask_noise_px=pipeline.mask_noise_px,
+                        rng=rng) if on_table else {}
         est = {o: None if v.missed else v.box_pose() for o, v in seen.items()}
         metrics = {o: {"missed": v.missed, "pixels": v.pixels, "add_m": None, "add_s_m": None, "rotation_deg": None, "translation_m": None}
                    for o, v in seen.items()}

@@ -33,10 +33,14 @@ class Pipeline:
     max_grasps: int | None = None
     topdown: bool = True
     description: str = ""
+    mask_noise_px: int = 0  # model-free: masks eroded / dilated by up to this many pixels per pick
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "perception": self.perception.to_dict(), "grasps": self.grasps, "standoff_m": self.standoff,
-                "max_grasps": self.max_grasps, "topdown": self.topdown, "description": self.description}
+        d = {"name": self.name, "perception": self.perception.to_dict(), "grasps": self.grasps, "standoff_m": self.standoff,
+             "max_grasps": self.max_grasps, "topdown": self.topdown, "description": self.description}
+        if self.mask_noise_px:  # only where set, so the settings of earlier runs still compare equal
+            d["mask_noise_px"] = self.mask_noise_px
+        return d
 
 
 PIPELINES = {
@@ -53,6 +57,9 @@ PIPELINES = {
         Pipeline("model_free_topdown", ORACLE, grasps="model_free", standoff=0.15,
                  description="the head camera's depth and segmentation of the simulated scene; PCA top-down grasp of the target's "
                              "partial cloud, PCA boxes of the seen objects as obstacles (SceneReplica model-free, top-down only)"),
+        Pipeline("model_free_topdown_noisy_masks", ORACLE, grasps="model_free", standoff=0.15, mask_noise_px=3,
+                 description="model_free_topdown with each mask eroded or dilated by up to 3 px per pick (a segmentation "
+                             "network's tight or bleeding masks); masks eroded below 50 px are missed objects"),
         Pipeline("model_based_noisy_high", PoseNoise(sigma_xy=0.02, sigma_z=0.005, sigma_rot=np.radians(10.0), miss_prob=0.05),
                  description="poses with 2 cm / 5 mm / 10 deg Gaussian error and 5 % misses; offline grasps + top-down"),
     )

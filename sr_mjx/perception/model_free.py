@@ -41,14 +41,18 @@ class SeenObject:
 
 
 def perceive(ew, qpos: np.ndarray, on_table: list[str], width: int = 640, height: int = 480, hfov_deg: float = 60.0,
-             min_pixels: int = MIN_PIXELS) -> dict[str, SeenObject]:
+             min_pixels: int = MIN_PIXELS, mask_noise_px: int = 0, rng: np.random.Generator | None = None) -> dict[str, SeenObject]:
     """Render the execution world ``ew`` (``bench.execution.ExecutionWorld``) at ``qpos`` with the
     arm stowed, from the robot's camera (``camera.robot_camera``: the head framed on the
-    ``on_table`` objects); one ``SeenObject`` each."""
+    ``on_table`` objects); one ``SeenObject`` each. ``mask_noise_px`` > 0: each object's mask is
+    eroded or dilated by a number of pixels drawn uniformly from -n..n (``rng``), as a real
+    segmentation network's masks are too tight or bleed into the background (a dilated mask takes
+    in depth pixels of whatever lies behind the object's edge); an eroded mask below
+    ``min_pixels`` is a missed object."""
     from ..assets.robots import default_qpos
     from ..grasps.topdown import pca_obstacle_box
-    from ..world.camera import robot_camera
-    from ..world.render import object_point_cloud, render
+    from ..world.camera import depth_to_points, robot_camera
+    from ..world.render import render
 
     world, model = ew.world, ew.world.model
     robot = world.robot
@@ -64,11 +68,27 @@ def perceive(ew, qpos: np.ndarray, on_table: list[str], width: int = 640, height
     out = {}
     for oid in on_table:
         i = world.object_bodies.index(oid)
-        n = int(res.object_mask(i).sum())
-        cloud = object_point_cloud(res, cam, i) if n else np.zeros((0, 3))
+        mask = noisy_mask(res.object_mask(i), mask_noise_px, rng) & (res.depth > 0)
+        n = int(mask.sum())
+        cloud = depth_to_points(res.depth, cam, mask) if n else np.zeros((0, 3))
         if n < min_pixels or len(cloud) < 5:
             out[oid] = SeenObject(oid, n, cloud)
             continue
         centre, half, yaw = pca_obstacle_box(cloud, world.table.top_z)
         out[oid] = SeenObject(oid, n, cloud, centre, np.maximum(half, 0.005), yaw)
     return out
+
+
+def noisy_mask(mask: np.ndarray, max_px: int, rng: np.random.Generator | None) -> np.ndarray:
+    """``mask`` eroded (k < 0) or dilated (k > 0) by ``|k|`` pixels, k uniform in -max_px..max_px;
+    unchanged when ``max_px`` is 0."""
+    if max_px <= 0 or not mask.any():
+        return mask
+    from scipy.ndimage import binary_dilation, binary_erosion
+
+    if rng is None:
+        raise ValueError("mask noise needs a random generator")
+    k = int(rng.integers(-max_px, max_px + 1))
+    if k == 0:
+        return mask
+    return binary_dilation(mask, iterations=k) if k > 0 else binary_erosion(mask, iterations=-k)

@@ -44,3 +44,24 @@ def test_panda_sees_the_objects_from_its_fixed_external_camera():
         s = seen[o.object_id]
         assert not s.missed and s.pixels > 300
         assert np.linalg.norm(s.centre[:2] - np.asarray(o.pose[:2])) < 0.03
+
+
+def test_mask_noise_erodes_or_dilates_by_at_most_the_bound():
+    from sr_mjx.perception.model_free import noisy_mask
+
+    mask = np.zeros((40, 40), bool)
+    mask[10:30, 10:30] = True
+    assert (noisy_mask(mask, 0, None) == mask).all()
+    sizes = {int(noisy_mask(mask, 3, np.random.default_rng(s)).sum()) for s in range(40)}
+    assert min(sizes) == 14 * 14 and max(sizes) >= 24 * 24 - 4 * 4 and 400 in sizes  # -3 .. +3 px, 0 included
+
+
+def test_noisy_masks_change_the_clouds_reproducibly():
+    sc = open_scene()
+    ew, q = _world(sc)
+    ids = [o.object_id for o in sc.objects]
+    clean = perceive(ew, q, ids)
+    a = perceive(ew, q, ids, mask_noise_px=3, rng=np.random.default_rng(4))
+    b = perceive(ew, q, ids, mask_noise_px=3, rng=np.random.default_rng(4))
+    assert all(a[o].pixels == b[o].pixels for o in ids)
+    assert any(a[o].pixels != clean[o].pixels for o in ids)
