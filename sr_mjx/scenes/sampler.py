@@ -173,7 +173,8 @@ def sample_candidate(t: SamplerTables, cfg: SamplerConfig, key, fixed_objects=No
 
     normals0 = jnp.asarray(t.normals)[objs, poses]  # (N, K, 2) edge normals at yaw 0
     offsets0 = jnp.asarray(t.offsets)[objs, poses]
-    edge_ok = jnp.asarray(t.edge_ok)[objs, poses]
+    edge_ok = jnp.asarray(t.edge_ok)[objs, poses]  # object i is placed i-th, so its edges are placed_ok[i]
+    placed_ok = edge_ok
     placed_n = jnp.zeros((N_OBJECTS, MAX_VERTICES, 2))
     placed_d = jnp.zeros((N_OBJECTS, MAX_VERTICES))
 
@@ -201,8 +202,6 @@ def sample_candidate(t: SamplerTables, cfg: SamplerConfig, key, fixed_objects=No
         idx = jnp.argmax(good)
         code = jnp.where(jnp.any(good), REJECT_NONE, jnp.where(jnp.any(free), REJECT_REACH, REJECT_FOOTPRINT))
         return xy_tries[idx], polys_t[idx], n_rot, d_tries[idx], jnp.any(good), code
-
-    placed_ok = edge_ok
 
     p0, poly0, n0, d0, ok0, code0 = choose(xy_try0, 0, placed_poly, placed_n, placed_d, 0)
     xy = xy.at[0].set(p0)
