@@ -35,3 +35,34 @@ def test_impossible_counts_raise():
     objs, poses = _pool(30)
     with pytest.raises(SrMjxError, match="count"):
         select_scenes(objs, poses, UNIVERSE, n=8, count_range=(9, 10))
+
+
+def test_vectorised_gains_equal_the_score_differences():
+    """PoolIndex's score and its per-scene gains match the plain entropy score computed again."""
+    from sr_mjx.scenes.select import PoolIndex
+
+    objs, poses = _pool(120, seed=3)
+    pool = PoolIndex(objs, poses, UNIVERSE)
+    chosen = [3, 17, 42, 55, 90]
+    base = pose_entropy_score(objs, poses, chosen)
+    assert PoolIndex.score(pool.histogram(chosen)) == pytest.approx(base, abs=1e-12)
+    gains = pool.gains(pool.histogram(chosen))
+    for b in (0, 1, 60, 119):
+        assert gains[b] == pytest.approx(pose_entropy_score(objs, poses, chosen + [b]) - base, abs=1e-12)
+
+
+def test_best_swaps_keep_counts_and_rank_by_score():
+    from sr_mjx.scenes.select import PoolIndex, best_swaps
+
+    objs, poses = _pool(200, seed=4)
+    sel = select_scenes(objs, poses, UNIVERSE, n=8, count_range=(4, 6), seed=1, random_draws=5)
+    pool = PoolIndex(objs, poses, UNIVERSE)
+    out = sel.chosen[0]
+    cands = best_swaps(pool, sel.chosen, out, banned={1, 2}, count_range=(4, 6), k=3)
+    rest = [x for x in sel.chosen if x != out]
+    scores = [pose_entropy_score(objs, poses, rest + [b]) for b in cands]
+    assert cands and not set(cands) & ({1, 2} | set(sel.chosen))
+    assert all(a >= b - 1e-9 for a, b in zip(scores, scores[1:]))  # best first (ties by index)
+    for b in cands:
+        c = counts(objs, rest + [b], UNIVERSE)
+        assert np.all((c >= 4) & (c <= 6))
