@@ -106,30 +106,23 @@ def _edges(poly):
     return normals, jnp.sum(normals * poly, axis=1), length > 1e-9
 
 
-def _separated_by_edges_of(a, b, clearance):
-    """Whether some edge line of ``a`` has all of ``b`` at least ``clearance`` m outside it."""
-    normals, offset, valid = _edges(a)
-    gap = (b @ normals.T).min(axis=0) - offset  # (K,)
-    return jnp.any(valid & (gap >= clearance))
-
-
 def polygons_overlap(a, b, clearance: float = 0.0):
     """True when convex CCW polygons ``a`` and ``b`` (K, 2) come closer than ``clearance`` m
     (separating axis theorem: two convex polygons are apart iff one of them has an edge with the
     other entirely on its outer side; only each polygon's vertices against the other's edges are
     projected, 2 K^2 products). Exact for ``clearance`` 0; with a clearance it is exact when an
     edge faces the gap and conservative corner to corner (up to sqrt(2) x ``clearance`` asked)."""
-    return ~(_separated_by_edges_of(a, b, clearance) | _separated_by_edges_of(b, a, clearance))
+    return overlap_with_edges(a, *_edges(a), b, *_edges(b), clearance)
 
 
-def footprint_edges(polys: np.ndarray):
+def footprint_edges(polys: np.ndarray, dtype=np.float32):
     """Outward unit normals (..., K, 2), offsets n . v (..., K) and validity (..., K) of CCW
-    polygons (..., K, 2), numpy, for the sampler's tables (normals at yaw 0, origin)."""
+    polygons (..., K, 2), numpy (the sampler's tables at yaw 0, origin; the numpy SAT twin)."""
     polys = np.asarray(polys, np.float64)
     e = np.roll(polys, -1, axis=-2) - polys
     length = np.linalg.norm(e, axis=-1)
     n = np.stack([e[..., 1], -e[..., 0]], axis=-1) / np.maximum(length, 1e-12)[..., None]
-    return n.astype(np.float32), np.sum(n * polys, axis=-1).astype(np.float32), length > 1e-9
+    return n.astype(dtype), np.sum(n * polys, axis=-1).astype(dtype), length > 1e-9
 
 
 def moved_edges(normals, offsets, R, xy):
@@ -150,12 +143,10 @@ def overlap_with_edges(a, na, da, oka, b, nb, db, okb, clearance: float = 0.0):
 
 def polygons_overlap_np(a: np.ndarray, b: np.ndarray, clearance: float = 0.0) -> bool:
     """Pure numpy twin of ``polygons_overlap`` (tests and the sequential baseline)."""
-    def separated(p, q):
-        e = np.roll(p, -1, axis=0) - p
-        length = np.linalg.norm(e, axis=1)
-        n = np.stack([e[:, 1], -e[:, 0]], axis=1) / np.maximum(length, 1e-12)[:, None]
-        gap = (q @ n.T).min(axis=0) - np.sum(n * p, axis=1)
-        return bool(np.any((length > 1e-9) & (gap >= clearance)))
-
     a, b = np.asarray(a, float), np.asarray(b, float)
+
+    def separated(p, q):
+        n, d, ok = footprint_edges(p, np.float64)
+        return bool(np.any(ok & ((q @ n.T).min(axis=0) - d >= clearance)))
+
     return not (separated(a, b) or separated(b, a))

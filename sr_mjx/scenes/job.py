@@ -157,15 +157,10 @@ class Screener:
         ok, final, reasons = settle_candidates(self.settle_world, c.objects[v], c.poses[v], c.yaws[v], c.xy[v], self.settle_cfg) if len(v) else (np.zeros(0, bool), None, [])
         t_settle = time.perf_counter() - t0
         counts.update({"rejected_settle": int((~ok).sum()), "passed_settle": int(ok.sum()), "settle_s": round(t_settle, 3)})
-        rows = []
-        res = self.reach.config.resolution
-        for k in np.flatnonzero(ok):
-            b = v[k]
-            objs = [self.ids[o] for o in c.objects[b]]
-            xy = c.xy[b]
-            cells = np.round((xy - [self.reach.xs[0], self.reach.ys[0]]) / res).astype(int).tolist()
-            rows.append({"index": int(b), "objects": objs, "stable_poses": c.poses[b].tolist(), "yaws": c.yaws[b].tolist(),
-                         "poses": final[k].tolist(), "cells": cells})
+        rows = self.pool_rows(c, v[ok])
+        for r, poses in zip(rows, final[ok] if len(v) else []):
+            del r["xy"]  # a survivor row holds the settled poses instead
+            r["poses"] = np.asarray(poses).tolist()
         return rows, counts
 
 
@@ -191,31 +186,40 @@ def generate(cfg: JobConfig, out: str | Path, resume: bool = False, progress: bo
     if len(kept) != len(rows):
         rewrite_jsonl(surv_path, kept)
     screener = Screener(cfg, out)
+    ran = 0
+    for c, key, batch in pending_chunks(cfg, done, progress, "screen"):
+        rows, counts = screener.screen_chunk(key, cfg.chunk, n_keep=batch)  # fixed compiled shape
+        for r in rows:
+            r["chunk"] = c
+        append_jsonl(surv_path, rows)
+        append_jsonl(prog_path, [{"chunk": c, **counts, "survivors": len(rows)}])
+        ran += 1
+        if stop_after_chunks is not None and ran >= stop_after_chunks:
+            break
+    return summed_counts(out)
+
+
+def pending_chunks(cfg: JobConfig, done: set[int], progress: bool, desc: str):
+    """The job's chunks not in ``done``, as (chunk c, its key ``fold_in(seed, c)``, candidates
+    kept of it: the last chunk may be partly used), with a progress bar over the candidates."""
     n_chunks = -(-cfg.n_candidates // cfg.chunk)
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=cfg.n_candidates, unit="cand", desc="screen", initial=min(len(done) * cfg.chunk, cfg.n_candidates))
+        bar = tqdm(total=cfg.n_candidates, unit="cand", desc=desc, initial=min(len(done) * cfg.chunk, cfg.n_candidates))
     base = jax.random.PRNGKey(cfg.seed)
-    ran = 0
-    for c in range(n_chunks):
-        if c in done:
-            continue
-        batch = min(cfg.chunk, cfg.n_candidates - c * cfg.chunk)
-        rows, counts = screener.screen_chunk(jax.random.fold_in(base, c), cfg.chunk, n_keep=batch)  # fixed compiled shape
-        for r in rows:
-            r["chunk"] = c
-        append_jsonl(surv_path, rows)
-        append_jsonl(prog_path, [{"chunk": c, **counts, "survivors": len(rows)}])
+    try:
+        for c in range(n_chunks):
+            if c in done:
+                continue
+            batch = min(cfg.chunk, cfg.n_candidates - c * cfg.chunk)
+            yield c, jax.random.fold_in(base, c), batch
+            if bar is not None:
+                bar.update(batch)
+    finally:
         if bar is not None:
-            bar.update(batch)
-        ran += 1
-        if stop_after_chunks is not None and ran >= stop_after_chunks:
-            break
-    if bar is not None:
-        bar.close()
-    return summed_counts(out)
+            bar.close()
 
 
 def summed_counts(out: Path) -> dict:

@@ -81,8 +81,7 @@ def overlay_stage(scene_file: str | Path, scene_id: int, live_image: str | Path,
         live = np.asarray(Image.open(live_image).convert("RGB"))
     except OSError as exc:
         raise RenderError(f"cannot read the live image {str(live_image)!r}: {exc}") from None
-    view = scene_view(chosen[0], camera, width=live.shape[1] if camera is None else 640, height=live.shape[0] if camera is None else 480,
-                      ycb_root=ycb_root)
+    view = scene_view(chosen[0], camera, width=live.shape[1], height=live.shape[0], ycb_root=ycb_root)  # a given camera keeps its own size
     res = render(view.world, view.data, view.camera, what=("rgb", "segmentation"))
     names = [o.object_id for o in chosen[0].objects]
     image = blend_overlay(res.rgb, live, res.segmentation, names, alpha)

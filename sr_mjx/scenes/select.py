@@ -54,17 +54,19 @@ class PoolIndex:
         return h
 
     @staticmethod
-    def score(h: np.ndarray) -> float:
+    def _terms(h: np.ndarray):
+        """Per object: count N, S = sum of h log h, entropy log N - S / N (0 for an unused one)."""
         n = h.sum(axis=1).astype(float)
         s = _xlogx(h).sum(axis=1)
-        ent = np.where(n > 0, np.log(np.maximum(n, 1.0)) - s / np.maximum(n, 1.0), 0.0)
-        return float(ent.sum())
+        return n, s, np.where(n > 0, np.log(np.maximum(n, 1.0)) - s / np.maximum(n, 1.0), 0.0)
+
+    @staticmethod
+    def score(h: np.ndarray) -> float:
+        return float(PoolIndex._terms(h)[2].sum())
 
     def gains(self, h: np.ndarray) -> np.ndarray:
         """(m,) score change of adding each pool scene to the histogram ``h``."""
-        n = h.sum(axis=1).astype(float)
-        s = _xlogx(h).sum(axis=1)
-        ent = np.where(n > 0, np.log(np.maximum(n, 1.0)) - s / np.maximum(n, 1.0), 0.0)
+        n, s, ent = self._terms(h)
         ok = self.obj >= 0
         o = np.where(ok, self.obj, 0)
         hop = h[o, self.pose]

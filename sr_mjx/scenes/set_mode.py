@@ -28,7 +28,6 @@ from ..assets.catalogue import object_ids
 from ..common.errors import SrMjxError
 from ..common.files import atomic_write_json, check_writable_dir
 from ..common.jsonl import append_jsonl, read_jsonl, rewrite_jsonl, sum_fields
-from ..world.table import TableSpec
 from .config import JobConfig, load_job_config
 from .files import save_scenes
 from .rows import (
@@ -45,7 +44,7 @@ def build_pool(screener, cfg: JobConfig, out: Path, progress: bool = True) -> tu
     """Sample ``cfg.n_candidates`` in chunks of ``cfg.chunk`` (chunk c from ``fold_in(seed, c)``,
     as in screening mode) through footprints and reach; append the pool per chunk. Chunks already
     in ``pool_progress.jsonl`` are not sampled again. Returns (pool rows, summed counts)."""
-    import jax
+    from .job import pending_chunks
 
     prog_path, pool_path = out / "pool_progress.jsonl", out / "pool.jsonl"
     done = {r["chunk"] for r in read_jsonl(prog_path, parse_pool_progress_row, repair=True)}
@@ -53,27 +52,13 @@ def build_pool(screener, cfg: JobConfig, out: Path, progress: bool = True) -> tu
     kept = [r for r in rows if r["chunk"] in done]
     if len(kept) != len(rows):  # a chunk stopped before its progress line: sample it again
         rewrite_jsonl(pool_path, kept)
-    n_chunks = -(-cfg.n_candidates // cfg.chunk)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=cfg.n_candidates, unit="cand", desc="pool", initial=min(len(done) * cfg.chunk, cfg.n_candidates))
-    base = jax.random.PRNGKey(cfg.seed)
-    for c in range(n_chunks):
-        if c in done:
-            continue
-        batch = min(cfg.chunk, cfg.n_candidates - c * cfg.chunk)
-        cands, valid, counts = screener.sample_chunk(jax.random.fold_in(base, c), cfg.chunk, n_keep=batch)
+    for c, key, batch in pending_chunks(cfg, done, progress, "pool"):
+        cands, valid, counts = screener.sample_chunk(key, cfg.chunk, n_keep=batch)
         new = screener.pool_rows(cands, valid)
         for r in new:
             r["chunk"] = c
         append_jsonl(pool_path, new)
         append_jsonl(prog_path, [{"chunk": c, **counts, "pooled": len(new)}])
-        if bar is not None:
-            bar.update(batch)
-    if bar is not None:
-        bar.close()
     total = sum_fields(read_jsonl(prog_path, parse_pool_progress_row))
     pool = sorted(read_jsonl(pool_path, parse_pool_row), key=lambda r: (r["chunk"], r["index"]))
     return pool, total
@@ -91,11 +76,11 @@ class _Checks:
         self.seconds = {"settle": 0.0, "ompl": 0.0}
         self.checked = {"settle": 0, "ompl": 0}
         self._pool = None
-        workers = self.cfg.plan_workers or os.cpu_count() or 1
-        if workers > 1:  # started now: the workers import while the pool is sampled and selected
+        self.workers = max(1, self.cfg.plan_workers or os.cpu_count() or 1)
+        if self.workers > 1:  # started now: the workers import while the pool is sampled and selected
             import multiprocessing as mp
 
-            self._pool = mp.get_context("spawn").Pool(workers)
+            self._pool = mp.get_context("spawn").Pool(self.workers)
 
     def failed(self, key) -> bool:
         s = self.settled.get(key)
@@ -135,7 +120,7 @@ class _Checks:
             return
         t0 = time.perf_counter()
         gdir = str(self.screener.grasp_dir)
-        args = [(r, self.cfg.robot, self.cfg.source, TableSpec().to_dict(), gdir, self.cfg.ycb_root) for r in todo]
+        args = [(r, self.cfg.robot, self.cfg.source, self.screener.table.to_dict(), gdir, self.cfg.ycb_root) for r in todo]
         results = self._pool.imap(plan_survivor, args, chunksize=1) if self._pool is not None else map(plan_survivor, args)
         for res in results:
             append_jsonl(self.out / "planned.jsonl", [res])
@@ -187,7 +172,7 @@ def set_mode(cfg: JobConfig, out: str | Path, n: int = 20, count_range=(5, 7), s
         seconds["pool"] = time.perf_counter() - t0
         if len(pool) < n:
             raise SrMjxError(f"only {len(pool)} of {cfg.n_candidates} candidates passed footprints and reach; need {n} (more --candidates)")
-        search = _SetSearch(pool, checks, n, count_range, seed, max(1, cfg.plan_workers or os.cpu_count() or 1))
+        search = _SetSearch(pool, checks, n, count_range, seed, checks.workers)
         seconds.update(search.run())
     chosen = sorted(search.chosen)
     pidx, universe, keys = search.pidx, search.universe, search.keys
@@ -195,7 +180,7 @@ def set_mode(cfg: JobConfig, out: str | Path, n: int = 20, count_range=(5, 7), s
     final = Selection(chosen, PoolIndex.score(pidx.histogram(chosen)), {o: int(c[k]) for k, o in enumerate(universe)},
                       search.random_scores, len(pool))
     filters = ["footprint", "reach", "settle", "ompl"]
-    scenes = [survivor_scene(checks.survivors[keys[i]], k, cfg, TableSpec(), filters) for k, i in enumerate(chosen)]
+    scenes = [survivor_scene(checks.survivors[keys[i]], k, cfg, screener.table, filters) for k, i in enumerate(chosen)]
     settled_fail = sum(not v["passed"] for v in checks.settled.values())
     planned_fail = sum(not v["feasible"] for v in checks.planned.values())
     seconds.update({"settle": checks.seconds["settle"], "ompl": checks.seconds["ompl"]})

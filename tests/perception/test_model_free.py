@@ -16,21 +16,29 @@ def _world(sc):
     return ew, ew.initial_qpos({o.object_id: o.pose for o in sc.objects})
 
 
-def test_visible_objects_get_a_box_around_their_true_position():
-    sc = open_scene()
+def _seen(sc):
     ew, q = _world(sc)
-    seen = perceive(ew, q, [o.object_id for o in sc.objects])
+    return perceive(ew, q, [o.object_id for o in sc.objects])
+
+
+def _assert_boxed_near_truth(sc, seen, min_pixels):
     for o in sc.objects:
         s = seen[o.object_id]
-        assert not s.missed and s.pixels > 500
+        assert not s.missed and s.pixels > min_pixels
         assert np.linalg.norm(s.centre[:2] - np.asarray(o.pose[:2])) < 0.03
+
+
+def test_visible_objects_get_a_box_around_their_true_position():
+    sc = open_scene()
+    seen = _seen(sc)
+    _assert_boxed_near_truth(sc, seen, 500)
+    for o in sc.objects:
+        s = seen[o.object_id]
         assert s.centre[2] - s.half[2] == pytest.approx(sc.table.top_z, abs=1e-6)  # extruded from the table
 
 
 def test_an_object_hidden_behind_others_is_missed():
-    sc = boxed_scene()
-    ew, q = _world(sc)
-    seen = perceive(ew, q, [o.object_id for o in sc.objects])
+    seen = _seen(boxed_scene())
     assert seen["007_tuna_fish_can"].missed and not seen["003_cracker_box"].missed
 
 
@@ -38,12 +46,7 @@ def test_panda_sees_the_objects_from_its_fixed_external_camera():
     """The Panda has no head: its model-free perception renders its fixed external camera."""
     sc = open_scene()
     sc.robot = "panda"
-    ew, q = _world(sc)
-    seen = perceive(ew, q, [o.object_id for o in sc.objects])
-    for o in sc.objects:
-        s = seen[o.object_id]
-        assert not s.missed and s.pixels > 300
-        assert np.linalg.norm(s.centre[:2] - np.asarray(o.pose[:2])) < 0.03
+    _assert_boxed_near_truth(sc, _seen(sc), 300)
 
 
 def test_mask_noise_erodes_or_dilates_by_at_most_the_bound():
