@@ -19,15 +19,18 @@ class EpisodeKey:
     order: str
     pipeline: str
     seed: int
+    seed_pipeline: str = field(default="", compare=False)  # whose seeds it draws (unset: its own pipeline's)
 
     @property
     def name(self) -> str:
         return f"scene{self.scene_id:03d}-{self.order}-{self.pipeline}-seed{self.seed}"
 
     def rng_seed(self, pick_index: int, salt: int = 0) -> int:
-        """A seed of its own for each (episode, pick, purpose): perception draws and planning."""
+        """A seed of its own for each (episode, pick, purpose): perception draws and planning; an
+        episode with a ``seed_pipeline`` draws the seeds of that pipeline's episode."""
         h = 0
-        for ch in f"{self.name}/{pick_index}/{salt}":
+        name = f"scene{self.scene_id:03d}-{self.order}-{self.seed_pipeline or self.pipeline}-seed{self.seed}"
+        for ch in f"{name}/{pick_index}/{salt}":
             h = (h * 131 + ord(ch)) % (2**31 - 1)
         return h
 
@@ -78,5 +81,5 @@ class EpisodeState:
         return [o.object_id for o in self.scene.objects if o.object_id not in self.removed]
 
 
-def episode_keys(scenes, orders, pipeline: str, seeds: int) -> list[EpisodeKey]:
-    return sorted(EpisodeKey(s.scene_id, o, pipeline, k) for s in scenes for o in orders for k in range(seeds))
+def episode_keys(scenes, orders, pipeline: str, seeds: int, seed_pipeline: str = "") -> list[EpisodeKey]:
+    return sorted(EpisodeKey(s.scene_id, o, pipeline, k, seed_pipeline) for s in scenes for o in orders for k in range(seeds))

@@ -48,6 +48,7 @@ class PickRequest:
     dropoff_pan_shift: float = 0.0  # rad added to the robot's drop-off pan angle (tests: a release outside the bin)
     boxes: dict | None = None  # model-free: object id -> half extents of its PCA box (``estimates`` hold the box poses)
     target_cloud: np.ndarray | None = None  # model-free: the target's partial cloud (N, 3), world frame
+    file_grasps: np.ndarray | None = None  # a grasp file's grasps for the target (N, 4, 4) world ee poses, best score first
 
 
 @dataclass
@@ -111,6 +112,8 @@ def plan_request(req: PickRequest, planner_options: dict | None = None) -> PickP
     seed_ompl(req.seed, force=True)
     planner.reseed(req.seed)
     config = PickConfig(standoff=req.pipeline.standoff, max_grasps=req.pipeline.max_grasps, dropoff_pan_shift=req.dropoff_pan_shift)
+    if req.pipeline.grasp_file:
+        return _plan_file_grasps(req, planner, config, t0)
     if req.pipeline.grasps == "model_free":
         return _plan_model_free(req, planner, config, t0)
     from ..assets.objects import load_object
@@ -153,6 +156,20 @@ def _plan_model_free(req: PickRequest, planner, config: PickConfig, t0: float) -
                         seconds=time.perf_counter() - t0)
     result = plan_pick(planner, req.target, td.pose[None], config=config)
     return _summary(req, result, "topdown" if result.success else None, 1, 1, time.perf_counter() - t0)
+
+
+def _plan_file_grasps(req: PickRequest, planner, config: PickConfig, t0: float) -> PickPlan:
+    """A grasp file's grasps for the target (the best ``MAX_FILE_GRASPS`` scores, tried in
+    SceneReplica's order), planned among what perception gives (estimated poses or PCA boxes)."""
+    from .pipelines import MAX_FILE_GRASPS
+
+    grasps = np.zeros((0, 4, 4)) if req.file_grasps is None else np.asarray(req.file_grasps, float)[:MAX_FILE_GRASPS]
+    if len(grasps) == 0:
+        return PickPlan(False, req.target, failed_stage="standoff", reason="the grasp file has no grasp for the target at this step",
+                        seconds=time.perf_counter() - t0)
+    result = plan_pick(planner, req.target, grasps, config=config)
+    return _summary(req, result, f"file:{result.grasp_index}" if result.success else None, len(grasps), len(result.attempts),
+                    time.perf_counter() - t0)
 
 
 def _pose_success(req: PickRequest, stable_pose: int) -> np.ndarray:

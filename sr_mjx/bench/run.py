@@ -27,8 +27,8 @@ from ..common.files import atomic_write_json
 from ..common.jsonl import append_jsonl, read_jsonl
 from .episodes import EpisodeKey, EpisodeState, episode_keys, parse_orders
 from .execution import ExecutionWorld, PickRun, check_backend, execute, pick_controls
-from .pipelines import get_pipeline
 from .perceive import perceive_pick
+from .pipelines import get_pipeline
 from .planning import PickPlanner, PickRequest, ensure_grasp_sets
 from .records import judge_pick, parse_row
 from .settings import RunSettings, Timing, check_settings, file_sha256
@@ -43,18 +43,23 @@ class BenchmarkRun:
     def __init__(self, scene_file, out, pipeline: str, orders="nearest_first,random", seeds: int = 1, backend: str = "native",
                  reset_between_picks: bool = False, threshold: float = DEFAULT_THRESHOLD, grasp_dir=None, ycb_root=None,
                  workers: int | None = None, planner_options: dict | None = None, grip_force_scale: float = 1.0,
-                 dropoff_pan_shift: float = 0.0, threads: int | None = None):
+                 dropoff_pan_shift: float = 0.0, threads: int | None = None, pose_file=None, grasp_file=None):
         """``pipeline``: a name of ``pipelines.PIPELINES`` or a ``Pipeline``. ``grasp_dir``: the
         grasp sets, which must all be there; unset, the scene file's ``grasps/`` folder, filled
         from the built-in database (or generated) where missing. ``grip_force_scale`` and
         ``dropoff_pan_shift`` (rad) change the robot's finger force and the drop-off pan angle: they are
         recorded in ``run.json`` and exist for tests and sensitivity studies. ``workers`` planning
         processes (default: one per core) and ``threads`` execution threads (default: all cores)
-        change the speed, never the records."""
+        change the speed, never the records. ``pose_file`` / ``grasp_file``: a real estimator's
+        output for the exported steps (``perception.estimate_files``): the pipeline becomes its
+        ``+poses`` / ``+grasps`` variant (``pipelines.with_estimate_files``)."""
+        from ..perception.estimate_files import load_estimates
         from ..scenes.files import load_scenes
-        from .pipelines import Pipeline
+        from .pipelines import Pipeline, with_estimate_files
 
-        self.pipeline = pipeline if isinstance(pipeline, Pipeline) else get_pipeline(pipeline)
+        base = pipeline if isinstance(pipeline, Pipeline) else get_pipeline(pipeline)
+        self.pipeline = with_estimate_files(base, poses=pose_file is not None, grasps=grasp_file is not None)
+        self.files = {k: load_estimates(v, k) for k, v in (("poses", pose_file), ("grasps", grasp_file)) if v is not None}
         self.orders = parse_orders(orders) if isinstance(orders, str) else parse_orders(",".join(orders))
         if int(seeds) < 1:
             raise SrMjxError(f"--seeds must be at least 1, got {seeds}")
@@ -68,7 +73,8 @@ class BenchmarkRun:
         self.require_grasps = grasp_dir is not None
         self.settings = RunSettings(str(self.scene_file), file_sha256(self.scene_file), self.pipeline.to_dict(), self.orders, int(seeds),
                                     backend, bool(reset_between_picks), float(threshold), str(self.grasp_dir),
-                                    float(grip_force_scale), float(dropoff_pan_shift))
+                                    float(grip_force_scale), float(dropoff_pan_shift),
+                                    {k: {"path": f.path, "sha256": f.sha256} for k, f in self.files.items()})
         self.by_id = {s.scene_id: s for s in self.scenes}
         self.worlds: dict[int, ExecutionWorld] = {}
         self.timing = Timing()
@@ -86,7 +92,7 @@ class BenchmarkRun:
 
     def _restore(self, rows: list[dict]) -> dict[EpisodeKey, EpisodeState]:
         states = {}
-        keys = episode_keys(self.scenes, self.orders, self.pipeline.name, self.settings.seeds)
+        keys = episode_keys(self.scenes, self.orders, self.pipeline.name, self.settings.seeds, self.pipeline.seed_name)
         for key in keys:
             states[key] = EpisodeState.start(key, self.by_id[key.scene_id])
         seen = set()
@@ -111,15 +117,16 @@ class BenchmarkRun:
             on_table = st.on_table()
             truth = {o.object_id: np.asarray(o.pose, float) for o in scene.objects} if self.settings.reset_between_picks else st.poses
             truth = {oid: truth[oid] for oid in on_table}
-            est, metrics, errors, boxes, cloud = perceive_pick(st, truth, on_table, self.pipeline, self._world(scene), self.ycb_root)
+            seen = perceive_pick(st, truth, on_table, self.pipeline, self._world(scene), self.ycb_root, self.files)
             target = st.target
             undisturbed = target in truth and bool(np.allclose(truth[target], next(o.pose for o in scene.objects
                                                                                    if o.object_id == target), atol=1e-4))
             stable = next(o.stable_pose for o in scene.objects if o.object_id == target) if undisturbed else None
             reqs.append(PickRequest(st.key.name, target, scene.robot, scene.table.to_dict(), scene.source,
-                                    {o: (None if p is None else tuple(p)) for o, p in est.items()}, self.pipeline, str(self.grasp_dir),
-                                    st.key.rng_seed(k, 1), self.ycb_root, stable, self.settings.dropoff_pan_shift, boxes, cloud))
-            context.append({"truth": truth, "errors": errors, "metrics": metrics})
+                                    {o: (None if p is None else tuple(p)) for o, p in seen.estimates.items()}, self.pipeline,
+                                    str(self.grasp_dir), st.key.rng_seed(k, 1), self.ycb_root, stable, self.settings.dropoff_pan_shift,
+                                    seen.boxes, seen.cloud, seen.file_grasps))
+            context.append({"truth": truth, "errors": seen.errors, "metrics": seen.metrics, "estimate_file": seen.estimate_file})
         return reqs, context
 
     def _round(self, states: list[EpisodeState], planner: PickPlanner, versions: dict) -> list[dict]:

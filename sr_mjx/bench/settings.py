@@ -30,12 +30,16 @@ class RunSettings:
     grasp_dir: str = ""
     grip_force_scale: float = 1.0
     dropoff_pan_shift: float = 0.0
+    estimate_files: dict = field(default_factory=dict)  # "poses" / "grasps" -> {"path", "sha256"} of the files read
 
     def to_dict(self) -> dict:
-        return {"format": FORMAT, "format_version": FORMAT_VERSION, "sr_mjx": __version__, "scenes": self.scenes,
+        d = {"format": FORMAT, "format_version": FORMAT_VERSION, "sr_mjx": __version__, "scenes": self.scenes,
                 "scenes_sha256": self.scenes_sha256, "pipeline": self.pipeline, "orders": list(self.orders), "seeds": self.seeds,
                 "backend": self.backend, "reset_between_picks": self.reset_between_picks, "threshold_m": self.threshold,
                 "grasp_dir": self.grasp_dir, "grip_force_scale": self.grip_force_scale, "dropoff_pan_shift_rad": self.dropoff_pan_shift}
+        if self.estimate_files:  # only where set, so the settings of earlier runs still compare equal
+            d["estimate_files"] = self.estimate_files
+        return d
 
 
 @dataclass
@@ -80,7 +84,7 @@ def check_settings(out: Path, settings: RunSettings, resume: bool) -> None:
         return
     old = read_json(path, "benchmark run file")
     new = settings.to_dict()
-    differ = sorted(k for k in new if k != "sr_mjx" and old.get(k) != new[k])
+    differ = sorted(k for k in set(new) | set(old) if k != "sr_mjx" and old.get(k) != new.get(k))
     if not resume:
         raise SrMjxError(f"{out} already holds a benchmark run; pass --resume to continue it or choose another --out")
     if differ:

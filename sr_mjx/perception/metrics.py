@@ -8,7 +8,6 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-
 _POINTS: dict = {}  # (object id, source, mesh file) -> model points
 
 

@@ -161,3 +161,12 @@ def test_panda_model_free_top_down_episode(tmp_path):
     assert [r["object"] for r in rows] == [CAN, GELATIN]
     assert all(r["estimates"][r["object"]]["pixels"] > 300 for r in rows)
     assert rows[0]["grasp"] == "topdown" and rows[0]["type"] == "S"
+
+
+def test_occlusion_scaled_noise_misses_a_hidden_target_and_records_visibility(boxed_file, tmp_path):
+    """The boxed-in tuna can is not visible at all from the head: the visibility-scaled preset
+    misses it (a pre-grasp perception failure) and every estimate carries its visible fraction."""
+    rows = rows_of(run_bench(boxed_file, tmp_path, "model_based_noisy_occluded", orders="random").out)
+    r = rows[0]
+    assert r["object"] == TUNA and r["target_missed"] and (r["type"], r["phase"]) == ("PEF", "pre")
+    assert r["estimates"][TUNA]["visible_fraction"] == 0.0 and r["estimates"]["003_cracker_box"]["visible_fraction"] > 0.9

@@ -110,6 +110,12 @@ BAD_INPUTS = {
     "zero threshold": ["bench", "run", "--threshold", "0"],
     "report without a run": ["bench", "report", "{tmp}"],
     "pose report without a run": ["bench", "poses", "{tmp}"],
+    "export without a run": ["bench", "export", "{tmp}", "--out", "{tmp}/e"],
+    "grasp-set directory given as a grasp file": ["bench", "run", "--scenes", "{scenes}", "--grasps", "{tmp}", "--out", "{tmp}/b"],
+    "missing pose file": ["bench", "run", "--scenes", "{scenes}", "--poses", "{tmp}/none.json", "--out", "{tmp}/b"],
+    "malformed pose file": ["bench", "run", "--scenes", "{scenes}", "--poses", "{garbage}", "--out", "{tmp}/b"],
+    "pose file for a model-free pipeline": ["bench", "run", "--scenes", "{scenes}", "--pipeline", "model_free_topdown", "--poses",
+                                            "{file}", "--out", "{tmp}/b"],
 }
 
 

@@ -68,3 +68,12 @@ def test_noisy_masks_change_the_clouds_reproducibly():
     b = perceive(ew, q, ids, mask_noise_px=3, rng=np.random.default_rng(4))
     assert all(a[o].pixels == b[o].pixels for o in ids)
     assert any(a[o].pixels != clean[o].pixels for o in ids)
+
+
+def test_objects_seen_less_than_the_minimum_visible_fraction_are_missed():
+    """Sugar box, bleach and mustard are 66-77 % visible behind the cracker box (measured)."""
+    sc = boxed_scene()
+    ew, q = _world(sc)
+    seen = perceive(ew, q, [o.object_id for o in sc.objects], min_visible_fraction=0.72)
+    assert seen["004_sugar_box"].missed and seen["021_bleach_cleanser"].missed and seen["004_sugar_box"].pixels > 1000
+    assert not seen["006_mustard_bottle"].missed and seen["006_mustard_bottle"].visible_fraction == pytest.approx(0.77, abs=0.03)

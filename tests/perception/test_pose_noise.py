@@ -59,3 +59,30 @@ def test_yaw_only_noise_turns_both_ways_about_the_vertical():
         assert np.allclose(R[:, 2], [0, 0, 1], atol=1e-9)
         yaws.append(np.arctan2(R[1, 0], R[0, 0]))
     assert abs(np.mean(yaws)) < 0.01 and np.isclose(np.std(yaws), 0.05, rtol=0.15)
+
+
+def test_visibility_scaled_error_grows_as_the_object_is_hidden():
+    noise = PoseNoise(sigma_xy=0.01, visibility_scaled=True)
+    d = {f: np.array([estimate_poses(POSES[:1], noise, np.random.default_rng(k), [f])[0][:2] - POSES[0, :2] for k in range(1500)])
+         for f in (1.0, 0.5, 0.1)}
+    assert d[1.0].std() == pytest.approx(0.01, rel=0.1)
+    assert d[0.5].std() == pytest.approx(0.02, rel=0.1)
+    assert d[0.1].std() == pytest.approx(0.04, rel=0.1)  # floored at a quarter visible: at most 4x
+
+
+def test_visibility_scaled_model_misses_objects_below_its_minimum():
+    noise = PoseNoise(sigma_xy=0.01, visibility_scaled=True, min_visible=0.1)
+    est = estimate_poses(POSES, noise, np.random.default_rng(0), [0.05, 0.6])
+    assert est[0] is None and est[1] is not None
+
+
+def test_fully_visible_objects_get_the_unscaled_draws():
+    plain, scaled = PoseNoise(sigma_xy=0.01, sigma_rot=0.1), PoseNoise(sigma_xy=0.01, sigma_rot=0.1, visibility_scaled=True)
+    a = estimate_poses(POSES, plain, np.random.default_rng(5))
+    b = estimate_poses(POSES, scaled, np.random.default_rng(5), [1.0, 1.0])
+    assert all(np.allclose(x, y) for x, y in zip(a, b))
+
+
+def test_visibility_scaled_model_needs_the_fractions():
+    with pytest.raises(SrMjxError, match="visible fraction"):
+        estimate_poses(POSES, PoseNoise(sigma_xy=0.01, visibility_scaled=True), np.random.default_rng(0))
