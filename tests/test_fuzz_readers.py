@@ -220,8 +220,19 @@ def _reach_header(tmp: Path):
     return json.loads((tmp / "reach.json").read_text())
 
 
+def _estimate_doc(kind):
+    can, box = "005_tomato_soup_can", "009_gelatin_box"
+    pose = [0.6, -0.1, 0.8, 0.0, 0.0, 0.3826834, 0.9238795]
+    step = {"scene_id": 3, "order": "random", "seed": 0, "step": 1, "state_digest": "0123456789abcdef"}
+    if kind == "poses":
+        return {"format": "sr_mjx.pose_estimates", "format_version": 1, "frame": "world", "steps": [{**step, "objects": {can: pose, box: None}}]}
+    return {"format": "sr_mjx.grasp_estimates", "format_version": 1, "frame": "world",
+            "steps": [{**step, "grasps": {can: [{"pose": pose, "score": 0.7}, {"pose": pose, "score": 0.1}]}}]}
+
+
 def _loader(name):
     from sr_mjx.grasps.grasp_set import GraspSet
+    from sr_mjx.perception.estimate_files import load_estimates
     from sr_mjx.plan.description import WorldDescription
     from sr_mjx.plan.pick import PickResult
     from sr_mjx.plan.trajectory import Trajectory
@@ -233,18 +244,22 @@ def _loader(name):
     return {"scene set": (load_scenes, "s.json"), "grasp set": (GraspSet.load, "g.json"), "trajectory": (Trajectory.load, "t.json"),
             "pick plan": (PickResult.load, "p.json"), "job config": (lambda p: load_job_config(p.parent), "job.json"),
             "SceneReplica scene list": (load_reference, "r.json"), "world description": (WorldDescription.load, "w.json"),
-            "reach-map header": (lambda p: ReachMap.load(p.with_suffix("")), "reach.json")}[name]
+            "reach-map header": (lambda p: ReachMap.load(p.with_suffix("")), "reach.json"),
+            "pose estimates": (lambda p: load_estimates(p, "poses"), "pe.json"),
+            "grasp estimates": (lambda p: load_estimates(p, "grasps"), "ge.json")}[name]
 
 
 FREE = {"scene set": [("scenes", "*", "meta")], "grasp set": [("meta",), ("versions",)], "reach-map header": [("targets",), ("versions",)]}
 NULLABLE = {"trajectory": [("gripper_q",)], "pick plan": [("robot",), ("failed_stage",), ("grasp_index",), ("grasp_world",), ("grasp_reached",),
                           ("ee_T_object",), ("stages", "*", "gripper_q"), ("attempts", "*", "failed_stage")],
-            "job config": [("job", "ycb_root")]}
+            "job config": [("job", "ycb_root")], "pose estimates": [("steps", "*", "objects", "*")]}
 OPTIONAL = {"scene set": [("sr_mjx",), ("pose_format",), ("job",), ("selection",), ("replica_of",), ("report",)],
             "world description": [("objects", "*", "source")], "SceneReplica scene list": [("description",)], "pick plan": [("seconds", "*")],
-            "reach-map header": [("targets",)]}
+            "reach-map header": [("targets",)], "pose estimates": [("steps", "*", "objects", "*"), ("steps", "*", "state_digest")],
+            "grasp estimates": [("steps", "*", "grasps", "*"), ("steps", "*", "state_digest")]}
 SEEDS = {"scene set": _scene_doc, "grasp set": _grasp_doc, "trajectory": _trajectory_doc, "pick plan": _pick_doc,
-         "job config": _job_doc, "SceneReplica scene list": _reference_doc, "world description": _world_doc}
+         "job config": _job_doc, "SceneReplica scene list": _reference_doc, "world description": _world_doc,
+         "pose estimates": lambda: _estimate_doc("poses"), "grasp estimates": lambda: _estimate_doc("grasps")}
 
 
 @pytest.mark.parametrize("name", sorted(SEEDS) + ["reach-map header"])

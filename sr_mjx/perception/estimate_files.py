@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..assets.catalogue import object_ids
 from ..common.errors import FileFormatError, SrMjxError
 from ..common.files import read_json
 from ..common.poses import pose_to_xyzquat, xyzquat_to_pose
@@ -53,6 +54,7 @@ POSES_FORMAT, GRASPS_FORMAT, FORMAT_VERSION = "sr_mjx.pose_estimates", "sr_mjx.g
 FRAMES = ("world", "camera")
 ORDERS = ("nearest_first", "random")
 MAX_GRASPS_PER_OBJECT = 10_000
+MAX_ID = 10**9  # scene ids and seeds
 
 
 class EstimateFileError(FileFormatError):
@@ -149,7 +151,7 @@ def load_estimates(path: str | os.PathLike, kind: str) -> EstimateFile:
     steps = {}
     for s in top["steps"].list(max_len=1_000_000):
         d = s.dict(required=("scene_id", "order", "seed", "step", entry_key), optional=("camera_to_world", "state_digest"))
-        key = StepKey(d["scene_id"].int(0), d["order"].str(choices=ORDERS), d["seed"].int(0), d["step"].int(0, 63))
+        key = StepKey(d["scene_id"].int(0, MAX_ID), d["order"].str(choices=ORDERS), d["seed"].int(0, MAX_ID), d["step"].int(0, 63))
         if key in steps:
             s.fail(f"{key} is listed twice")
         cam = None
@@ -164,7 +166,10 @@ def load_estimates(path: str | os.PathLike, kind: str) -> EstimateFile:
         if not isinstance(objects.value, dict):
             objects.fail("expected an object mapping object ids to " + ("poses" if kind == "poses" else "grasp lists"))
         entries = {}
+        known = set(object_ids())
         for oid, v in objects.dict(optional=tuple(objects.value)).items():
+            if oid not in known:
+                objects.fail(f"unknown object id {oid!r} (expected SceneReplica's YCB ids, e.g. 005_tomato_soup_can)")
             if kind == "poses":
                 p = v.optional("pose")
                 entries[oid] = None if p is None else np.asarray(pose_to_xyzquat(_world_pose(p, cam)), float)
@@ -174,7 +179,7 @@ def load_estimates(path: str | os.PathLike, kind: str) -> EstimateFile:
                 for g in gs:
                     gd = g.dict(required=("pose", "score"))
                     poses.append(_world_pose(gd["pose"].pose(), cam))
-                    scores.append(gd["score"].float())
+                    scores.append(gd["score"].float(-1e6, 1e6))
                 entries[oid] = (np.stack(poses) if poses else np.zeros((0, 4, 4)), np.asarray(scores, float))
         steps[key] = _Step(cam, digest, entries)
     with open(path, "rb") as fh:
