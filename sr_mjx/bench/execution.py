@@ -11,7 +11,8 @@ closed stop while the plan holds them closed, so they squeeze with the robot's g
 
 ``execute`` runs a batch of picks with ``mujoco.rollout`` (native, the CPU default; one call per
 scene model, scenes spread over threads) and returns, per pick, the state at the end of every
-stage plus the contact facts the judge needs. World frame, metres, seconds.
+stage plus the contact facts the judge needs and the pick's measured diagnostics (tracking at
+the grasp, the grip at the close, slip in the lift: ``diagnostics``). World frame, metres, seconds.
 """
 from __future__ import annotations
 
@@ -27,6 +28,7 @@ from ..assets.robots import default_ctrl, default_qpos
 from ..common.errors import SrMjxError
 from ..world.compose import World, resting_pose
 from ..world.table import TableSpec
+from .diagnostics import ExecutionDiagnostics, finger_target_contacts, measure
 
 BACKENDS = ("native", "mjx")
 TIMESTEP = 0.002  # s
@@ -133,12 +135,14 @@ class PickRun:
 class PickTrace:
     """What physics did: qpos at the end of each stage (``at``: mark name -> (nq,)), the final
     qpos, and at the end of the lift whether the target touches each finger and the finger
-    opening (m). ``error`` names a blow-up (non-finite state) instead."""
+    opening (m); ``diagnostics`` as ``diagnostics.measure`` found them. ``error`` names a blow-up
+    (non-finite state) instead."""
 
     at: dict = field(default_factory=dict)
     ee_at: dict = field(default_factory=dict)  # mark name -> (3,) ee site position
     touching_fingers: int = 0
     opening_after_lift: float | None = None
+    diagnostics: ExecutionDiagnostics | None = None
     error: str | None = None
 
     @property
@@ -186,6 +190,7 @@ def _trace(run: PickRun, states: np.ndarray) -> PickTrace:
     after_lift = run.marks.get("lift")
     if after_lift is not None:
         out.touching_fingers, out.opening_after_lift = finger_contact(run.world, states[after_lift - 1], run.target, data)
+    out.diagnostics = measure(run, states, data)
     return out
 
 
@@ -197,12 +202,9 @@ def finger_contact(ew: ExecutionWorld, state: np.ndarray, target: str, data: muj
     mujoco.mj_setState(model, data, state, _FULL)
     mujoco.mj_forward(model, data)
     robot = world.robot
-    finger_bodies = [model.joint(j).bodyid[0] for j in robot.gripper_joints]
-    obj = model.body(target).id
-    pairs = {frozenset((model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2])) for c in data.contact[: data.ncon]}
-    touching = [fb for fb in finger_bodies if frozenset((fb, obj)) in pairs]
+    touching, _ = finger_target_contacts(model, data, [model.joint(j).bodyid[0] for j in robot.gripper_joints], model.body(target).id)
     opening = sum(float(data.qpos[model.jnt_qposadr[model.joint(j).id]]) for j in robot.gripper_joints)
-    return len(touching), opening
+    return sum(touching), opening
 
 
 def check_backend(backend: str) -> None:

@@ -1,5 +1,7 @@
 """A benchmark pick's record: the facts read from the simulated truth, the verdict of the failure
-taxonomy, and the ``picks.jsonl`` row (its fields, its parser). World frame, metres.
+taxonomy, and the ``picks.jsonl`` row (its fields, its parser). World frame, metres; the row's
+``"execution"`` holds the pick's measured diagnostics (``diagnostics``: units there), None when
+nothing was executed.
 """
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ import numpy as np
 from .. import __version__
 from ..assets.robots import get_robot
 from ..common.validate import Field
+from .diagnostics import EXECUTION_KEYS
 from .taxonomy import TYPES, PickFacts, judge
 
 ROW_FORMAT_VERSION = 1
@@ -23,7 +26,7 @@ def round_pose(p) -> list[float]:
 
 def parse_row(f: Field) -> dict:
     """A ``picks.jsonl`` record, checked for the fields resuming needs."""
-    d = f.dict(required=ROW_KEYS)
+    d = f.dict(required=ROW_KEYS, optional=OPTIONAL_ROW_KEYS)
     d["format_version"].int(ROW_FORMAT_VERSION, ROW_FORMAT_VERSION)
     d["scene_id"].int(0)
     d["order"].str()
@@ -33,6 +36,8 @@ def parse_row(f: Field) -> dict:
     for oid, pose in d["poses_after"].dict(optional=tuple(d["poses_after"].value or ())).items():
         pose.pose()
     d["removed_after"].list(max_len=64)
+    if "execution" in d and d["execution"].value is not None:
+        d["execution"].dict(optional=EXECUTION_KEYS)
     return f.value
 
 
@@ -41,6 +46,7 @@ ROW_KEYS = ("format_version", "episode", "scene_id", "order", "pipeline", "seed"
             "predicted_success", "believed_stable_pose", "slip_after_lift_m", "slip_at_dropoff_m", "plan_s", "target_add_s_m", "target_missed", "worst_obstacle_add_s_m", "obstacle_missed",
             "estimates", "rise_m", "release_xy_m", "touching_fingers", "displacement_m", "fell_off_table", "poses_after", "removed_after", "rng_seed",
             "versions")
+OPTIONAL_ROW_KEYS = ("execution",)  # added later: rows written before it still read
 
 
 def judge_pick(st, plan, ctx: dict, trace, ew, settings, versions: dict) -> dict:
@@ -108,6 +114,7 @@ def judge_pick(st, plan, ctx: dict, trace, ew, settings, versions: dict) -> dict
            "worst_obstacle_add_s_m": fin(obstacle_error), "obstacle_missed": bool(not np.isfinite(obstacle_error)),
            "estimates": ctx["metrics"], "rise_m": fin(facts.get("rise")), "release_xy_m": release, "touching_fingers": int(facts.get("touching_fingers", 0)),
            "displacement_m": {o: round(v, 5) for o, v in displacement.items()}, "fell_off_table": fell,
+           "execution": trace.diagnostics.to_record() if trace is not None and trace.diagnostics is not None else None,
            "poses_after": kept, "removed_after": sorted(removed), "rng_seed": st.key.rng_seed(st.next_pick, 1),
            "versions": {"sr_mjx": __version__, "grasp_protocols": versions}}
     st.poses.update({o: np.asarray(p, float) for o, p in kept.items()})

@@ -5,13 +5,15 @@ and grasping success out of the picks), ``table34_<order>.csv`` (per object: cou
 EF; SIM counts physics blow-ups, not a SceneReplica category), ``phases_<order>.csv`` (the
 failures by type and phase), ``reasons.csv`` (sub-reasons), ``calibration.csv`` and
 ``calibration_bins.csv`` (the grasp database's predicted success of each executed offline grasp
-against the observed lift, per object and per score bin), ``reliability.png`` (the reliability
-diagram) and ``outcomes_<order>.png`` (per-object stacked bars, matplotlib).
+against the observed lift, per object and per score bin), ``execution.csv`` (the executed picks'
+measured diagnostics, medians per outcome), ``reliability.png`` (the reliability diagram) and
+``outcomes_<order>.png`` (per-object stacked bars, matplotlib).
 """
 from __future__ import annotations
 
 import csv
 import io
+import statistics
 from collections import Counter, defaultdict
 from pathlib import Path
 
@@ -128,6 +130,29 @@ def calibration_bins(rows: list[dict]) -> list[list]:
     return out
 
 
+def execution_table(rows: list[dict]) -> list[list]:
+    """Executed picks' measured diagnostics (``diagnostics``) per outcome type and reason: medians
+    of the hand's tracking error at the grasp, the fingers' normal force on the target at the close
+    and the end of the lift, and the target's slip in the hand during the lift; the share of picks
+    closing with both fingers on the target. Rows written before the diagnostics count nowhere."""
+    by = defaultdict(list)
+    for r in rows:
+        if r.get("execution"):
+            by[(r["type"], r["reason"])].append(r["execution"])
+
+    def med(es, k, scale=1.0):
+        return round(statistics.median(e[k] for e in es if e[k] is not None) * scale, 2)
+
+    out = [["type", "reason", "executed", "grasp_error_mm", "grasp_error_deg", "both_fingers_at_close", "close_force_n",
+            "lift_slip_mm", "lift_force_n"]]
+    for (typ, reason), es in sorted(by.items()):
+        lifted = [e for e in es if e["lift_slip_m"] is not None]
+        out.append([typ, reason, len(es), med(es, "grasp_position_error_m", 1e3), med(es, "grasp_rotation_error_deg"),
+                    round(sum(all(e["close_touching"]) for e in es) / len(es), 2), med(es, "close_force_n"),
+                    med(lifted, "lift_slip_m", 1e3) if lifted else "", med(lifted, "lift_force_n") if lifted else ""])
+    return out
+
+
 def reliability_png(rows: list[dict], path: Path) -> Path:
     """Reliability diagram: observed lift rate against the database's predicted success."""
     plt = pyplot()
@@ -201,12 +226,16 @@ def write_report(out: str | Path) -> dict:
         files[f"table34_{o}.csv"], files[f"phases_{o}.csv"] = _csv(t), _csv(ph)
         md += [f"## Tables 3-4, order {ORDER_LABEL.get(o, o)}", "", _md(t), "", "By phase:", "", _md(ph), "",
                f"![outcomes {o}](outcomes_{o}.png)", ""]
-    rs, cal, bins = reasons(rows), calibration(rows), calibration_bins(rows)
+    rs, cal, bins, ex = reasons(rows), calibration(rows), calibration_bins(rows), execution_table(rows)
     files["reasons.csv"], files["calibration.csv"], files["calibration_bins.csv"] = _csv(rs), _csv(cal), _csv(bins)
+    files["execution.csv"] = _csv(ex)
     md += ["## Sub-reasons", "", _md(rs), "", "## Grasp database vs execution", "",
            "Offline grasps executed on objects still in their scene pose: the database's trial success of that grasp in "
            "that stable pose against the observed lift.", "", _md(cal), "", "By predicted success:", "", _md(bins), "",
-           "![reliability](reliability.png)", ""]
+           "![reliability](reliability.png)", "", "## Execution diagnostics", "",
+           ("Executed picks, medians per outcome: the hand's tracking error at the grasp (against the planned grasp "
+            "configuration), the fingers' normal force on the target at the close and after the lift, the target's slip "
+            "in the hand during the lift."), "", _md(ex) if len(ex) > 1 else "No executed pick records diagnostics.", ""]
     files["report.md"] = "\n".join(md)
     paths = {name: str(atomic_write_text(out / name, text)) for name, text in files.items()}
     for o in orders:

@@ -38,3 +38,24 @@ def lying(oid: str) -> int:
     """The stable pose with the lowest centre."""
     model = load_object(oid, "proxy")
     return int(np.argmin([resting_pose(model, i, 0, 0, 0, TABLE)[2] for i in range(len(model.stable_poses))]))
+
+
+def plan_grasps(scene: Scene, target: str, grasps_world, seed: int = 5, obstacles: dict | None = None):
+    """``plan_pick`` of exactly ``grasps_world`` (N, 4, 4) on a planner built as the benchmark's
+    ``plan_request`` builds it (oracle poses of every scene object, its OMPL options and seeding,
+    the oracle pipeline's standoff); ``obstacles``: extra boxes, name -> (centre xyz, half extents)."""
+    from sr_mjx.bench.pipelines import get_pipeline
+    from sr_mjx.bench.planning import PLANNER_OPTIONS
+    from sr_mjx.plan.description import WorldDescription
+    from sr_mjx.plan.ompl_space import seed_ompl
+    from sr_mjx.plan.pick import PickConfig, plan_pick
+    from sr_mjx.plan.planner import WorldPlanner
+
+    obstacles = dict(obstacles or {})
+    objects = [(o.object_id, scene.source, tuple(o.pose)) for o in scene.objects]
+    objects += [(name, "proxy", (*centre, 0.0, 0.0, 0.0, 1.0)) for name, (centre, _) in obstacles.items()]
+    desc = WorldDescription(scene.robot, scene.table.to_dict(), objects, boxes={n: half for n, (_, half) in obstacles.items()})
+    planner = WorldPlanner.from_description(desc, **PLANNER_OPTIONS)
+    seed_ompl(seed, force=True)
+    planner.reseed(seed)
+    return plan_pick(planner, target, np.asarray(grasps_world, float), config=PickConfig(standoff=get_pipeline("model_based_oracle").standoff))

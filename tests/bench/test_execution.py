@@ -1,15 +1,25 @@
-"""Executing a planned pick with the whole robot: controls, tracking and the grip."""
+"""Executing a planned pick with the whole robot: controls, tracking, the grip and the measured
+diagnostics of each pick."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from sr_mjx.assets.gripper import FETCH_GRIPPER, GRIP_FORCE_SHARE
+from sr_mjx.bench.diagnostics import TRACKING_BOUND_DEG, TRACKING_BOUND_M
 from sr_mjx.bench.execution import ExecutionWorld, PickRun, execute, pick_controls
 from sr_mjx.bench.pipelines import get_pipeline
 from sr_mjx.bench.planning import PickRequest, plan_request
+from sr_mjx.bench.taxonomy import HELD_SLIP
 from sr_mjx.common.errors import SrMjxError
+from sr_mjx.common.poses import xyzquat_to_pose
+from sr_mjx.scenes.grasp_pool import grasp_set_poses
 
 from .conftest import CAN, GRASPS, open_scene
+from .helpers import plan_grasps
+
+HIGH_SCORED_GRASP = 13  # the soup can's offline grasp 13 (top-down): the database's trial success 1.0 standing
+GRIP = 2 * GRIP_FORCE_SHARE * FETCH_GRIPPER.finger_force  # N: both fingers squeezing as commanded
 
 
 @pytest.fixture(scope="module")
@@ -21,6 +31,21 @@ def executed():
     ctrl, marks = pick_controls(ew.world, plan.stages)
     trace = execute([PickRun(ew, ew.initial_qpos(poses), ctrl, marks, CAN)])[0]
     return plan, ew, ctrl, marks, trace
+
+
+@pytest.fixture(scope="module")
+def high_scored(executed):
+    """The can's ``HIGH_SCORED_GRASP`` alone, planned by ``plan_pick`` and executed in the scene's
+    execution world: (its database score, the plan, the trace)."""
+    _, ew, *_ = executed
+    sc = open_scene()
+    can = next(o for o in sc.objects if o.object_id == CAN)
+    grasps, success = grasp_set_poses(GRASPS, "fetch", CAN, can.stable_pose)
+    plan = plan_grasps(sc, CAN, (xyzquat_to_pose(can.pose) @ grasps[HIGH_SCORED_GRASP])[None])
+    assert plan.success, plan.reason
+    poses = {o.object_id: tuple(o.pose) for o in sc.objects}
+    ctrl, marks = pick_controls(ew.world, plan.stages)
+    return float(success[HIGH_SCORED_GRASP]), plan, execute([PickRun(ew, ew.initial_qpos(poses), ctrl, marks, CAN)])[0]
 
 
 def test_controls_cover_every_stage_then_settle(executed):
@@ -49,3 +74,48 @@ def test_removed_objects_wait_off_the_table(executed):
 def test_mjx_backend_is_refused_for_whole_robot_execution():
     with pytest.raises(SrMjxError, match="native backend only"):
         execute([], backend="mjx")
+
+
+def test_a_grasp_the_database_scores_highly_is_executed_and_lifted(high_scored, executed):
+    """The database's >= 0.9 grasp of the standing can, executed by the whole robot: the can rises
+    at least 15 cm with the hand, held by both fingers, without slipping in the hand."""
+    score, plan, trace = high_scored
+    ew = executed[1]
+    assert score >= 0.9 and plan.grasp_index == 0
+    rise = ew.object_pose(trace.at["lift"], CAN)[2] - ew.object_pose(trace.at["close"], CAN)[2]
+    hand_rise = trace.ee_at["lift"][2] - trace.ee_at["close"][2]
+    assert rise >= 0.15 and abs(rise - hand_rise) < 0.01
+    assert trace.touching_fingers == 2 and trace.diagnostics.lift_slip_m < HELD_SLIP
+
+
+@pytest.mark.parametrize("pick", ["high_scored", "executed"])
+def test_hand_tracking_error_at_the_grasp_stays_under_the_bound(pick, request):
+    trace = request.getfixturevalue(pick)[-1]
+    d = trace.diagnostics
+    assert d.grasp_position_error_m < TRACKING_BOUND_M and d.grasp_rotation_error_deg < TRACKING_BOUND_DEG, d
+    assert 0 < d.approach_joint_error_rad < 0.05
+
+
+def test_tracking_error_is_measured_against_the_planned_grasp_pose(high_scored):
+    """The reference is the grasp the plan reached (its last approach waypoint's forward kinematics)."""
+    _, plan, trace = high_scored
+    measured = np.linalg.norm(trace.ee_at["approach"] - plan.grasp_reached[:3, 3])
+    assert abs(trace.diagnostics.grasp_position_error_m - measured) < 1e-9
+
+
+def test_close_diagnostics_show_both_fingers_squeezing_the_can(high_scored):
+    d = high_scored[-1].diagnostics
+    assert d.close_touching == [True, True]
+    assert abs(d.close_force_n - GRIP) < 0.05 * GRIP and abs(d.lift_force_n - GRIP) < 0.05 * GRIP
+    assert abs(d.close_finger_m[0] - d.close_finger_m[1]) < 0.002 and 0.03 < sum(d.close_finger_m) < 0.08
+
+
+def test_a_weak_grip_shows_as_low_force_and_slip_in_the_diagnostics(executed):
+    """A grip at 2 % of the robot's force does not hold the can: the record's cause is measured, a
+    close force far under the grip's and the can slipping in the hand during the lift."""
+    _, _, ctrl, marks, _ = executed
+    sc = open_scene()
+    poses = {o.object_id: tuple(o.pose) for o in sc.objects}
+    weak = ExecutionWorld.build("fetch", sc.table.to_dict(), [(o, "proxy", p) for o, p in poses.items()], grip_force_scale=0.02)
+    d = execute([PickRun(weak, weak.initial_qpos(poses), ctrl, marks, CAN)])[0].diagnostics
+    assert d.close_force_n < 0.1 * GRIP and d.lift_slip_m > HELD_SLIP, d

@@ -36,6 +36,7 @@ def test_report_files_of_a_run(oracle_run):
     assert rows[-1][0] == "ALL" and int(rows[-1][1]) == 2
     assert (oracle_run / "outcomes_nearest_first.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "real Fetch" in (oracle_run / "report.md").read_text()
+    assert "execution.csv" in out["files"] and "| S | placed |" in (oracle_run / "report.md").read_text().split("## Execution diagnostics")[1]
 
 
 def test_report_of_a_directory_without_a_run_is_an_error(tmp_path):
@@ -50,3 +51,18 @@ def test_calibration_bins_group_executed_grasps_by_predicted_success():
     rows[1]["grasp_success"] = False
     bins = calibration_bins(rows)
     assert bins[1] == ["0.0-0.2", 2, 0.125, 0.5] and bins[2] == ["0.8-1.0", 1, 0.9, 1.0]
+
+
+def test_execution_table_gives_medians_per_outcome_and_skips_rows_without_diagnostics():
+    from sr_mjx.bench.report import execution_table
+
+    def ex(err, force, slip):
+        return {"grasp_position_error_m": err, "grasp_rotation_error_deg": 0.5, "close_touching": [True, force > 10],
+                "close_force_n": force, "lift_slip_m": slip, "lift_force_n": force}
+
+    rows = [{**_row("a", "random", "S"), "execution": ex(e, 60.0, 0.001)} for e in (0.002, 0.003, 0.004)]
+    rows += [{**_row("a", "random", "PLF"), "reason": "failed_to_lift", "execution": ex(0.003, 1.2, 0.24)},
+             _row("b", "random", "PLF"), {**_row("b", "random", "PEF"), "execution": None}]
+    t = execution_table(rows)
+    assert t[1] == ["PLF", "failed_to_lift", 1, 3.0, 0.5, 0.0, 1.2, 240.0, 1.2]
+    assert t[2] == ["S", "r", 3, 3.0, 0.5, 1.0, 60.0, 1.0, 60.0] and len(t) == 3
