@@ -12,7 +12,14 @@ from sr_mjx.scenes.grasp_pool import grasp_set_poses
 from sr_mjx.world.compose import resting_pose
 
 from .conftest import CAN, GELATIN, GRASPS, open_scene
-from .helpers import TABLE
+from .helpers import TABLE, plan_grasps
+
+# Two offline grasps of the standing can (the database's trial success 0.9 each), tried in this
+# order (nearest the hand first): 70 comes from the robot's side and its right, 9 from its left.
+# SHELF, a box 18 cm above grasp 70's wrist (centre, half extents; m), leaves its standoff and
+# approach free and blocks its lift; grasp 9's whole pick passes beside it.
+LIFT_BLOCKED, LIFT_CLEAR = 70, 9
+SHELF = ((0.5, -0.2, 1.04), (0.04, 0.04, 0.02))
 
 
 def test_estimate_matches_the_stable_pose_it_rests_in():
@@ -41,3 +48,18 @@ def test_missed_target_is_not_planned():
     est = {CAN: None, GELATIN: tuple(sc.objects[1].pose)}
     plan = plan_request(PickRequest("t", CAN, "fetch", sc.table.to_dict(), "proxy", est, get_pipeline("model_based_oracle"), GRASPS, 0))
     assert not plan.success and plan.estimated_missing and plan.grasps_tried == 0
+
+
+def test_a_grasp_whose_lift_cannot_be_planned_is_skipped_for_the_next():
+    """SceneReplica moves on to the next grasp when the pick cannot go on: with the shelf over it,
+    grasp 70's approach plans but its lift does not, so the pick is planned (and would be
+    executed) with grasp 9; without the shelf grasp 70 plans whole."""
+    sc = open_scene()
+    can = next(o for o in sc.objects if o.object_id == CAN)
+    grasps = xyzquat_to_pose(can.pose) @ grasp_set_poses(GRASPS, "fetch", CAN, can.stable_pose)[0][[LIFT_BLOCKED, LIFT_CLEAR]]
+    assert plan_grasps(sc, CAN, grasps[:1]).success
+    plan = plan_grasps(sc, CAN, grasps, obstacles={"003_cracker_box": SHELF})
+    assert [(a["index"], a["failed_stage"]) for a in plan.attempts] == [(0, "lift"), (1, None)]
+    assert "003_cracker_box" in plan.attempts[0]["reason"]
+    assert plan.success and plan.grasp_index == 1 and np.allclose(plan.grasp, grasps[1])
+    assert np.linalg.norm(plan.grasp_reached[:3, 3] - grasps[1][:3, 3]) <= 0.002  # the stages lead to grasp 9
