@@ -46,7 +46,7 @@ ROW_KEYS = ("format_version", "episode", "scene_id", "order", "pipeline", "seed"
             "predicted_success", "believed_stable_pose", "slip_after_lift_m", "slip_at_dropoff_m", "plan_s", "target_add_s_m", "target_missed", "worst_obstacle_add_s_m", "obstacle_missed",
             "estimates", "rise_m", "release_xy_m", "touching_fingers", "displacement_m", "fell_off_table", "poses_after", "removed_after", "rng_seed",
             "versions")
-OPTIONAL_ROW_KEYS = ("execution",)  # added later: rows written before it still read
+OPTIONAL_ROW_KEYS = ("execution", "estimate_file")  # added later: rows written before it still read
 
 
 def judge_pick(st, plan, ctx: dict, trace, ew, settings, versions: dict) -> dict:
@@ -115,6 +115,7 @@ def judge_pick(st, plan, ctx: dict, trace, ew, settings, versions: dict) -> dict
            "estimates": ctx["metrics"], "rise_m": fin(facts.get("rise")), "release_xy_m": release, "touching_fingers": int(facts.get("touching_fingers", 0)),
            "displacement_m": {o: round(v, 5) for o, v in displacement.items()}, "fell_off_table": fell,
            "execution": trace.diagnostics.to_record() if trace is not None and trace.diagnostics is not None else None,
+           "estimate_file": ctx.get("estimate_file"),
            "poses_after": kept, "removed_after": sorted(removed), "rng_seed": st.key.rng_seed(st.next_pick, 1),
            "versions": {"sr_mjx": __version__, "grasp_protocols": versions}}
     st.poses.update({o: np.asarray(p, float) for o, p in kept.items()})
