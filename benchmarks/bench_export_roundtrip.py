@@ -34,8 +34,9 @@ def main() -> None:
     walls = {}
     t0 = time.perf_counter()
     base = BenchmarkRun(args.scenes, out / "oracle", "model_based_oracle", reset_between_picks=args.reset_between_picks)
-    base.run(resume=(out / "oracle" / "run.json").is_file(), progress=False)
-    walls["oracle_run_s"] = time.perf_counter() - t0
+    reused = (out / "oracle" / "run.json").is_file()
+    base.run(resume=reused, progress=False)
+    walls["oracle_run_s"] = time.perf_counter() - t0  # a reused (finished) run only reads its records
     t0 = time.perf_counter()
     exp = export_run(out / "oracle", out / "export", progress=False)
     walls["export_s"] = time.perf_counter() - t0
@@ -56,7 +57,7 @@ def main() -> None:
     same_poses = sum(all(np.allclose(b[k]["poses_after"].get(o, np.inf), p, atol=1e-4) for o, p in a[k]["poses_after"].items())
                      for k in a)
     diverged = sum(bool((b[k].get("estimate_file") or {}).get("diverged")) for k in b)
-    result = {"scenes": args.scenes, "reset_between_picks": args.reset_between_picks, "picks": len(a), "steps_exported": exp["steps"],
+    result = {"scenes": args.scenes, "reset_between_picks": args.reset_between_picks, "oracle_run_reused": reused, "picks": len(a), "steps_exported": exp["steps"],
               "export_s_per_step": round(walls["export_s"] / max(1, exp["steps"]), 4), **{k: round(v, 2) for k, v in walls.items()},
               "same_verdict": same_verdict, "same_poses_after": same_poses, "pose_file_steps_marked_diverged": diverged,
               "placed": {"oracle": sum(r["pick_place_success"] for r in a.values()),

@@ -102,7 +102,7 @@ def export_run(run_dir, out, ycb_root=None, progress: bool = True) -> dict:
         fractions = visible_fractions(view, ew, on_table, seen)
         digest = state_digest(truth)
         rel = lambda p: str(Path(p).relative_to(out))  # noqa: E731
-        cam = np.asarray(camera_record(view.camera)["camera_to_world"])  # as the camera file has it (rounded to 1e-6)
+        cam = view.camera.pose  # full precision here and in the templates (the camera file rounds to 1e-6)
         index.append({**key.to_dict(), "target": target, "objects_on_table": on_table, "state_digest": digest,
                       "rgb": rel(files["rgb"]), "depth": rel(files["depth"]), "camera": rel(cam_file)})
         world_from_cam_inv = np.linalg.inv(cam)
