@@ -186,13 +186,15 @@ _MJX_CACHE: dict = {}
 
 
 def run_mjx(tw: TrialWorld, batch: TrialBatch) -> dict:
-    """jit(vmap(mjx.step)) over the batch (padded to a power of two), one compiled step per 2 ms;
-    qpos/qvel at the marks."""
+    """jit(vmap(mjx.step)) over the batch (padded to a power of two), one compiled step per 2 ms,
+    at the grasp trials' measured solver caps (``common.mjx_settings.GRASP_TRIALS``); qpos/qvel at
+    the marks."""
     import jax
     import jax.numpy as jnp
 
     from ..common.cache import enable_jax_compilation_cache
     from ..common.mjx import mjx
+    from ..common.mjx_settings import GRASP_TRIALS
 
     enable_jax_compilation_cache()
     m = tw.model
@@ -200,7 +202,7 @@ def run_mjx(tw: TrialWorld, batch: TrialBatch) -> dict:
     if key not in _MJX_CACHE or _MJX_CACHE[key][0] is not m:  # ids of freed models are reused
         if len(_MJX_CACHE) > 16:
             _MJX_CACHE.clear()
-        mx = mjx.put_model(m)
+        mx = mjx.put_model(GRASP_TRIALS.apply(m))  # the measured solver caps (``common.mjx_settings``)
 
         def step(dx, u):
             return mjx.step(mx, dx.replace(ctrl=u))

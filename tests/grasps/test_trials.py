@@ -68,8 +68,8 @@ def test_grasp_into_table_is_table_collision(sugar):
 
 
 def test_backends_agree_on_fixed_batch():
-    """Native and MJX give the same outcome on >= 90 % of a fixed batch of 24 trials (the same
-    collision parts on both)."""
+    """Native and MJX (at the tuned solver caps, ``common.mjx_settings.GRASP_TRIALS``) give the
+    same outcome on >= 90 % of a fixed batch of 24 trials (the same collision parts on both)."""
     obj = load_object("009_gelatin_box", "proxy")
     gs = generate_grasp_set(obj, FETCH_GRIPPER, count=12, seed=3)
     tw = build_trial_world(FETCH_GRIPPER, obj, 0, geometry="parts")
