@@ -255,7 +255,7 @@ NULLABLE = {"trajectory": [("gripper_q",)], "pick plan": [("robot",), ("failed_s
             "job config": [("job", "ycb_root")], "pose estimates": [("steps", "*", "objects", "*")]}
 OPTIONAL = {"scene set": [("sr_mjx",), ("pose_format",), ("job",), ("selection",), ("replica_of",), ("report",)],
             "world description": [("objects", "*", "source")], "SceneReplica scene list": [("description",)], "pick plan": [("seconds", "*")],
-            "reach-map header": [("targets",)], "pose estimates": [("steps", "*", "objects", "*"), ("steps", "*", "state_digest")],
+            "reach-map header": [("targets",), ("config", "backend")], "pose estimates": [("steps", "*", "objects", "*"), ("steps", "*", "state_digest")],
             "grasp estimates": [("steps", "*", "grasps", "*"), ("steps", "*", "state_digest")]}
 SEEDS = {"scene set": _scene_doc, "grasp set": _grasp_doc, "trajectory": _trajectory_doc, "pick plan": _pick_doc,
          "job config": _job_doc, "SceneReplica scene list": _reference_doc, "world description": _world_doc,

@@ -16,6 +16,8 @@ def register(sub) -> None:
     p.add_argument("--yaws", type=integer(1, 360), default=d.n_yaws, help="gripper closing-direction yaws per cell and height, over [0, pi)")
     p.add_argument("--restarts", type=integer(1, 1000), default=d.restarts, help="IK seeds for the first yaw of a cell (the first seed is the home posture)")
     p.add_argument("--iterations", type=integer(1, 10_000), default=d.iterations, help="damped-least-squares iterations for the first yaw of a cell")
+    p.add_argument("--backend", choices=("jax", "mjx"), default=d.backend,
+                   help="IK forward kinematics and Jacobians: the pure-JAX chain (jax, faster) or MJX on the robot model (mjx); same collision verdicts")
     p.add_argument("--seed", type=SEED, default=d.seed, help="seed of the random IK restarts")
     p.add_argument("--out", default="out/reach_fetch", help="output path stem (writes STEM.npz and STEM.json)")
     p.add_argument("--plot", default=None, metavar="PNG", help="also draw the map as a PNG heat map at this path")
@@ -30,7 +32,8 @@ def cmd_reach(args) -> dict:
     check_writable_file(Path(args.out).with_suffix(".npz"), "reach-map file (--out)")
     if args.plot:
         check_writable_file(args.plot, "plot (--plot)")
-    cfg = ReachConfig(resolution=args.resolution, n_yaws=args.yaws, restarts=args.restarts, iterations=args.iterations, seed=args.seed)
+    cfg = ReachConfig(resolution=args.resolution, n_yaws=args.yaws, restarts=args.restarts, iterations=args.iterations, seed=args.seed,
+                      backend=args.backend)
     rmap = compute_reach_map(args.robot, config=cfg, progress=not args.json)
     out = {"robot": args.robot, **rmap.meta, "file": str(rmap.save(args.out))}
     if args.plot:

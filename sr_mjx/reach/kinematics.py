@@ -5,6 +5,11 @@ The kinematic chain (body offsets, joint axes) is read once from the compiled Mu
 robot's base on the floor (see ``robots``). Poses are positions in metres and 3x3 rotation
 matrices; the end effector is the ``sr_mjx:ee`` site (x = approach, y = closing direction).
 ``tests/test_kinematics.py`` checks FK against MuJoCo's own ``mj_kinematics``.
+
+``solve_ik`` and ``manipulability`` take a pluggable ``kinematics`` backend: any object with
+``fk(q) -> (ee_pos (3,), ee_rot (3, 3))`` and ``fk_jac(q) -> (ee_pos, ee_rot, J (6, n))``, pure
+and jit/vmap-able. The default is this module's chain (``ChainKinematics``); ``mjx_kinematics``
+has MJX's on the robot model.
 """
 from __future__ import annotations
 
@@ -135,9 +140,25 @@ def jacobian(chain: Chain, q: jax.Array, fk: FkResult | None = None) -> jax.Arra
     return jnp.stack(cols, axis=1)
 
 
-def manipulability(chain: Chain, q: jax.Array) -> jax.Array:
-    """Yoshikawa manipulability sqrt(det(J J^T)) of the end effector at ``q`` (0 at singularities)."""
-    J = jacobian(chain, q)
+@dataclass(frozen=True, eq=False)
+class ChainKinematics:
+    """The pure-JAX chain as a ``kinematics`` backend (the default of ``solve_ik``)."""
+
+    chain: Chain
+
+    def fk(self, q):
+        fk = forward_kinematics(self.chain, q)
+        return fk.ee_pos, fk.ee_rot
+
+    def fk_jac(self, q):
+        fk = forward_kinematics(self.chain, q)
+        return fk.ee_pos, fk.ee_rot, jacobian(self.chain, q, fk)
+
+
+def manipulability(chain: Chain, q: jax.Array, kinematics=None) -> jax.Array:
+    """Yoshikawa manipulability sqrt(det(J J^T)) of the end effector at ``q`` (0 at singularities).
+    ``kinematics``: the backend giving J (default: the chain's)."""
+    J = jacobian(chain, q) if kinematics is None else kinematics.fk_jac(q)[2]
     return jnp.sqrt(jnp.maximum(jnp.linalg.det(J @ J.T), 0.0))
 
 
@@ -161,26 +182,27 @@ class IkResult(NamedTuple):
 
 
 def solve_ik(chain: Chain, target_pos, target_rot, q_init, iterations: int = 60, damping: float = 0.02,
-             max_step: float = 0.4, pos_tol: float = 0.002, rot_tol: float = np.radians(2.0)) -> IkResult:
-    """Damped least squares from each row of ``q_init`` (R, n); joint limits by clipping.
+             max_step: float = 0.4, pos_tol: float = 0.002, rot_tol: float = np.radians(2.0), kinematics=None) -> IkResult:
+    """Damped least squares from each row of ``q_init`` (R, n); joint limits (``chain``'s) by clipping.
+    ``kinematics``: the FK / Jacobian backend (default ``ChainKinematics(chain)``).
 
     Returns the converged solution closest to the first seed's posture (or the smallest error).
     """
     lower, upper = jnp.asarray(chain.lower), jnp.asarray(chain.upper)
+    kin = ChainKinematics(chain) if kinematics is None else kinematics
 
     def one(q0):
         def body(_, q):
-            fk = forward_kinematics(chain, q)
-            e = pose_error(fk.ee_pos, fk.ee_rot, target_pos, target_rot)
-            J = jacobian(chain, q, fk)
+            ee_pos, ee_rot, J = kin.fk_jac(q)
+            e = pose_error(ee_pos, ee_rot, target_pos, target_rot)
             A = J @ J.T + damping**2 * jnp.eye(6)
             dq = J.T @ jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(A), e)
             dq = dq * jnp.minimum(1.0, max_step / (jnp.max(jnp.abs(dq)) + 1e-12))
             return jnp.clip(q + dq, lower, upper)
 
         q = jax.lax.fori_loop(0, iterations, body, q0)
-        fk = forward_kinematics(chain, q)
-        return q, jnp.linalg.norm(target_pos - fk.ee_pos), rotation_angle(fk.ee_rot, target_rot)
+        ee_pos, ee_rot = kin.fk(q)
+        return q, jnp.linalg.norm(target_pos - ee_pos), rotation_angle(ee_rot, target_rot)
 
     qs, pe, re = jax.vmap(one)(q_init)
     ok = (pe <= pos_tol) & (re <= rot_tol)

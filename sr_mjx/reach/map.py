@@ -27,6 +27,7 @@ from ..world.compose import compose_world
 from ..world.table import TableSpec
 from .kinematics import top_down_rotation
 from .solve import (
+    BACKENDS,
     SolverKey,
     restarts_solver,
     robot_chain,
@@ -55,16 +56,19 @@ class ReachConfig:
     clearance: float = CLEARANCE  # m: the collision policy's (contacts closer are collisions)
     seed: int = 0
     chunk: int = 4096  # targets per compiled call
+    backend: str = "jax"  # IK kinematics: "jax" (pure-JAX chain, faster) or "mjx" (MJX on the robot model); verdicts alike
 
     def solver_key(self) -> SolverKey:
         """The fields that change the compiled solver (seed and grid do not)."""
-        return SolverKey(self.n_yaws, self.restarts, self.iterations, self.warm_iterations, self.pos_tol, self.rot_tol_deg)
+        return SolverKey(self.n_yaws, self.restarts, self.iterations, self.warm_iterations, self.pos_tol, self.rot_tol_deg, self.backend)
 
     def validate(self) -> None:
         if not (np.isfinite(self.resolution) and self.resolution > 0):
             raise SrMjxError(f"resolution must be a positive number of metres, got {self.resolution!r}")
         if self.n_yaws < 1 or self.restarts < 1 or self.iterations < 1 or self.warm_iterations < 1:
             raise SrMjxError("n_yaws, restarts and iterations must be at least 1")
+        if self.backend not in BACKENDS:
+            raise SrMjxError(f"unknown kinematics backend {self.backend!r}; expected one of {', '.join(BACKENDS)}")
         if self.strategy not in ("warm", "restarts"):
             raise SrMjxError(f"unknown IK strategy {self.strategy!r}; expected 'warm' or 'restarts'")
         if not self.heights or min(self.heights) < 0:
@@ -250,7 +254,7 @@ def compute_reach_map(robot_name: str, table: TableSpec = TableSpec(), config: R
     reachable = (ok & valid).reshape(nx, ny, nh, nw)
     best_q, best_m, best_h, best_w = _best_solutions(reachable, q.reshape(nx, ny, nh, nw, n_arm), manip.reshape(nx, ny, nh, nw))
     meta = {"targets": int(nx * ny * nh * nw), "targets_solved": int(len(inside) * nw), "repaired_targets": int(n_repair),
-            "strategy": config.strategy, "first_chunk_s_including_compile": round(t_first, 3),
+            "strategy": config.strategy, "backend": config.backend, "first_chunk_s_including_compile": round(t_first, 3),
             "collision_check_s": round(t_check, 3), "total_s": round(time.perf_counter() - t0, 3),
             "ik_converged": float(ok.mean()), "in_collision": float((ok & ~valid).mean()), "reachable": float(reachable.mean()),
             "reach_sphere": {"centre": np.round(centre, 4).tolist(), "radius_m": round(radius, 4)}}

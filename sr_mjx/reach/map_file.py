@@ -14,15 +14,16 @@ from ..common.files import read_json
 from ..common.validate import Field
 from ..world.table import parse_table
 from .map import FORMAT_VERSION, ReachConfig, ReachMap
+from .solve import BACKENDS
 
 HEADER_KEYS = ("format", "format_version", "sr_mjx", "robot", "table", "config", "grid", "thresholds", "versions")
-META_KEYS = ("targets", "targets_solved", "repaired_targets", "strategy", "first_chunk_s_including_compile", "collision_check_s",
+META_KEYS = ("targets", "targets_solved", "repaired_targets", "strategy", "backend", "first_chunk_s_including_compile", "collision_check_s",
              "total_s", "ik_converged", "in_collision", "reachable", "reach_sphere")  # what compute_reach_map records
 ARRAYS = ("xs", "ys", "reachable", "best_q", "manipulability", "best_height", "best_yaw")
 
 
 def _parse_config(f: Field) -> ReachConfig:
-    d = f.dict(required=tuple(ReachConfig.__dataclass_fields__))
+    d = f.dict(required=tuple(k for k in ReachConfig.__dataclass_fields__ if k != "backend"), optional=("backend",))  # maps before the backend field: "jax"
     cfg = ReachConfig(resolution=d["resolution"].float(1e-4, 1.0, unit="m"),
                       heights=tuple(h.float(0.0, 2.0, unit="m") for h in d["heights"].list(min_len=1, max_len=16)),
                       n_yaws=d["n_yaws"].int(1, 360), edge_margin=d["edge_margin"].float(0.0, 1.0, unit="m"),
@@ -31,7 +32,8 @@ def _parse_config(f: Field) -> ReachConfig:
                       repair_restarts=d["repair_restarts"].int(1, 1000), repair_iterations=d["repair_iterations"].int(1, 10**5),
                       pos_tol=d["pos_tol"].float(0.0, 1.0, unit="m"), rot_tol_deg=d["rot_tol_deg"].float(0.0, 180.0, unit="deg"),
                       clearance=d["clearance"].float(0.0, 0.1, unit="m"), seed=d["seed"].int(0, 2**63 - 1),
-                      chunk=d["chunk"].int(1, 2**24))
+                      chunk=d["chunk"].int(1, 2**24),
+                      backend=d["backend"].str(choices=BACKENDS) if "backend" in d else "jax")
     return cfg
 
 

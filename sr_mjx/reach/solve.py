@@ -6,7 +6,9 @@ vmapped call per fixed-size chunk (compiled once per robot and solver settings).
 - ``restarts``: per (item, yaw) target, ``restarts`` independent seeds.
 
 Targets are top-down poses of the ``sr_mjx:ee`` site (approach -z, closing direction at the yaw);
-converged = within ``pos_tol`` m and ``rot_tol_deg`` deg. Joint values in radians.
+converged = within ``pos_tol`` m and ``rot_tol_deg`` deg. Joint values in radians. FK and
+Jacobians come from the ``backend``: ``"jax"`` the pure-JAX chain (``kinematics``), ``"mjx"``
+MJX on the robot model (``mjx_kinematics``).
 """
 from __future__ import annotations
 
@@ -38,6 +40,10 @@ class SolverKey(NamedTuple):
     warm_iterations: int
     pos_tol: float
     rot_tol_deg: float
+    backend: str = "jax"  # "jax" (the pure-JAX chain) or "mjx"
+
+
+BACKENDS = ("jax", "mjx")
 
 
 @lru_cache(maxsize=4)
@@ -49,15 +55,29 @@ def robot_chain(robot_name: str):
 
 
 @lru_cache(maxsize=4)
+def robot_kinematics(robot_name: str, backend: str):
+    """The ``kinematics`` backend for ``solve_ik``: None (the chain's own) for "jax", else MJX's."""
+    if backend == "jax":
+        return None
+    if backend == "mjx":
+        from .mjx_kinematics import MjxKinematics
+
+        return MjxKinematics(robot_chain(robot_name)[0])
+    raise ValueError(f"unknown kinematics backend {backend!r}; expected one of {BACKENDS}")
+
+
+@lru_cache(maxsize=4)
 def restarts_solver(robot_name: str, key: SolverKey):
     """jit(vmap) over targets (pos (3,), yaw, seeds (R, n)) -> every seed's (q (R, n),
     converged (R,), manipulability (R,)): the caller keeps the first that is also collision-free."""
     robot, chain = robot_chain(robot_name)
+    kin = robot_kinematics(robot_name, key.backend)
     rot_tol = np.radians(key.rot_tol_deg)
 
     def one(pos, yaw, seed):
-        res = solve_ik(chain, pos, top_down_rotation(yaw), seed[None], iterations=key.iterations, pos_tol=key.pos_tol, rot_tol=rot_tol)
-        return res.q, res.converged, manipulability(chain, res.q)
+        res = solve_ik(chain, pos, top_down_rotation(yaw), seed[None], iterations=key.iterations, pos_tol=key.pos_tol, rot_tol=rot_tol,
+                       kinematics=kin)
+        return res.q, res.converged, manipulability(chain, res.q, kin)
 
     return jax.jit(jax.vmap(jax.vmap(one, in_axes=(None, None, 0)), in_axes=(0, 0, 0))), chain
 
@@ -69,6 +89,7 @@ def warm_solver(robot_name: str, key: SolverKey):
     joint of both arms turns the gripper about its approach axis, so the warm start is nearly
     exact and ``warm_iterations`` suffice."""
     robot, chain = robot_chain(robot_name)
+    kin = robot_kinematics(robot_name, key.backend)
     rot_tol = np.radians(key.rot_tol_deg)
     yaws = jnp.arange(key.n_yaws) * jnp.pi / key.n_yaws
     # Turning the last joint by theta turns the gripper about its approach axis (ee x) by
@@ -81,17 +102,19 @@ def warm_solver(robot_name: str, key: SolverKey):
     lower, upper = jnp.asarray(chain.lower), jnp.asarray(chain.upper)
 
     def item(pos, seeds):
-        first = solve_ik(chain, pos, top_down_rotation(yaws[0]), seeds, iterations=key.iterations, pos_tol=key.pos_tol, rot_tol=rot_tol)
+        first = solve_ik(chain, pos, top_down_rotation(yaws[0]), seeds, iterations=key.iterations, pos_tol=key.pos_tol, rot_tol=rot_tol,
+                         kinematics=kin)
 
         def next_yaw(prev_q, yaw):
             init = jnp.clip(jnp.stack([prev_q.at[-1].add(step), home]), lower, upper)
-            res = solve_ik(chain, pos, top_down_rotation(yaw), init, iterations=key.warm_iterations, pos_tol=key.pos_tol, rot_tol=rot_tol)
+            res = solve_ik(chain, pos, top_down_rotation(yaw), init, iterations=key.warm_iterations, pos_tol=key.pos_tol, rot_tol=rot_tol,
+                           kinematics=kin)
             return res.q, res
 
         _, rest = jax.lax.scan(next_yaw, first.q, yaws[1:])
         q = jnp.concatenate([first.q[None], rest.q])
         ok = jnp.concatenate([first.converged[None], rest.converged])
-        return q, ok, jax.vmap(lambda qq: manipulability(chain, qq))(q)
+        return q, ok, jax.vmap(lambda qq: manipulability(chain, qq, kin))(q)
 
     return jax.jit(jax.vmap(item)), chain
 
