@@ -23,14 +23,16 @@ class EpisodeKey:
 
     @property
     def name(self) -> str:
-        return f"scene{self.scene_id:03d}-{self.order}-{self.pipeline}-seed{self.seed}"
+        return self._name(self.pipeline)
+
+    def _name(self, pipeline: str) -> str:
+        return f"scene{self.scene_id:03d}-{self.order}-{pipeline}-seed{self.seed}"
 
     def rng_seed(self, pick_index: int, salt: int = 0) -> int:
         """A seed of its own for each (episode, pick, purpose): perception draws and planning; an
         episode with a ``seed_pipeline`` draws the seeds of that pipeline's episode."""
         h = 0
-        name = f"scene{self.scene_id:03d}-{self.order}-{self.seed_pipeline or self.pipeline}-seed{self.seed}"
-        for ch in f"{name}/{pick_index}/{salt}":
+        for ch in f"{self._name(self.seed_pipeline or self.pipeline)}/{pick_index}/{salt}":
             h = (h * 131 + ord(ch)) % (2**31 - 1)
         return h
 
@@ -79,6 +81,18 @@ class EpisodeState:
     def on_table(self) -> list[str]:
         """Object ids still on the table, in the scene's order."""
         return [o.object_id for o in self.scene.objects if o.object_id not in self.removed]
+
+    def table_truth(self, reset_between_picks: bool) -> dict[str, np.ndarray]:
+        """The true poses of the objects on the table as this pick finds them: where physics left
+        them, or the scene's own poses under ``reset_between_picks``; in the scene's order."""
+        source = {o.object_id: np.asarray(o.pose, float) for o in self.scene.objects} if reset_between_picks else self.poses
+        return {o: source[o] for o in self.on_table()}
+
+    def advance(self, poses_after: dict, removed_after) -> None:
+        """Move past the current pick: the objects' poses after it (id -> pose) and the removed ids."""
+        self.poses.update({o: np.asarray(p, float) for o, p in poses_after.items()})
+        self.removed = set(removed_after)
+        self.next_pick += 1
 
 
 def episode_keys(scenes, orders, pipeline: str, seeds: int, seed_pipeline: str = "") -> list[EpisodeKey]:

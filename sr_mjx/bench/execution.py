@@ -74,6 +74,11 @@ class ExecutionWorld:
             q[sl] = [p[0], p[1], p[2], p[6], p[3], p[4], p[5]]
         return q
 
+    def table_qpos(self, on_table: dict) -> np.ndarray:
+        """``initial_qpos`` with the ``on_table`` objects (id -> pose) where they are and every
+        other object of the scene parked."""
+        return self.initial_qpos(on_table, removed=set(self.slices) - set(on_table))
+
     def object_pose(self, qpos: np.ndarray, object_id: str) -> np.ndarray:
         """``[x y z qx qy qz qw]`` of an object in a qpos vector."""
         v = np.asarray(qpos)[self.slices[object_id]]

@@ -39,8 +39,8 @@ EXPORT_FORMAT, TRUTH_FORMAT, EXPORT_VERSION = "sr_mjx.bench_export", "sr_mjx.ben
 
 
 def run_steps(run_dir: Path, scenes, reset_between_picks: bool):
-    """(StepKey, scene, target, truth: id -> pose of the objects on the table, removed ids) for
-    every record of ``run_dir/picks.jsonl``, in the file's order, rebuilt from the records."""
+    """(StepKey, scene, target, truth: id -> pose of the objects on the table) for every record of
+    ``run_dir/picks.jsonl``, in the file's order, rebuilt from the records."""
     from .episodes import EpisodeKey, EpisodeState
     from .records import parse_row
 
@@ -53,13 +53,8 @@ def run_steps(run_dir: Path, scenes, reset_between_picks: bool):
         st = states.setdefault(key, EpisodeState.start(key, by_id[r["scene_id"]]))
         if r["order_index"] != st.next_pick:
             raise SrMjxError(f"{run_dir / 'picks.jsonl'}: episode {key.name} pick {r['order_index']} is out of order")
-        on_table = st.on_table()
-        source = {o.object_id: np.asarray(o.pose, float) for o in st.scene.objects} if reset_between_picks else st.poses
-        truth = {o: source[o] for o in on_table}
-        yield StepKey(key.scene_id, key.order, key.seed, st.next_pick), st.scene, st.target, truth, set(st.removed)
-        st.poses.update({k: np.asarray(v, float) for k, v in r["poses_after"].items()})
-        st.removed = set(r["removed_after"])
-        st.next_pick += 1
+        yield StepKey(key.scene_id, key.order, key.seed, st.next_pick), st.scene, st.target, st.table_truth(reset_between_picks)
+        st.advance(r["poses_after"], r["removed_after"])
 
 
 def export_run(run_dir, out, ycb_root=None, progress: bool = True) -> dict:
@@ -83,14 +78,13 @@ def export_run(run_dir, out, ycb_root=None, progress: bool = True) -> dict:
     worlds: dict[int, ExecutionWorld] = {}
     index, truth_rows, pose_steps, grasp_steps = [], [], [], []
     t0 = time.perf_counter()
-    for key, scene, target, truth, removed in tqdm(steps, desc="export", unit="step", disable=not progress):
+    for key, scene, target, truth in tqdm(steps, desc="export", unit="step", disable=not progress):
         if scene.scene_id not in worlds:
             worlds[scene.scene_id] = ExecutionWorld.build(scene.robot, scene.table.to_dict(),
                                                           [(o.object_id, scene.source, tuple(o.pose)) for o in scene.objects], ycb_root)
         ew = worlds[scene.scene_id]
         on_table = list(truth)
-        poses = {o.object_id: np.asarray(o.pose, float) for o in scene.objects}
-        view = robot_view(ew, ew.initial_qpos({**poses, **truth}, removed), on_table)
+        view = robot_view(ew, ew.table_qpos(truth), on_table)
         res = render(view.world, view.data, view.camera)
         episode = f"scene{key.scene_id:03d}-{key.order}-seed{key.seed}"
         files = save_pngs(res, out / "images" / episode / f"step{key.step}")

@@ -60,9 +60,8 @@ def perceive_pick(st, truth: dict, on_table: list[str], pipeline, ew, ycb_root=N
 def _model_free(st, truth, on_table, pipeline, ew) -> Perception:
     from ..perception.model_free import perceive
 
-    removed = {o.object_id for o in st.scene.objects if o.object_id not in truth}
     rng = np.random.default_rng(st.key.rng_seed(st.next_pick, 2))
-    seen = perceive(ew, ew.initial_qpos({**st.poses, **truth}, removed), on_table, mask_noise_px=pipeline.mask_noise_px, rng=rng,
+    seen = perceive(ew, ew.table_qpos(truth), on_table, mask_noise_px=pipeline.mask_noise_px, rng=rng,
                     min_visible_fraction=pipeline.min_visible_fraction) if on_table else {}
     est = {o: None if v.missed else v.box_pose() for o, v in seen.items()}
     metrics = {o: {"missed": v.missed, "pixels": v.pixels, "add_m": None, "add_s_m": None, "rotation_deg": None, "translation_m": None,
@@ -85,8 +84,7 @@ def _model_based(st, truth, on_table, pipeline, ew, ycb_root, pose_file, key: St
             from ..perception.view import robot_view
             from ..perception.visibility import visible_fractions
 
-            removed = {o.object_id for o in st.scene.objects if o.object_id not in truth}
-            view = robot_view(ew, ew.initial_qpos({**st.poses, **truth}, removed), on_table)
+            view = robot_view(ew, ew.table_qpos(truth), on_table)
             visible = visible_fractions(view, ew, on_table)
         rng = np.random.default_rng(st.key.rng_seed(st.next_pick, 0))
         draws = estimate_poses(np.stack([truth[o] for o in on_table]), pipeline.perception, rng,

@@ -91,10 +91,9 @@ def with_estimate_files(base: Pipeline, poses: bool = False, grasps: bool = Fals
     if poses and base.grasps != "model_based":
         raise SrMjxError(f"--poses replaces a model-based pipeline's pose estimates; {base.name} is {base.grasps}")
     suffix = "+poses" * poses + "+grasps" * grasps
-    what = " and ".join(w for w, on in (("pose estimates", poses), ("grasps (best 40 scores)", grasps)) if on)
+    what = " and ".join(w for w, on in (("pose estimates", poses), (f"grasps (best {MAX_FILE_GRASPS} scores)", grasps)) if on)
     return replace(base, name=base.name + suffix, perception=ORACLE if poses else base.perception, pose_file=poses,
-                   grasp_file=grasps,
-                   seed_name=base.seed_name or base.name, description=f"{base.name} with its {what} read from files")
+                   grasp_file=grasps, seed_name=base.seed_name or base.name, description=f"{base.name} with its {what} read from files")
 
 
 def get_pipeline(name: str) -> Pipeline:

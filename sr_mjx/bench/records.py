@@ -118,7 +118,5 @@ def judge_pick(st, plan, ctx: dict, trace, ew, settings, versions: dict) -> dict
            "estimate_file": ctx.get("estimate_file"),
            "poses_after": kept, "removed_after": sorted(removed), "rng_seed": st.key.rng_seed(st.next_pick, 1),
            "versions": {"sr_mjx": __version__, "grasp_protocols": versions}}
-    st.poses.update({o: np.asarray(p, float) for o, p in kept.items()})
-    st.removed = removed
-    st.next_pick += 1
+    st.advance(kept, removed)
     return row

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common.errors import SrMjxError
-from ..common.files import atomic_write_json
+from ..common.files import atomic_write_json, file_sha256
 from ..common.jsonl import append_jsonl, read_jsonl
 from .episodes import EpisodeKey, EpisodeState, episode_keys, parse_orders
 from .execution import ExecutionWorld, PickRun, check_backend, execute, pick_controls
@@ -31,7 +31,7 @@ from .perceive import perceive_pick
 from .pipelines import get_pipeline
 from .planning import PickPlanner, PickRequest, ensure_grasp_sets
 from .records import judge_pick, parse_row
-from .settings import RunSettings, Timing, check_settings, file_sha256
+from .settings import RunSettings, Timing, check_settings
 from .taxonomy import DEFAULT_THRESHOLD
 
 __all__ = ["BenchmarkRun", "parse_row"]
@@ -104,9 +104,7 @@ class BenchmarkRun:
             if (key, r["order_index"]) in seen or r["order_index"] != st.next_pick:
                 raise SrMjxError(f"{self.out / 'picks.jsonl'}: episode {key.name} pick {r['order_index']} is repeated or out of order")
             seen.add((key, r["order_index"]))
-            st.poses.update({k: np.asarray(v, float) for k, v in r["poses_after"].items()})
-            st.removed = set(r["removed_after"])
-            st.next_pick += 1
+            st.advance(r["poses_after"], r["removed_after"])
         return states
 
     # ----------------------------------------------------------------- one round
@@ -114,9 +112,8 @@ class BenchmarkRun:
         reqs, context = [], []
         for st in states:
             scene, k = st.scene, st.next_pick
-            on_table = st.on_table()
-            truth = {o.object_id: np.asarray(o.pose, float) for o in scene.objects} if self.settings.reset_between_picks else st.poses
-            truth = {oid: truth[oid] for oid in on_table}
+            truth = st.table_truth(self.settings.reset_between_picks)
+            on_table = list(truth)
             seen = perceive_pick(st, truth, on_table, self.pipeline, self._world(scene), self.ycb_root, self.files)
             target = st.target
             undisturbed = target in truth and bool(np.allclose(truth[target], next(o.pose for o in scene.objects
@@ -139,12 +136,9 @@ class BenchmarkRun:
         for i, (st, plan, ctx) in enumerate(zip(states, plans, context)):
             if plan.success:
                 ew = self._world(st.scene)
-                start = ctx["truth"]  # the objects on the table, where this pick finds them
-                removed = {o.object_id for o in st.scene.objects if o.object_id not in start}
-                poses = {**st.poses, **start}
                 ctrl, marks = pick_controls(ew.world, plan.stages)
                 run_of[i] = len(runs)
-                runs.append(PickRun(ew, ew.initial_qpos(poses, removed), ctrl, marks, plan.target))
+                runs.append(PickRun(ew, ew.table_qpos(ctx["truth"]), ctrl, marks, plan.target))  # as this pick finds the table
         traces = execute(runs, backend=self.settings.backend, threads=self.threads) if runs else []
         t3 = time.perf_counter()
         rows = [judge_pick(st, plan, ctx, traces[run_of[i]] if i in run_of else None, self._world(st.scene), self.settings, versions)

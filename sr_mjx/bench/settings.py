@@ -2,7 +2,6 @@
 timings (``timing.json``), and the rule that a run directory holds one run."""
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,9 +33,9 @@ class RunSettings:
 
     def to_dict(self) -> dict:
         d = {"format": FORMAT, "format_version": FORMAT_VERSION, "sr_mjx": __version__, "scenes": self.scenes,
-                "scenes_sha256": self.scenes_sha256, "pipeline": self.pipeline, "orders": list(self.orders), "seeds": self.seeds,
-                "backend": self.backend, "reset_between_picks": self.reset_between_picks, "threshold_m": self.threshold,
-                "grasp_dir": self.grasp_dir, "grip_force_scale": self.grip_force_scale, "dropoff_pan_shift_rad": self.dropoff_pan_shift}
+             "scenes_sha256": self.scenes_sha256, "pipeline": self.pipeline, "orders": list(self.orders), "seeds": self.seeds,
+             "backend": self.backend, "reset_between_picks": self.reset_between_picks, "threshold_m": self.threshold,
+             "grasp_dir": self.grasp_dir, "grip_force_scale": self.grip_force_scale, "dropoff_pan_shift_rad": self.dropoff_pan_shift}
         if self.estimate_files:  # only where set, so the settings of earlier runs still compare equal
             d["estimate_files"] = self.estimate_files
         return d
@@ -69,10 +68,6 @@ class Timing:
         stages = {k: round(getattr(self, k), 3) for k in ("perception", "planning", "execution", "judging")}
         return {"seconds": stages, "total_s": round(sum(stages.values()), 3), "picks": self.picks, "rounds": self.rounds,
                 "sessions": self.sessions}
-
-
-def file_sha256(path: Path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def check_settings(out: Path, settings: RunSettings, resume: bool) -> None:

@@ -46,7 +46,7 @@ import numpy as np
 
 from ..assets.catalogue import object_ids
 from ..common.errors import FileFormatError, SrMjxError
-from ..common.files import read_json
+from ..common.files import file_sha256, read_json
 from ..common.poses import pose_to_xyzquat, xyzquat_to_pose
 from ..common.validate import Field
 
@@ -148,6 +148,7 @@ def load_estimates(path: str | os.PathLike, kind: str) -> EstimateFile:
     top["format_version"].int(FORMAT_VERSION, FORMAT_VERSION)
     frame = top["frame"].str(choices=FRAMES)
     entry_key = "objects" if kind == "poses" else "grasps"
+    known = set(object_ids())
     steps = {}
     for s in top["steps"].list(max_len=1_000_000):
         d = s.dict(required=("scene_id", "order", "seed", "step", entry_key), optional=("camera_to_world", "state_digest"))
@@ -166,7 +167,6 @@ def load_estimates(path: str | os.PathLike, kind: str) -> EstimateFile:
         if not isinstance(objects.value, dict):
             objects.fail("expected an object mapping object ids to " + ("poses" if kind == "poses" else "grasp lists"))
         entries = {}
-        known = set(object_ids())
         for oid, v in objects.dict(optional=tuple(objects.value)).items():
             if oid not in known:
                 objects.fail(f"unknown object id {oid!r} (expected SceneReplica's YCB ids, e.g. 005_tomato_soup_can)")
@@ -182,6 +182,4 @@ def load_estimates(path: str | os.PathLike, kind: str) -> EstimateFile:
                     scores.append(gd["score"].float(-1e6, 1e6))
                 entries[oid] = (np.stack(poses) if poses else np.zeros((0, 4, 4)), np.asarray(scores, float))
         steps[key] = _Step(cam, digest, entries)
-    with open(path, "rb") as fh:
-        sha = hashlib.sha256(fh.read()).hexdigest()
-    return EstimateFile(str(path), kind, sha, steps)
+    return EstimateFile(str(path), kind, file_sha256(path), steps)

@@ -164,21 +164,28 @@ class Screener:
         return rows, counts
 
 
-def generate(cfg: JobConfig, out: str | Path, resume: bool = False, progress: bool = True, stop_after_chunks: int | None = None) -> dict:
-    """Stream ``cfg.n_candidates`` candidates through footprints, reach and settle, appending
-    survivors to ``survivors.jsonl``. Returns the summed filter counts."""
-    out = check_writable_dir(out, "job directory")
-    prog_path, surv_path, job_path = out / "progress.jsonl", out / "survivors.jsonl", out / "job.json"
-    header = {"job": asdict(cfg), "sr_mjx": __version__}
+def open_job_dir(out: Path, cfg: JobConfig, header: dict, resume: bool, outputs) -> None:
+    """Start or resume the job in ``out``: resuming needs ``job.json`` to hold ``cfg`` (an error
+    names the settings that differ); a new job deletes the ``outputs`` files of any earlier one
+    and writes ``header`` as ``job.json``."""
+    job_path = out / "job.json"
     if resume and job_path.is_file():
         old = load_job_config(out)
         if old != cfg:
             diff = {k: (getattr(old, k), getattr(cfg, k)) for k in asdict(cfg) if getattr(old, k) != getattr(cfg, k)}
             raise SrMjxError(f"--resume with other settings than the run in {str(out)!r} (recorded, asked): {diff}")
     else:
-        for p in (prog_path, surv_path, out / "planned.jsonl"):
-            p.unlink(missing_ok=True)
+        for p in outputs:
+            Path(p).unlink(missing_ok=True)
         atomic_write_json(job_path, header)
+
+
+def generate(cfg: JobConfig, out: str | Path, resume: bool = False, progress: bool = True, stop_after_chunks: int | None = None) -> dict:
+    """Stream ``cfg.n_candidates`` candidates through footprints, reach and settle, appending
+    survivors to ``survivors.jsonl``. Returns the summed filter counts."""
+    out = check_writable_dir(out, "job directory")
+    prog_path, surv_path = out / "progress.jsonl", out / "survivors.jsonl"
+    open_job_dir(out, cfg, {"job": asdict(cfg), "sr_mjx": __version__}, resume, (prog_path, surv_path, out / "planned.jsonl"))
     done = {r["chunk"] for r in read_jsonl(prog_path, parse_progress_row, repair=True)}
     # drop survivors of a chunk that stopped before its progress line was written
     rows = read_jsonl(surv_path, parse_survivor_row, repair=True)

@@ -28,7 +28,7 @@ from ..assets.catalogue import object_ids
 from ..common.errors import SrMjxError
 from ..common.files import atomic_write_json, check_writable_dir
 from ..common.jsonl import append_jsonl, read_jsonl, rewrite_jsonl, sum_fields
-from .config import JobConfig, load_job_config
+from .config import JobConfig
 from .files import save_scenes
 from .rows import (
     parse_planned_row,
@@ -147,22 +147,14 @@ def set_mode(cfg: JobConfig, out: str | Path, n: int = 20, count_range=(5, 7), s
     until every chosen scene passes. Writes ``scenes_selected.json`` and
     ``selection_summary.json``; returns the summary (counts of what each filter checked, score,
     seconds per stage; ``replace_and_polish`` includes the checks it ran)."""
-    from .job import Screener, survivor_scene
+    from .job import Screener, open_job_dir, survivor_scene
 
     if n < 1 or count_range[0] > count_range[1] or count_range[0] < 0:
         raise SrMjxError(f"select {n} scenes with object counts in {list(count_range)}: need n >= 1 and 0 <= min <= max")
     out = check_writable_dir(out, "job directory")
-    job_path = out / "job.json"
-    header = {"job": asdict(cfg), "sr_mjx": __version__, "mode": "set"}
-    if resume and job_path.is_file():
-        old = load_job_config(out)
-        if old != cfg:
-            diff = {k: (getattr(old, k), getattr(cfg, k)) for k in asdict(cfg) if getattr(old, k) != getattr(cfg, k)}
-            raise SrMjxError(f"--resume with other settings than the run in {str(out)!r} (recorded, asked): {diff}")
-    else:
-        for name in ("pool_progress.jsonl", "pool.jsonl", "settled.jsonl", "survivors.jsonl", "planned.jsonl", "progress.jsonl"):
-            (out / name).unlink(missing_ok=True)
-        atomic_write_json(job_path, header)
+    open_job_dir(out, cfg, {"job": asdict(cfg), "sr_mjx": __version__, "mode": "set"}, resume,
+                 [out / name for name in ("pool_progress.jsonl", "pool.jsonl", "settled.jsonl", "survivors.jsonl", "planned.jsonl",
+                                          "progress.jsonl")])
     t0 = time.perf_counter()
     screener = Screener(cfg, out)
     seconds = {"setup": time.perf_counter() - t0}
