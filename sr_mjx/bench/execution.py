@@ -9,10 +9,14 @@ reference velocity, scaled to cover the joint's own damping (a PD servo with fee
 closed stop while the plan holds them closed, so they squeeze with the robot's grip force
 (``assets.gripper``). No teleporting and no welds: the object rises only if friction holds it.
 
-``execute`` runs a batch of picks with ``mujoco.rollout`` (native, the CPU default; one call per
-scene model, scenes spread over threads) and returns, per pick, the state at the end of every
-stage plus the contact facts the judge needs and the pick's measured diagnostics (tracking at
-the grasp, the grip at the close, slip in the lift: ``diagnostics``). World frame, metres, seconds.
+``execute`` runs a batch of picks with ``mujoco.rollout`` (``"native"``, the CPU default; one call
+per scene model, scenes spread over threads) or with ``jit(vmap(mjx.step))`` (``"mjx"``, the path
+for a GPU: each scene's *MJX twin*, the same scene composed with capsule links and one convex
+hull per object, ``ExecutionWorld.mjx_twin``; same joints, actuators and controls) and returns,
+per pick, the state at the end of every stage plus the contact facts the judge needs and the
+pick's measured diagnostics (tracking at the grasp, the grip at the close, slip in the lift:
+``diagnostics``). Both backends are judged on the native world's geometry (the twin's states have
+the native world's layout). World frame, metres, seconds.
 """
 from __future__ import annotations
 
@@ -26,6 +30,7 @@ import numpy as np
 from ..assets.gripper import SQUEEZE_TARGET, finger_reference, get_gripper
 from ..assets.robots import default_ctrl, default_qpos
 from ..common.errors import SrMjxError
+from ..common.mjx_settings import EXECUTION as MJX_SOLVER
 from ..world.compose import World, resting_pose
 from ..world.table import TableSpec
 from .diagnostics import ExecutionDiagnostics, finger_target_contacts, measure
@@ -38,6 +43,15 @@ PARK_X, PARK_SPACING = -1.2, 0.45  # m: where removed objects wait on the floor,
 FLOOR = TableSpec(height=0.001)  # the floor as a "table" for resting poses
 
 
+def _compose(desc, variant: str, grip_force_scale: float) -> World:
+    """The execution world of ``desc`` (a ``WorldDescription``) in ``variant``: the grasp-trial
+    world's impratio and integrator, the fingers' force limit scaled by ``grip_force_scale``."""
+    world = desc.build(variant, impratio=IMPRATIO, integrator="implicitfast")
+    for j in world.robot.gripper_joints:
+        world.model.actuator_forcerange[world.model.actuator(f"act:{j}").id] *= float(grip_force_scale)
+    return world
+
+
 @dataclass
 class ExecutionWorld:
     """A scene's execution world: ``world`` and the qpos slice of each object by id."""
@@ -45,6 +59,9 @@ class ExecutionWorld:
     world: World
     slices: dict[str, slice]
     models: dict  # object id -> ObjectModel
+    description: object = None  # the plan.description.WorldDescription it was built from
+    grip_force_scale: float = 1.0
+    _twin: World | None = field(default=None, repr=False)
 
     @classmethod
     def build(cls, robot: str, table: dict, objects: list[tuple[str, str, tuple]], ycb_root=None,
@@ -54,11 +71,26 @@ class ExecutionWorld:
         from ..assets.objects import load_object
         from ..plan.description import WorldDescription
 
-        world = WorldDescription(robot, table, list(objects), ycb_root).build(impratio=IMPRATIO, integrator="implicitfast")
+        desc = WorldDescription(robot, table, list(objects), ycb_root)
+        world = _compose(desc, "native", grip_force_scale)
         models = {oid: load_object(oid, source, ycb_root) for oid, source, _ in objects}  # the geometry cache's
-        for j in world.robot.gripper_joints:
-            world.model.actuator_forcerange[world.model.actuator(f"act:{j}").id] *= float(grip_force_scale)
-        return cls(world, dict(zip(world.object_bodies, world.object_qpos_slices())), models)
+        return cls(world, dict(zip(world.object_bodies, world.object_qpos_slices())), models, desc, float(grip_force_scale))
+
+    def mjx_twin(self) -> World:
+        """The scene composed for MJX (capsule links, one convex hull per object, no visuals), built
+        once: the same joints, actuators, physics options and finger force, so this world's
+        states and controls run on it unchanged (checked)."""
+        if self._twin is None:
+            if self.description is None:
+                raise SrMjxError("this execution world was not built by ExecutionWorld.build; it has no MJX twin")
+            twin = _compose(self.description, "mjx", self.grip_force_scale)
+            a, b = self.world.model, twin.model
+            same = (a.nq, a.nv, a.nu, a.na) == (b.nq, b.nv, b.nu, b.na) and all(
+                a.joint(i).name == b.joint(i).name for i in range(a.njnt)) and all(a.actuator(i).name == b.actuator(i).name for i in range(a.nu))
+            if not same or mujoco.mj_stateSize(a, _FULL) != mujoco.mj_stateSize(b, _FULL):
+                raise SrMjxError("the MJX twin's joints or actuators differ from the native execution world's")
+            self._twin = twin
+        return self._twin
 
     def park_pose(self, object_id: str) -> tuple[float, ...]:
         """Where ``object_id`` rests while off the table: on the floor behind the robot."""
@@ -180,6 +212,21 @@ def _rollout_group(runs: list[PickRun]) -> list[PickTrace]:
     return [_trace(r, states[i]) for i, r in enumerate(runs)]
 
 
+def _rollout_group_mjx(runs: list[PickRun]) -> list[PickTrace]:
+    """``_rollout_group`` on the scene's MJX twin (``world.sim.mjx_rollout_states``); the traces
+    are judged on the native world, as native ones are."""
+    from ..world.sim import full_physics_states, mjx_rollout_states
+
+    ew = runs[0].world
+    T = max(len(r.ctrl) for r in runs)
+    ctrl = np.stack([np.concatenate([r.ctrl, np.repeat(r.ctrl[-1:], T - len(r.ctrl), axis=0)]) for r in runs])
+    twin = ew.mjx_twin().model
+    state0 = full_physics_states(ew.world.model, np.stack([r.qpos0 for r in runs]))
+    states = mjx_rollout_states(twin, state0, ctrl, MJX_SOLVER)
+    rows = np.stack([states[k] for k in range(T)], axis=1)  # (B, T, nstate)
+    return [_trace(r, rows[i]) for i, r in enumerate(runs)]
+
+
 def _trace(run: PickRun, states: np.ndarray) -> PickTrace:
     model = run.world.world.model
     qpos = states[:, 1:1 + model.nq]
@@ -216,29 +263,28 @@ def finger_contact(ew: ExecutionWorld, state: np.ndarray, target: str, data: muj
 
 
 def check_backend(backend: str) -> None:
-    """Refuse a backend whole-robot execution cannot run: only ``"native"``. ``"mjx"`` is named but
-    not offered: the execution world keeps the robot's mesh collision geoms, which MJX does not
-    take (its worlds capsulise the robot, ``world.compose``)."""
+    """Refuse an unknown execution backend (``BACKENDS``)."""
     if backend not in BACKENDS:
         raise SrMjxError(f"unknown execution backend {backend!r}; expected one of {', '.join(BACKENDS)}")
-    if backend == "mjx":
-        raise SrMjxError("whole-robot execution runs on the native backend only: the robot's mesh collision world is not MJX-ready "
-                         "(use --backend native)")
 
 
 def execute(runs: list[PickRun], backend: str = "native", threads: int | None = None) -> list[PickTrace]:
-    """Execute ``runs`` and return one ``PickTrace`` each, in order: ``mujoco.rollout``, one call
-    per scene model, calls spread over ``threads`` threads (default: all cores); ``backend`` as
-    ``check_backend`` allows."""
+    """Execute ``runs`` and return one ``PickTrace`` each, in order, one batched rollout per scene
+    model. ``"native"``: ``mujoco.rollout``, calls spread over ``threads`` threads (default: all
+    cores). ``"mjx"``: each scene's picks as one ``jit(vmap(mjx.step))`` batch on its MJX twin,
+    scene after scene (one compile per scene model and batch size class)."""
     check_backend(backend)
     groups: dict[int, list[int]] = {}
     for i, r in enumerate(runs):
         groups.setdefault(id(r.world), []).append(i)
     out: list[PickTrace | None] = [None] * len(runs)
     jobs = list(groups.values())
-    with ThreadPoolExecutor(max_workers=max(1, threads or os.cpu_count() or 1)) as pool:
-        for idx, traces in zip(jobs, pool.map(lambda ix: _rollout_group([runs[i] for i in ix]), jobs)):
-            for i, t in zip(idx, traces):
-                out[i] = t
+    if backend == "mjx":
+        results = [_rollout_group_mjx([runs[i] for i in ix]) for ix in jobs]
+    else:
+        with ThreadPoolExecutor(max_workers=max(1, threads or os.cpu_count() or 1)) as pool:
+            results = list(pool.map(lambda ix: _rollout_group([runs[i] for i in ix]), jobs))
+    for idx, traces in zip(jobs, results):
+        for i, t in zip(idx, traces):
+            out[i] = t
     return out
-

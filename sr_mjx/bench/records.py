@@ -49,6 +49,27 @@ ROW_KEYS = ("format_version", "episode", "scene_id", "order", "pipeline", "seed"
 OPTIONAL_ROW_KEYS = ("execution", "estimate_file", "predicted_success_exact")  # added later: rows written before it still read
 
 
+def execution_facts(trace, ew, target: str, truth: dict, robot: str) -> tuple[dict, dict]:
+    """The ``PickFacts`` fields an executed pick's ``trace`` (``execution.PickTrace``, finite)
+    gives, and each other object's displacement (m) by the end: the target's rise by the end of
+    the lift, its slip in the hand (change of its distance to the ee site since the close) after
+    the lift and at the drop-off, the fingers on it after the lift, whether it ended in the
+    robot's bin, and how far the other objects moved. ``truth``: id -> pose at the pick's start."""
+    p0 = {o: np.asarray(truth[o][:3]) for o in truth}
+    others = [o for o in truth if o != target]
+    pos = lambda q, o: ew.object_pose(q, o)[:3]  # noqa: E731
+    lift_q = trace.at["lift"]
+    displacement = {o: float(np.linalg.norm(pos(trace.final, o) - p0[o])) for o in others}
+    lifted_by = {o: float(np.linalg.norm(pos(lift_q, o) - p0[o])) for o in others}
+    to_hand = lambda mark: float(np.linalg.norm(pos(trace.at[mark], target) - trace.ee_at[mark]))  # noqa: E731
+    facts = dict(rise=float(pos(lift_q, target)[2] - p0[target][2]), planned_lift=0.25,
+                 slip_after_lift=abs(to_hand("lift") - to_hand("close")), touching_fingers=trace.touching_fingers,
+                 slip_at_dropoff=abs(to_hand("dropoff") - to_hand("close")),
+                 in_bin=bool(get_robot(robot).dropoff.contains(pos(trace.final, target))),
+                 moved_before_lift=max(lifted_by.values(), default=0.0), moved_total=max(displacement.values(), default=0.0))
+    return facts, displacement
+
+
 def judge_pick(st, plan, ctx: dict, trace, ew, settings, versions: dict) -> dict:
     """Judge one pick from the simulated truth (``taxonomy``), build its record and advance the
     episode ``st``: the objects' poses where physics left them, the removed ones, the next pick.
@@ -69,18 +90,8 @@ def judge_pick(st, plan, ctx: dict, trace, ew, settings, versions: dict) -> dict
     if trace is not None and trace.error:
         facts["simulation_error"] = trace.error
     elif trace is not None:
-        p0 = {o: np.asarray(truth[o][:3]) for o in truth}
-        pos = lambda q, o: ew.object_pose(q, o)[:3]  # noqa: E731
-        lift_q = trace.at["lift"]
-        displacement = {o: float(np.linalg.norm(pos(trace.final, o) - p0[o])) for o in others}
-        lifted_by = {o: float(np.linalg.norm(pos(lift_q, o) - p0[o])) for o in others}
-        end_target = pos(trace.final, target)
-        to_hand = lambda mark: float(np.linalg.norm(pos(trace.at[mark], target) - trace.ee_at[mark]))  # noqa: E731
-        facts.update(rise=float(pos(lift_q, target)[2] - p0[target][2]), planned_lift=0.25,
-                     slip_after_lift=abs(to_hand("lift") - to_hand("close")), touching_fingers=trace.touching_fingers,
-                     slip_at_dropoff=abs(to_hand("dropoff") - to_hand("close")),
-                     in_bin=bool(get_robot(scene.robot).dropoff.contains(end_target)),
-                     moved_before_lift=max(lifted_by.values(), default=0.0), moved_total=max(displacement.values(), default=0.0))
+        executed, displacement = execution_facts(trace, ew, target, truth, scene.robot)
+        facts.update(executed)
         release = [round(float(v), 4) for v in trace.ee_at["open"][:2]]
         for o in truth:
             poses_after[o] = ew.object_pose(trace.final, o)

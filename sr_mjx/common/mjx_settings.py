@@ -40,3 +40,9 @@ class MjxSolverSettings:
 
 
 GRASP_TRIALS = MjxSolverSettings(iterations=10, ls_iterations=10)
+
+
+EXECUTION = MjxSolverSettings(iterations=10, ls_iterations=10)
+"""The whole-robot execution's caps (``bench.execution``, backend ``"mjx"``): the grasp trials'
+choice, since the grasp is the contact-rich part of a pick; not separately measured on the
+execution world."""

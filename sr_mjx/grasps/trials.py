@@ -50,7 +50,7 @@ import numpy as np
 from ..assets.gripper import SQUEEZE_TARGET, GripperSpec, finger_reference, gripper_below_table
 from ..assets.objects import ObjectModel
 from ..common.errors import SrMjxError
-from ..world.sim import full_physics_states, native_rollout_states, split_state
+from ..world.sim import full_physics_states, mjx_rollout_states, native_rollout_states, split_state
 from .trial_world import TIMESTEP, TrialWorld, object_world_pose, trial_world, zyx_euler
 
 OUTCOMES = ("success", "slipped", "missed", "table_collision", "unstable")
@@ -203,47 +203,15 @@ def run_native(tw: TrialWorld, batch: TrialBatch, threads: int | None = None) ->
     return {k: split_state(m, states[:, s]) for k, s in batch.marks.items()}
 
 
-_MJX_CACHE: dict = {}
-
-
 def run_mjx(tw: TrialWorld, batch: TrialBatch) -> dict:
-    """jit(vmap(mjx.step)) over the batch (padded to a power of two), one compiled step per 2 ms,
-    at the grasp trials' measured solver caps (``common.mjx_settings.GRASP_TRIALS``); qpos/qvel at
-    the marks."""
-    import jax
-    import jax.numpy as jnp
-
-    from ..common.cache import enable_jax_compilation_cache
-    from ..common.mjx import mjx
+    """jit(vmap(mjx.step)) over the batch (``world.sim.mjx_rollout_states``: padded to a power of
+    two, one compiled step per 2 ms), at the grasp trials' measured solver caps
+    (``common.mjx_settings.GRASP_TRIALS``); qpos/qvel at the marks."""
     from ..common.mjx_settings import GRASP_TRIALS
 
-    enable_jax_compilation_cache()
     m = tw.model
-    key = id(m)
-    if key not in _MJX_CACHE or _MJX_CACHE[key][0] is not m:  # ids of freed models are reused
-        if len(_MJX_CACHE) > 16:
-            _MJX_CACHE.clear()
-        mx = mjx.put_model(GRASP_TRIALS.apply(m))  # the measured solver caps (``common.mjx_settings``)
-
-        def step(dx, u):
-            return mjx.step(mx, dx.replace(ctrl=u))
-
-        _MJX_CACHE[key] = (m, mx, jax.jit(jax.vmap(step)))
-    _, mx, step = _MJX_CACHE[key]
-    n = len(batch.qpos0)
-    B = max(8, 1 << (n - 1).bit_length())  # pad to a power of two: one compile per size class
-    pad = np.r_[np.arange(n), np.full(B - n, n - 1)]
-    dx = mjx.make_data(m)
-    dx = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (B,) + x.shape), dx)
-    dx = dx.replace(qpos=jnp.asarray(batch.qpos0[pad], jnp.float32))
-    ctrl = jnp.asarray(batch.ctrl[pad], jnp.float32)
-    marks = {v: k for k, v in batch.marks.items()}
-    out = {}
-    for s in range(batch.ctrl.shape[1]):
-        dx = step(dx, ctrl[:, s])
-        if s in marks:
-            out[marks[s]] = (np.asarray(dx.qpos, np.float64)[:n], np.asarray(dx.qvel, np.float64)[:n])
-    return out
+    states = mjx_rollout_states(m, full_physics_states(m, batch.qpos0), batch.ctrl, GRASP_TRIALS, keep=set(batch.marks.values()))
+    return {name: split_state(m, states[step]) for name, step in batch.marks.items()}
 
 
 def subset(batch: TrialBatch, rows: np.ndarray) -> TrialBatch:

@@ -26,10 +26,11 @@ class WorldDescription:
     ycb_root: str | None = None  # for objects of source "ycb" (default: $SR_MJX_YCB_ROOT)
     boxes: dict = field(default_factory=dict)  # object id -> half extents (m): the object is that box (model-free)
 
-    def build(self, **compose_options) -> World:
-        """Compose the ``native`` world (objects loaded through the geometry cache; those in
-        ``boxes`` replaced by boxes of those half extents, centred at their pose);
-        ``compose_options`` go to ``compose_world`` (e.g. ``impratio``, ``integrator``)."""
+    def build(self, variant: str = "native", **compose_options) -> World:
+        """Compose the world (``variant``: ``"native"``, or ``"mjx"`` with capsule links and object
+        hulls; objects loaded through the geometry cache; those in ``boxes`` replaced by boxes of
+        those half extents, centred at their pose); ``compose_options`` go to ``compose_world``
+        (e.g. ``impratio``, ``integrator``)."""
         from ..assets.objects import box_model, load_object
 
         try:
@@ -38,7 +39,7 @@ class WorldDescription:
             raise PlanningError(f"table fields must be among {list(TableSpec().to_dict())}; got {sorted(self.table)}") from exc
         placed = [PlacedObject(box_model(oid, self.boxes[oid]) if oid in self.boxes else load_object(oid, source, self.ycb_root),
                                tuple(float(v) for v in pose)) for oid, source, pose in self.objects]
-        return compose_world(get_robot(self.robot), placed, table, variant="native", **compose_options)
+        return compose_world(get_robot(self.robot), placed, table, variant=variant, **compose_options)
 
     def to_dict(self) -> dict:
         return {"robot": self.robot, "table": dict(self.table),

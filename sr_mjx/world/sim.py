@@ -92,19 +92,91 @@ def _mjx_stepper():
     return jax.jit(jax.vmap(mjx.step, in_axes=(None, 0)))
 
 
+_MJX_CONTROL_STEPPERS: dict = {}
+
+
+def mjx_control_stepper(model: mujoco.MjModel, settings=None):
+    """(mx, step) for ``model``: ``mx = mjx.put_model`` of the model (at ``settings``, a
+    ``common.mjx_settings.MjxSolverSettings``, when given) and ``step(dx, ctrl)``, a
+    ``jit(vmap(mjx.step))`` that sets each batch row's control (B, nu) before stepping it. Cached
+    per model and settings (a few models at a time)."""
+    import jax
+
+    from ..common.cache import enable_jax_compilation_cache
+    from ..common.mjx import mjx
+
+    enable_jax_compilation_cache()
+    key = (id(model), settings)
+    hit = _MJX_CONTROL_STEPPERS.get(key)
+    if hit is None or hit[0] is not model:  # ids of freed models are reused
+        if len(_MJX_CONTROL_STEPPERS) > 16:
+            _MJX_CONTROL_STEPPERS.clear()
+        mx = mjx.put_model(settings.apply(model) if settings is not None else model)
+
+        def step(dx, u):
+            return mjx.step(mx, dx.replace(ctrl=u))
+
+        hit = _MJX_CONTROL_STEPPERS[key] = (model, mx, jax.jit(jax.vmap(step)))
+    return hit[1], hit[2]
+
+
+def mjx_rollout_states(model: mujoco.MjModel, state: np.ndarray, controls: np.ndarray, settings=None,
+                       keep: set[int] | None = None) -> dict[int, np.ndarray]:
+    """``native_rollout_states`` on MJX: every batch row from its ``mjSTATE_FULLPHYSICS`` row of
+    ``state`` (B, nstate; its qpos and qvel) under ``controls`` (B, T, nu), one ``jit(vmap(mjx.step))``
+    call per step (float32 on the device). Returns step index k -> (B, nstate) state after step
+    k (float64; time, qpos and qvel from MJX, every other field as in ``state``) for each k in
+    ``keep`` (default: every step). The batch is padded to a power of two (at least 8), so one
+    compile serves every batch of a size class."""
+    import jax.numpy as jnp
+
+    from ..common.mjx import mjx
+
+    state, controls = np.atleast_2d(state), np.asarray(controls)
+    n, T = controls.shape[:2]
+    if len(state) != n:
+        raise SrMjxError(f"{len(state)} initial states for {n} control sequences")
+    mx, step = mjx_control_stepper(model, settings)
+    B = max(8, 1 << (n - 1).bit_length())
+    pad = np.r_[np.arange(n), np.full(B - n, n - 1)]
+    qpos0, qvel0 = split_state(model, state[pad])
+    dx = mjx.make_data(model)
+    dx = jax_broadcast(dx, B).replace(qpos=jnp.asarray(qpos0, jnp.float32), qvel=jnp.asarray(qvel0, jnp.float32))
+    ctrl = jnp.asarray(controls[pad], jnp.float32)
+    keep = set(range(T)) if keep is None else set(keep)
+    kept = {}
+    for k in range(T):
+        dx = step(dx, ctrl[:, k])
+        if k in keep:
+            kept[k] = (dx.time, dx.qpos, dx.qvel)
+    out = {}
+    for k, (t, q, v) in kept.items():
+        rows = state.copy()
+        rows[:, 0] = np.asarray(t, np.float64)[:n]
+        rows[:, 1 : 1 + model.nq] = np.asarray(q, np.float64)[:n]
+        rows[:, 1 + model.nq : 1 + model.nq + model.nv] = np.asarray(v, np.float64)[:n]
+        out[k] = rows
+    return out
+
+
+def jax_broadcast(tree, batch: int):
+    """Every leaf of a pytree (an ``mjx.Data``) repeated along a new leading batch axis."""
+    import jax
+    import jax.numpy as jnp
+
+    return jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (batch,) + x.shape), tree)
+
+
 def mjx_batch(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray):
     """(mjx.Model, batched mjx.Data) for the given batch of states."""
-    import jax
     import jax.numpy as jnp
 
     from ..common.mjx import mjx
     from .compose import put_mjx
 
     mx = put_mjx(world)
-    dx = mjx.make_data(world.model)
-    batch = len(qpos)
-    dxb = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (batch,) + x.shape), dx)
-    dxb = dxb.replace(qpos=jnp.asarray(qpos, jnp.float32), qvel=jnp.asarray(qvel, jnp.float32), ctrl=jnp.asarray(ctrl, jnp.float32))
+    dxb = jax_broadcast(mjx.make_data(world.model), len(qpos)).replace(
+        qpos=jnp.asarray(qpos, jnp.float32), qvel=jnp.asarray(qvel, jnp.float32), ctrl=jnp.asarray(ctrl, jnp.float32))
     return mx, dxb
 
 

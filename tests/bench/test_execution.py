@@ -2,6 +2,7 @@
 diagnostics of each pick."""
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -71,9 +72,45 @@ def test_removed_objects_wait_off_the_table(executed):
     assert ew.object_pose(q, CAN)[0] < -1.0 and ew.object_pose(q, CAN)[2] < 0.2
 
 
-def test_mjx_backend_is_refused_for_whole_robot_execution():
-    with pytest.raises(SrMjxError, match="native backend only"):
-        execute([], backend="mjx")
+def test_unknown_execution_backend_is_refused():
+    with pytest.raises(SrMjxError, match="unknown execution backend 'warp'"):
+        execute([], backend="warp")
+
+
+def test_mjx_twin_is_the_scene_with_capsule_links_and_the_same_joints(executed):
+    _, ew, *_ = executed
+    twin = ew.mjx_twin()
+    a, b = ew.world.model, twin.model
+    assert twin.variant == "mjx" and twin is ew.mjx_twin()
+    assert [a.joint(i).name for i in range(a.njnt)] == [b.joint(i).name for i in range(b.njnt)]
+    robot_meshes = [i for i in range(b.ngeom) if b.geom_type[i] == mujoco.mjtGeom.mjGEOM_MESH and b.geom_bodyid[i] not in
+                    {b.body(o).id for o in ew.slices}]
+    assert robot_meshes == [] and np.allclose(a.actuator_forcerange, b.actuator_forcerange)
+
+
+@pytest.fixture(scope="module")
+def mid_standoff(executed):
+    """40 steps (80 ms) of the planned standoff from its midpoint, the arm started at rest at the
+    reference there, executed on both backends: (native trace, MJX trace, the arm's qpos slots)."""
+    _, ew, ctrl, marks, _ = executed
+    m, robot = ew.world.model, ew.world.robot
+    adr = [m.jnt_qposadr[m.joint(j).id] for j in robot.arm_joints]
+    act = [m.actuator(f"act:{j}").id for j in robot.arm_joints]
+    s = marks["standoff"] // 2
+    q0 = ew.initial_qpos({o.object_id: tuple(o.pose) for o in open_scene().objects})
+    q0[adr] = ctrl[s, act]
+    run = PickRun(ew, q0, ctrl[s:s + 40], {"standoff": 40, "end": 40}, CAN)
+    native, mjx_trace = execute([run])[0], execute([run], backend="mjx")[0]
+    return q0, native, mjx_trace, adr
+
+
+def test_mjx_execution_moves_the_arm_as_native_does(mid_standoff):
+    """The same controls on the MJX twin (float32, capsule links) and the native world move every
+    arm joint alike: within 1 mrad of each other, where the arm itself moved > 10 mrad."""
+    q0, native, mjx_trace, adr = mid_standoff
+    assert native.error is None and mjx_trace.error is None
+    moved = np.abs(native.final[adr] - q0[adr]).max()
+    assert moved > 0.01 and np.abs(mjx_trace.final[adr] - native.final[adr]).max() < 1e-3
 
 
 def test_a_grasp_the_database_scores_highly_is_executed_and_lifted(high_scored, executed):
