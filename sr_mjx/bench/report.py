@@ -105,16 +105,22 @@ def reasons(rows: list[dict]) -> list[list]:
 def calibration(rows: list[dict]) -> list[list]:
     """Executed offline grasps with a database prediction, per object: the mean prediction under the
     database's trial noise (5 mm, 3 deg), the mean unperturbed-trial prediction (the oracle's
-    like-for-like prediction; empty for rows or sets without it) and the observed lift rate."""
+    like-for-like prediction; empty for rows or sets without it), the observed lift rate and its
+    Wilson 95 % interval (with a dozen picks an object's observed rate is uncertain by +-15
+    points or more, so a prediction outside 10 points may still lie inside the interval)."""
+    from ..grasps.graspability import wilson_interval
+
     rs = [r for r in rows if r["predicted_success"] is not None and r["type"] != "SIM"]
-    out = [["object", "executed", "predicted_mean", "predicted_exact_mean", "observed_lift_rate"]]
+    out = [["object", "executed", "predicted_mean", "predicted_exact_mean", "observed_lift_rate", "observed_lo95", "observed_hi95"]]
     for obj in sorted({r["object"] for r in rs}) + ["ALL"]:
         sel = [r for r in rs if obj == "ALL" or r["object"] == obj]
         if sel:
             exact = [r.get("predicted_success_exact") for r in sel]
             exact_mean = "" if any(e is None for e in exact) else round(sum(exact) / len(sel), 3)
+            lifted = sum(bool(r["grasp_success"]) for r in sel)
+            lo, hi = wilson_interval(lifted, len(sel), 0.95)
             out.append([obj, len(sel), round(sum(r["predicted_success"] for r in sel) / len(sel), 3), exact_mean,
-                        round(sum(r["grasp_success"] for r in sel) / len(sel), 3)])
+                        round(lifted / len(sel), 3), round(float(lo), 3), round(float(hi), 3)])
     return out
 
 
@@ -236,7 +242,8 @@ def write_report(out: str | Path) -> dict:
     md += ["## Sub-reasons", "", _md(rs), "", "## Grasp database vs execution", "",
            "Offline grasps executed on objects resting in a stable pose: the database's trial success of that grasp in "
            "that stable pose under its 5 mm / 3 deg pose noise (predicted_mean) and in its unperturbed trial "
-           "(predicted_exact_mean, the like-for-like prediction for oracle perception) against the observed lift.", "", _md(cal), "", "By predicted success:", "", _md(bins), "",
+           "(predicted_exact_mean, the like-for-like prediction for oracle perception) against the observed lift rate and "
+           "its Wilson 95 % interval.", "", _md(cal), "", "By predicted success:", "", _md(bins), "",
            "![reliability](reliability.png)", "", "## Execution diagnostics", "",
            ("Executed picks, medians per outcome: the hand's tracking error at the grasp (against the planned grasp "
             "configuration), the fingers' normal force on the target at the close and after the lift, the target's slip "

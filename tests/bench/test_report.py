@@ -74,6 +74,16 @@ def test_calibration_puts_the_exact_prediction_beside_the_noisy_one():
     rows = [{**_row("a", "random", "S", gs=True), "predicted_success": 0.2, "predicted_success_exact": 1.0},
             {**_row("a", "random", "PLF", "during"), "predicted_success": 0.6, "predicted_success_exact": 0.0}]
     head, a, total = calibration(rows)
-    assert head == ["object", "executed", "predicted_mean", "predicted_exact_mean", "observed_lift_rate"]
-    assert a == ["a", 2, 0.4, 0.5, 0.5] and total[0] == "ALL"
+    assert head[:5] == ["object", "executed", "predicted_mean", "predicted_exact_mean", "observed_lift_rate"]
+    assert a[:5] == ["a", 2, 0.4, 0.5, 0.5] and total[0] == "ALL"
     assert calibration([{**rows[0], "predicted_success_exact": None}])[1][3] == ""
+
+
+def test_calibration_gives_the_observed_rates_95_percent_interval():
+    """1 of 2 lifted: Wilson's 95 % interval is 0.095-0.905; 12 of 12: 12 / (12 + 1.96^2) = 0.758 to 1."""
+    from sr_mjx.bench.report import calibration
+
+    two = [{**_row("a", "random", "S", gs=True), "predicted_success": 0.5}, {**_row("a", "random", "PLF", "during"), "predicted_success": 0.5}]
+    assert calibration(two)[1][5:] == [0.095, 0.905]
+    twelve = [{**_row("b", "random", "S", gs=True), "predicted_success": 0.9}] * 12
+    assert calibration(twelve)[1][5:] == [0.758, 1.0]
