@@ -38,10 +38,12 @@ sys.path.insert(0, str(HERE))
 import study_execution_calibration as C  # noqa: E402  (the triples, draws, planning and robot rollout)
 
 
-VARIANTS = (("lift_0.7s", 0.7, False), ("lift_1.0s", 1.0, False), ("lift_0.7s_robot_hand", 0.7, True))
-# trial-world changes measured beside the shipped protocol: a slower lift (the protocol's 0.35 s
-# minimum-jerk lift peaks at 1.2 g; the robot's ~1 s lift at 0.15 g) and the robot's hand
-# dynamics at this grasp (operational-space mass and servo stiffness, ``robot_hand_at_grasp``)
+VARIANTS = (("protocol4_lift_0.35s", 0.35, False), ("lift_0.7s", 0.7, False), ("lift_1.0s_robot_hand", 1.0, True))
+# trial-world variants measured beside the shipped protocol (5: a 1.0 s minimum-jerk lift, as the
+# robot's ~1 s toppra-timed lift, peaking at 0.15 g): protocol 4's 0.35 s lift (peaking at 1.2 g),
+# a 0.7 s lift, and the robot's hand dynamics at this grasp (operational-space mass and servo
+# stiffness, ``robot_hand_at_grasp``). Protocol 4's run (results/finger_speed_protocol4.json)
+# measured its shipped 0.35 s lift beside 0.7 s, 1.0 s and 0.7 s with the robot hand.
 
 
 def run_triple(t: dict, n: int) -> dict:
@@ -113,6 +115,8 @@ def main() -> None:
     ap.add_argument("--per-bin", type=int, default=8)
     ap.add_argument("--draws", type=int, default=20)
     ap.add_argument("--protocol3-triples", action="store_true", help="the calibration study's own triples and draws")
+    ap.add_argument("--same-triples", default=None, help="a previous result of this study (JSON): the same triples and noise draws again")
+    ap.add_argument("--report", default=None, help="the trial-noise report the triples come from (default: the current one)")
     ap.add_argument("--out", default=None, help="default results/finger_speed[_protocol3_triples].json")
     args = ap.parse_args()
     out_path = Path(args.out) if args.out else HERE / "results" / ("finger_speed_protocol3_triples.json" if args.protocol3_triples else "finger_speed.json")
@@ -129,8 +133,12 @@ def main() -> None:
         for i, tid in enumerate(ids):
             t = dict(pool[tid], seed=1000 + 17 * i, stored_protocol3=before_doc["per_triple"][tid]["stored"])
             triples.append(t)
+    elif args.same_triples:  # select_triples seeds triple i with 1000 + 17 i, in the study's order
+        prev = json.loads(Path(args.same_triples).read_text())
+        pool = {t["id"]: t for t in C.select_triples(10**6, Path(args.report) if args.report else C.REPORT)}
+        triples = [dict(pool[r["id"]], seed=1000 + 17 * i) for i, r in enumerate(prev["triples"])]
     else:
-        triples = C.select_triples(args.per_bin)
+        triples = C.select_triples(args.per_bin, Path(args.report) if args.report else C.REPORT)
     rows = []
     for t in triples:
         rows.append(run_triple(t, args.draws))
@@ -140,7 +148,9 @@ def main() -> None:
         print(f"{r['id']:34s} stored {r['stored']:.2f}  trial {r['trial_noisy']:.2f}  robot {r.get('robot_noisy', float('nan')):.2f}", flush=True)
     before = before_doc["key_numbers"]
     out = {"study": "grasp trials vs the whole robot after the finger-speed fix (issue 18)", "protocol": PROTOCOL,
-           "triples_from": "the protocol-3 calibration study's own" if args.protocol3_triples else "the current selected_model_based_trial_noise report",
+           "triples_from": ("the protocol-3 calibration study's own" if args.protocol3_triples else
+                            f"those of {args.same_triples}, from {args.report or C.REPORT}" if args.same_triples else
+                            f"the trial-noise report {args.report or C.REPORT}"),
            "command": " ".join(["python", *sys.argv]), "machine": {"cpu": platform.machine(), "threads": 1, "mujoco": mujoco.__version__},
            "noise": {"pos_sigma_m_per_axis": C.POS_NOISE, "yaw_sigma_deg": float(np.degrees(C.YAW_NOISE))}, "draws_per_triple": args.draws,
            "judge": "rose >= 0.2 m at the end of the 0.2 s hold after the lift, touching a finger (trials and robot alike)",

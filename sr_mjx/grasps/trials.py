@@ -16,16 +16,20 @@ MuJoCo's soft constraints are mass-scaled, and a bare 50 g finger pushed by 60 N
 centimetres into its stop or the object. Grasp pose, pre-grasp and lift are all joint targets, so
 one compiled model serves every grasp.
 
-Timeline (2 ms steps; Fetch 955 in all, Panda 855): open at the pre-grasp pose ``PREGRASP_BACK``
+Timeline (2 ms steps; Fetch 1,280 in all, Panda 1,180): open at the pre-grasp pose ``PREGRASP_BACK``
 m back along the approach -> approach in ``APPROACH_S`` (minimum-jerk) -> dwell ``DWELL_S`` ->
 close (the gripper's full stroke at its finger speed, ``GripperSpec.stroke_time``, plus
 ``CLOSE_SETTLE_S`` for the squeeze to build; ``CLOSE_S`` overrides it) -> lift ``LIFT_M`` m in
 ``LIFT_S`` (minimum-jerk) -> hold ``HOLD_S`` (optionally shaking +-2 cm along y at 2 Hz).
 
-Protocol 4 (this one) closes at the real gripper's speed. Protocol 3 stepped the finger target
-and closed in 0.15 s: the fingers struck at 1-2 m/s, sank ~6 mm into the object within two steps,
-MuJoCo pushed the hand out of the overlap and shallow grasps were lost, unless the hand was
-still overshooting its approach when the fingers struck (README, "finger speed").
+Protocol 5 (this one) lifts in 1.0 s, as the benchmark's robot does (its toppra-timed 25 cm lift
+took a median 1.06 s over the calibration study's triples, peaking near 0.15 g): protocol 4's
+0.35 s minimum-jerk lift peaked at 1.2 g on top of gravity, so an object held off its centre of
+mass felt up to twice its weight and the trials dropped heavy objects that the robot lifts
+(README, "finger speed"). Protocol 4 closes at the real gripper's speed. Protocol 3 stepped the
+finger target and closed in 0.15 s: the fingers struck at 1-2 m/s, sank ~6 mm into the object
+within two steps, MuJoCo pushed the hand out of the overlap and shallow grasps were lost, unless
+the hand was still overshooting its approach when the fingers struck.
 
 Outcomes (``OUTCOMES``): success (object lifted >= 80 % of the lift and between the fingers),
 slipped (touched when closed, not held at the end), missed (no finger-object contact when
@@ -56,13 +60,13 @@ from .trial_world import TIMESTEP, TrialWorld, object_world_pose, trial_world, z
 OUTCOMES = ("success", "slipped", "missed", "table_collision", "unstable")
 
 
-PROTOCOL = 4  # trial protocol version stored with scores; bump when the model, control or timeline changes
+PROTOCOL = 5  # trial protocol version stored with scores; bump when the model, control or timeline changes
 
 
 PREGRASP_BACK = 0.06
 
 
-APPROACH_S, DWELL_S, LIFT_S, HOLD_S = 0.12, 0.04, 0.35, 0.2
+APPROACH_S, DWELL_S, LIFT_S, HOLD_S = 0.12, 0.04, 1.0, 0.2  # s; LIFT_S as the robot's lift (protocol 5; 0.35 s before)
 
 
 CLOSE_SETTLE_S = 0.2  # s after a full stroke: the squeeze builds up (0.12 s at kp * speed) and settles
