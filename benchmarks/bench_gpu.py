@@ -11,8 +11,9 @@ On a GPU machine, in the project's virtual environment::
 
 ``--tiny`` runs every workload at batch 8 for a few steps on any machine (the CPU test of this
 script, so it cannot rot); its figures mean nothing. The benchmark's whole-robot execution stage
-is not run: its world is not MJX-ready (``bench.execution.check_backend`` refuses it), which the
-result file says.
+runs the default set's first scene's first pick, replicated to each batch size, on the scene's MJX
+twin (``bench_mjx_execution.execution_workload``; its agreement with native is
+``bench_mjx_execution.py``'s job).
 """
 from __future__ import annotations
 
@@ -140,10 +141,12 @@ def main() -> None:
 
     report = {"benchmark": "bench_gpu", "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "tiny": args.tiny, "device": device_description(),
               "machine": {"cpus": os.cpu_count(), "platform": platform.platform()},
-              "versions": {p: metadata.version(p) for p in ("jax", "jaxlib", "mujoco", "mujoco-mjx")},
-              "execution_stage": "not run: the whole-robot execution world is not MJX-ready (bench.execution.check_backend refuses it)"}
+              "versions": {p: metadata.version(p) for p in ("jax", "jaxlib", "mujoco", "mujoco-mjx")}}
     report["trials"] = trial_workload(batches, 5 if args.tiny else None, 0 if args.tiny else 256)
     report["settle"] = settle_workload(batches, 3 if args.tiny else 250, 3 if args.tiny else args.settle_objects)
+    from bench_mjx_execution import execution_workload  # this directory is on sys.path when run as a script
+
+    report["execution"] = execution_workload(batches, 3 if args.tiny else None)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(report, indent=1))
     print(json.dumps({k: report[k] for k in ("device", "tiny")}))

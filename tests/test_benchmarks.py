@@ -19,4 +19,4 @@ def test_gpu_benchmark_runs_tiny_on_the_cpu(tmp_path):
     for workload in ("trials", "settle"):
         assert report[workload]["mjx"]["8"]["env_steps_per_s"] > 0
         assert report[workload]["native_cpu"]["env_steps_per_s"] > 0
-    assert "not MJX-ready" in report["execution_stage"]
+    assert report["execution"]["mjx"]["8"]["env_steps_per_s"] > 0 and report["execution"]["steps_per_pick"] == 3
