@@ -173,8 +173,15 @@ def main() -> None:
     ap.add_argument("--until", choices=("end", "lift"), default="end", help="whole picks, or up to the end of the lift")
     ap.add_argument("--tiny", action="store_true", help="2 picks, 60 steps each: a smoke run (figures mean nothing)")
     ap.add_argument("--ycb-root", default=None)
+    ap.add_argument("--mjx-solver", type=int, nargs=2, default=None, metavar=("ITERATIONS", "LS_ITERATIONS"),
+                    help="MJX solver caps instead of common.mjx_settings.EXECUTION (e.g. 100 50: MuJoCo's defaults)")
     ap.add_argument("--out", default=str(RESULTS / "mjx_execution.json"))
     args = ap.parse_args()
+    from sr_mjx.bench import execution as E
+    from sr_mjx.common.mjx_settings import MjxSolverSettings
+
+    if args.mjx_solver:
+        E.MJX_SOLVER = MjxSolverSettings(*args.mjx_solver)
     import jax
     import mujoco
 
@@ -192,6 +199,7 @@ def main() -> None:
     report = {"benchmark": "mjx_execution", "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "tiny": args.tiny, "until": args.until,
               "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "jax_backend": jax.default_backend()},
               "versions": {"jax": jax.__version__, "mujoco": mujoco.__version__},
+              "mjx_solver": {"iterations": E.MJX_SOLVER.iterations, "ls_iterations": E.MJX_SOLVER.ls_iterations},
               "scene_file": args.scenes, "scene_id": scene.scene_id, "objects": [o.object_id for o in scene.objects],
               "planned": len(runs), "of": len(scene.order_near_to_far[: 2 if args.tiny else args.picks]), "plan_s": round(t_plan, 1)}
     report.update(compare(scene, runs))

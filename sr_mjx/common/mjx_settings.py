@@ -42,7 +42,9 @@ class MjxSolverSettings:
 GRASP_TRIALS = MjxSolverSettings(iterations=10, ls_iterations=10)
 
 
-EXECUTION = MjxSolverSettings(iterations=10, ls_iterations=10)
-"""The whole-robot execution's caps (``bench.execution``, backend ``"mjx"``): the grasp trials'
-choice, since the grasp is the contact-rich part of a pick; not separately measured on the
-execution world."""
+EXECUTION = MjxSolverSettings(iterations=100, ls_iterations=50)
+"""The whole-robot execution's caps (``bench.execution``, backend ``"mjx"``): MuJoCo's defaults.
+Measured on one scene's 5 picks up to the end of the lift (``benchmarks/bench_mjx_execution.py
+--until lift``, results/mjx_execution_until_lift*.json): against native MuJoCo on the same MJX
+twin, Newton 10 / 10 gave the same verdict on 3 of 5 (it dropped a pudding box and a potted-meat
+can the native twin lifts) at 41 env-steps/s, the defaults on 4 of 5 at 24 env-steps/s."""
