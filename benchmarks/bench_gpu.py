@@ -134,6 +134,7 @@ def main() -> None:
     ap.add_argument("--tiny", action="store_true", help="batch 8, a few steps, 3 settle objects: the CPU smoke run")
     ap.add_argument("--batches", type=int, nargs="+", default=[1024, 4096, 16384, 32768])
     ap.add_argument("--settle-objects", type=int, default=16, help="objects in the settle model (16: the job's model)")
+    ap.add_argument("--workloads", default="trials,settle,execution", help="comma-separated subset of trials, settle, execution")
     ap.add_argument("--out", default=str(RESULTS / "gpu.json"))
     args = ap.parse_args()
     batches = [8] if args.tiny else args.batches
@@ -142,11 +143,15 @@ def main() -> None:
     report = {"benchmark": "bench_gpu", "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "tiny": args.tiny, "device": device_description(),
               "machine": {"cpus": os.cpu_count(), "platform": platform.platform()},
               "versions": {p: metadata.version(p) for p in ("jax", "jaxlib", "mujoco", "mujoco-mjx")}}
-    report["trials"] = trial_workload(batches, 5 if args.tiny else None, 0 if args.tiny else 256)
-    report["settle"] = settle_workload(batches, 3 if args.tiny else 250, 3 if args.tiny else args.settle_objects)
-    from bench_mjx_execution import execution_workload  # this directory is on sys.path when run as a script
+    workloads = set(args.workloads.split(","))
+    if "trials" in workloads:
+        report["trials"] = trial_workload(batches, 5 if args.tiny else None, 0 if args.tiny else 256)
+    if "settle" in workloads:
+        report["settle"] = settle_workload(batches, 3 if args.tiny else 250, 3 if args.tiny else args.settle_objects)
+    if "execution" in workloads:
+        from bench_mjx_execution import execution_workload  # this directory is on sys.path when run as a script
 
-    report["execution"] = execution_workload(batches, 3 if args.tiny else None)
+        report["execution"] = execution_workload(batches, 3 if args.tiny else None)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(report, indent=1))
     print(json.dumps({k: report[k] for k in ("device", "tiny")}))

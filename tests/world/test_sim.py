@@ -39,3 +39,21 @@ def test_unknown_backend(small_mjx_world, batch_states):
     """An unknown backend name is an SrMjxError naming the choices."""
     with pytest.raises(SrMjxError, match="native"):
         rollout(small_mjx_world, *batch_states, 1, backend="warp")
+
+
+def test_mjx_rollout_states_follows_each_steps_control_as_native_does(small_mjx_world, batch_states):
+    """The per-step-control MJX rollout (the trials' and the execution's) keeps the asked steps in
+    the native rollout's state layout, and ends within 2 mm of native on the same controls."""
+    from sr_mjx.world.sim import full_physics_states, mjx_rollout_states, native_rollout_states
+
+    qpos, qvel, ctrl = batch_states
+    m = small_mjx_world.model
+    state = full_physics_states(m, qpos, qvel)
+    controls = np.repeat(ctrl[:, None], 40, axis=1)
+    native = native_rollout_states(m, state, controls, threads=1)
+    kept = mjx_rollout_states(m, state, controls, keep={9, 39})
+    assert sorted(kept) == [9, 39] and kept[39].shape == native[:, 39].shape
+    assert np.allclose(kept[39][:, 0], native[:, 39, 0])  # time
+    for s in small_mjx_world.object_qpos_slices():
+        q_native, q_mjx = native[:, 39, 1:1 + m.nq][:, s], kept[39][:, 1:1 + m.nq][:, s]
+        np.testing.assert_allclose(q_native[:, :3], q_mjx[:, :3], atol=0.002)
