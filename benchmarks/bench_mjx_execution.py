@@ -69,13 +69,8 @@ def truncated(run, steps: int):
 def native_on_twin(runs):
     """``execute(runs)`` with native MuJoCo on the scene's MJX twin instead of its own world."""
     from sr_mjx.bench import execution as E
-    from sr_mjx.world.sim import full_physics_states, native_rollout_states
 
-    twin = runs[0].world.mjx_twin().model
-    T = max(len(r.ctrl) for r in runs)
-    ctrl = np.stack([np.concatenate([r.ctrl, np.repeat(r.ctrl[-1:], T - len(r.ctrl), axis=0)]) for r in runs])
-    states = native_rollout_states(twin, full_physics_states(twin, np.stack([r.qpos0 for r in runs])), ctrl)
-    return [E._trace(r, states[i]) for i, r in enumerate(runs)]
+    return E._rollout_group(runs, runs[0].world.mjx_twin().model)
 
 
 def judged(run, trace, truth: dict, robot: str) -> dict:

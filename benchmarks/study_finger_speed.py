@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Grasp trials against the whole robot after the finger-speed fix (issue 18, grasp protocol 4).
+"""Grasp trials against the whole robot after the finger-speed fix (issue 18, grasp protocols 4 and 5).
 
 The execution-calibration study (``study_execution_calibration.py``, protocol 3) found the trial
 world 30-43 points more pessimistic than the whole robot under the database's perception noise.

@@ -30,7 +30,7 @@ def test_gpu_benchmark_runs_tiny_on_the_cpu(tmp_path):
 
 @pytest.mark.slow
 def test_gpu_benchmarks_execution_workload_runs_tiny_on_the_cpu(tmp_path):
-    """The whole-robot execution workload (one more robot-world MJX compile, ~2 min here: slow;
+    """The whole-robot execution workload (one more robot-world MJX compile: 48 s with a warm cache;
     the MJX execution path itself is tested in ``tests/bench/test_execution.py``)."""
     report = _tiny_gpu_run(tmp_path, "execution")
     assert report["execution"]["mjx"]["8"]["env_steps_per_s"] > 0 and report["execution"]["steps_per_pick"] == 3

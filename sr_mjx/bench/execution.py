@@ -23,6 +23,7 @@ from __future__ import annotations
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -34,6 +35,9 @@ from ..common.mjx_settings import EXECUTION as MJX_SOLVER
 from ..world.compose import World, resting_pose
 from ..world.table import TableSpec
 from .diagnostics import ExecutionDiagnostics, finger_target_contacts, measure
+
+if TYPE_CHECKING:
+    from ..plan.description import WorldDescription
 
 BACKENDS = ("native", "mjx")
 TIMESTEP = 0.002  # s
@@ -59,7 +63,7 @@ class ExecutionWorld:
     world: World
     slices: dict[str, slice]
     models: dict  # object id -> ObjectModel
-    description: object = None  # the plan.description.WorldDescription it was built from
+    description: "WorldDescription | None" = None  # what it was built from (for the MJX twin)
     grip_force_scale: float = 1.0
     _twin: World | None = field(default=None, repr=False)
 
@@ -194,36 +198,37 @@ class PickTrace:
 _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
 
-def _rollout_group(runs: list[PickRun]) -> list[PickTrace]:
-    """One ``mujoco.rollout`` over picks of the same model (controls padded with each pick's last)."""
-    from mujoco import rollout
+def _group_inputs(runs: list[PickRun], model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    """(B, nstate) initial states and (B, T, nu) controls of picks of one scene (controls padded
+    with each pick's last to the longest)."""
+    from ..world.sim import full_physics_states
 
-    model = runs[0].world.world.model
     T = max(len(r.ctrl) for r in runs)
     ctrl = np.stack([np.concatenate([r.ctrl, np.repeat(r.ctrl[-1:], T - len(r.ctrl), axis=0)]) for r in runs])
-    data = mujoco.MjData(model)
-    state0 = np.zeros((len(runs), mujoco.mj_stateSize(model, _FULL)))
-    for i, r in enumerate(runs):
-        mujoco.mj_resetData(model, data)
-        data.qpos[:] = r.qpos0
-        mujoco.mj_forward(model, data)
-        mujoco.mj_getState(model, data, state0[i], _FULL)
-    states, _ = rollout.rollout(model, data, state0, ctrl)
+    return full_physics_states(model, np.stack([r.qpos0 for r in runs])), ctrl
+
+
+def _rollout_group(runs: list[PickRun], model: mujoco.MjModel | None = None) -> list[PickTrace]:
+    """One single-threaded ``mujoco.rollout`` over picks of the same scene, on ``model`` (default:
+    the scene's own world; the MJX twin's model for a native run of the twin, which has the same
+    state layout)."""
+    from mujoco import rollout
+
+    model = runs[0].world.world.model if model is None else model
+    state0, ctrl = _group_inputs(runs, model)
+    states, _ = rollout.rollout(model, mujoco.MjData(model), state0, ctrl)
     return [_trace(r, states[i]) for i, r in enumerate(runs)]
 
 
 def _rollout_group_mjx(runs: list[PickRun]) -> list[PickTrace]:
     """``_rollout_group`` on the scene's MJX twin (``world.sim.mjx_rollout_states``); the traces
     are judged on the native world, as native ones are."""
-    from ..world.sim import full_physics_states, mjx_rollout_states
+    from ..world.sim import mjx_rollout_states
 
-    ew = runs[0].world
-    T = max(len(r.ctrl) for r in runs)
-    ctrl = np.stack([np.concatenate([r.ctrl, np.repeat(r.ctrl[-1:], T - len(r.ctrl), axis=0)]) for r in runs])
-    twin = ew.mjx_twin().model
-    state0 = full_physics_states(ew.world.model, np.stack([r.qpos0 for r in runs]))
+    twin = runs[0].world.mjx_twin().model
+    state0, ctrl = _group_inputs(runs, twin)
     states = mjx_rollout_states(twin, state0, ctrl, MJX_SOLVER)
-    rows = np.stack([states[k] for k in range(T)], axis=1)  # (B, T, nstate)
+    rows = np.stack([states[k] for k in range(ctrl.shape[1])], axis=1)  # (B, T, nstate)
     return [_trace(r, rows[i]) for i, r in enumerate(runs)]
 
 
