@@ -31,6 +31,9 @@ from .gripper import (
     FINGER_KP,
     FINGER_KV,
     GRIP_FORCE_SHARE,
+    HAND_MARGIN,
+    HAND_SOLIMP,
+    HAND_SOLREF,
     PAD_CONDIM,
     PAD_FRICTION,
     SQUEEZE_TARGET,
@@ -128,11 +131,23 @@ def _add_position_actuator(spec: mujoco.MjSpec, joint: str, kp: float, ctrlrange
         act.forcelimited = 1
 
 
+def _servos_only(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
+    """Remove joint springs from the arm: the position servos alone hold it. The gym Fetch's
+    ``forearm_roll_joint`` carries a 10 Nm/rad spring to 0 rad, which pulled that joint 6.8 mrad
+    off its servo target at rest (10 q / kp, q = 1.36 rad) and put the gripper ~2 mm off every
+    planned grasp (``tests/assets/test_robots.py`` holds a posture to 0.1 mrad)."""
+    for name in robot.arm_joints:
+        j = spec.joint(name)
+        j.stiffness = np.zeros(3)
+        j.springref = 0.0
+
+
 def _finger_drive(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
     """The fingers as the grasp-trial world has them (``gripper``): drive armature and damping,
-    stiff joint limits, pads with torsional and rolling friction, and a position servo whose
-    target may go past the closed stop (``SQUEEZE_TARGET``) so a closed finger squeezes with
-    ``GRIP_FORCE_SHARE`` of the rated force."""
+    stiff joint limits, pads with torsional and rolling friction and the trial world's contact
+    impedance (``HAND_SOLIMP``, ``HAND_MARGIN``; the hand body carrying the fingers too, as the
+    trial world's palm), and a position servo whose target may go past the closed stop
+    (``SQUEEZE_TARGET``) so a closed finger squeezes with ``GRIP_FORCE_SHARE`` of the rated force."""
     force = GRIP_FORCE_SHARE * get_gripper(robot.name).finger_force
     for name in robot.gripper_joints:
         j = spec.joint(name)
@@ -145,6 +160,10 @@ def _finger_drive(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
                 g.condim = PAD_CONDIM
                 g.friction = np.array(PAD_FRICTION)
                 g.solref = np.array([2 * TIMESTEP, 1.0])
+                g.solimp, g.margin = np.array(HAND_SOLIMP), HAND_MARGIN
+        for g in body.parent.geoms:  # the hand (palm)
+            if g.contype or g.conaffinity:
+                g.solref, g.solimp, g.margin = np.array(HAND_SOLREF), np.array(HAND_SOLIMP), HAND_MARGIN
         _add_position_actuator(spec, name, kp=FINGER_KP, kv=FINGER_KV, ctrlrange=(SQUEEZE_TARGET, robot.gripper_open_q),
                                forcerange=(-force, force))
     # Both grippers move their fingers together (one motor on the Fetch; the Panda's fingers mimic
@@ -237,6 +256,7 @@ def _build_fetch(robot: RobotSpec) -> mujoco.MjSpec:
         if b.name and b.name != "world":
             b.gravcomp = 1.0
     _mark_robot_geoms(spec)
+    _servos_only(spec, robot)
     _add_ee_site(spec.body("robot0:gripper_link"), [0.0, 0.0, 0.0], np.eye(3))
     for name, value in robot.fixed_joints.items():
         _add_position_actuator(spec, name, kp=1e5 if "torso" in name else 500.0, ctrlrange=_joint_range(spec, name, np.pi), kv=0.0)
@@ -264,6 +284,7 @@ def _build_panda(robot: RobotSpec) -> mujoco.MjSpec:
         if b.name and b.name != "world":
             b.gravcomp = 1.0
     _mark_robot_geoms(spec)
+    _servos_only(spec, robot)
     # TCP 0.1034 m beyond the flange (flange at link7 z = 0.107): approach = link7 z; the fingers
     # slide along their body y, which is link7's y turned by -45 degrees about z.
     c, s = np.cos(-np.pi / 4), np.sin(-np.pi / 4)

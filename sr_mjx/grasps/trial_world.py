@@ -25,6 +25,9 @@ from ..assets.gripper import (
     FINGER_KP,
     FINGER_KV,
     GRIP_FORCE_SHARE,
+    HAND_MARGIN,
+    HAND_SOLIMP,
+    HAND_SOLREF,
     PAD_CONDIM,
     PAD_FRICTION,
     GripperSpec,
@@ -71,7 +74,7 @@ class TrialWorld:
     gripper: GripperSpec
     object_model: ObjectModel
     stable_pose: int
-    object_pose: tuple  # [x y z qx qy qz qw] of the object at rest
+    object_pose: tuple  # [x y z qx qy qz qw] of the object at rest (settled; the grasps' reference)
     hand_qadr: np.ndarray  # qpos addresses of x, y, z, yaw, pitch, roll
     finger_qadr: np.ndarray
     object_qadr: int  # start of the object's free joint (7)
@@ -133,6 +136,7 @@ def build_trial_world(gripper: GripperSpec, obj: ObjectModel, stable_pose: int =
         g.name = "gripper:palm"
         g.type = mujoco.mjtGeom.mjGEOM_BOX
         g.pos, g.size = centre, half
+        g.solref, g.solimp, g.margin = np.array(HAND_SOLREF), np.array(HAND_SOLIMP), HAND_MARGIN
         g.mass = 0.0
         mjcf.set_robot_collision(g)
     for side, sgn in (("left", 1.0), ("right", -1.0)):
@@ -161,6 +165,7 @@ def build_trial_world(gripper: GripperSpec, obj: ObjectModel, stable_pose: int =
         g.friction = np.array(PAD_FRICTION)
         g.condim = physics.pad_condim
         g.solref = np.array([physics.pad_timeconst, 1.0])
+        g.solimp, g.margin = np.array(HAND_SOLIMP), HAND_MARGIN
         g.mass = 0.0
         mjcf.set_robot_collision(g)
     # hand servo: PD with velocity feed-forward (position actuator kp, velocity actuator kv on the
@@ -195,16 +200,42 @@ def build_trial_world(gripper: GripperSpec, obj: ObjectModel, stable_pose: int =
     gb = {model.body(f"gripper:{s}").id for s in ("left", "right", "roll")}
     finger_bodies = {model.body("gripper:left").id, model.body("gripper:right").id}
     obj_body = model.body("object").id
+    hand_qadr = np.array([jadr(f"gripper:{n}") for n in ("x", "y", "z", "yaw", "pitch", "roll")])
+    finger_qadr = np.array([jadr("gripper:left"), jadr("gripper:right")])
+    rest = settled_object_pose(model, hand_qadr, finger_qadr, jadr("object:free"), gripper.max_opening / 2, table.top_z)
     return TrialWorld(
-        model, gripper, obj, stable_pose, pose,
-        np.array([jadr(f"gripper:{n}") for n in ("x", "y", "z", "yaw", "pitch", "roll")]),
-        np.array([jadr("gripper:left"), jadr("gripper:right")]),
+        model, gripper, obj, stable_pose, rest,
+        hand_qadr,
+        finger_qadr,
         jadr("object:free"),
         np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in finger_bodies]),
         np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] in gb]),
         np.array([g for g in range(model.ngeom) if model.geom_bodyid[g] == obj_body]),
         model.geom("table:top").id,
     )
+
+
+SETTLE_S = 0.3  # s: the object, dropped from 2 mm above contact, at rest well within this
+
+
+def settled_object_pose(model: mujoco.MjModel, hand_qadr, finger_qadr, object_qadr: int, opened: float, top_z: float) -> tuple:
+    """``[x y z qx qy qz qw]`` (world) of the object after ``SETTLE_S`` of native physics from the
+    model's initial state (2 mm above contact) with the open gripper held 1 m above the table: the
+    pose the object truly rests in, to which every trial's grasp is referenced, as the benchmark's
+    scenes reference grasps to their settled poses. (Grasp protocols 1-5 referenced the pose 2 mm
+    above contact, so every trial grasped ~2.2 mm higher on the object than its grasp said.)"""
+    d = mujoco.MjData(model)
+    d.qpos[:] = model.qpos0
+    d.qpos[hand_qadr[2]] = top_z + 1.0
+    d.qpos[finger_qadr] = opened
+    d.ctrl[:] = 0.0
+    d.ctrl[:6] = d.qpos[hand_qadr]
+    d.ctrl[6:8] = opened
+    mujoco.mj_step(model, d, nstep=int(round(SETTLE_S / TIMESTEP)))
+    q = d.qpos[object_qadr:object_qadr + 7]
+    if not np.all(np.isfinite(q)):
+        raise SrMjxError("the object did not settle in its trial world (non-finite state)")
+    return (*q[:3].tolist(), float(q[4]), float(q[5]), float(q[6]), float(q[3]))
 
 
 def zyx_euler(R: np.ndarray) -> np.ndarray:

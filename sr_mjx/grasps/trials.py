@@ -22,7 +22,10 @@ close (the gripper's full stroke at its finger speed, ``GripperSpec.stroke_time`
 ``CLOSE_SETTLE_S`` for the squeeze to build; ``CLOSE_S`` overrides it) -> lift ``LIFT_M`` m in
 ``LIFT_S`` (minimum-jerk) -> hold ``HOLD_S`` (optionally shaking +-2 cm along y at 2 Hz).
 
-Protocol 5 (this one) lifts in 1.0 s, as the benchmark's robot does (its toppra-timed 25 cm lift
+Protocol 6 (this one) references every grasp to the object at rest (``trial_world.settled_object_pose``):
+protocols 1-5 referenced the pose the object starts in, 2 mm above contact, so every trial grasped
+2 mm higher on the object than its grasp said, while the benchmark's robot grasps settled scenes
+(README, "one contact model and the object at rest"). Protocol 5 lifts in 1.0 s, as the benchmark's robot does (its toppra-timed 25 cm lift
 took a median 1.06 s over the calibration study's triples, peaking near 0.15 g): protocol 4's
 0.35 s minimum-jerk lift peaked at 1.2 g on top of gravity, so an object held off its centre of
 mass felt up to twice its weight and the trials dropped heavy objects that the robot lifts
@@ -60,7 +63,7 @@ from .trial_world import TIMESTEP, TrialWorld, object_world_pose, trial_world, z
 OUTCOMES = ("success", "slipped", "missed", "table_collision", "unstable")
 
 
-PROTOCOL = 5  # trial protocol version stored with scores; bump when the model, control or timeline changes
+PROTOCOL = 6  # trial protocol version stored with scores; bump when the model, control or timeline changes
 
 
 PREGRASP_BACK = 0.06

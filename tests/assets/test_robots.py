@@ -84,3 +84,45 @@ def test_closed_fingers_squeeze_with_the_grip_force_and_move_together(name):
     assert abs(q[0] - q[1]) < 1e-3 and max(q) < 0.003
     a = m.actuator(f"act:{spec.gripper_joints[0]}").id
     assert np.isclose(m.actuator_forcerange[a, 1], GRIP_FORCE_SHARE * get_gripper(name).finger_force)
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_arm_servos_hold_home_with_no_joint_spring_pulling(name):
+    """At rest every arm joint sits within 0.1 mrad of its servo target: no model spring pulls it
+    off (the gym Fetch's forearm roll spring held it 4.6 mrad off at home, ~2 mm at the gripper)."""
+    spec = get_robot(name)
+    m = robot_model(name)
+    assert all(m.jnt_stiffness[m.joint(j).id] == 0.0 for j in spec.arm_joints)
+    d = mujoco.MjData(m)
+    d.qpos[:] = default_qpos(spec, m)
+    d.ctrl[:] = default_ctrl(spec, m)
+    mujoco.mj_step(m, d, nstep=1000)
+    adr = [m.jnt_qposadr[m.joint(j).id] for j in spec.arm_joints]
+    np.testing.assert_allclose(d.qpos[adr], spec.home, atol=1e-4)
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_pads_and_palm_contact_as_in_the_trial_world(name):
+    """The robot's finger pads and the hand body carrying them have the grasp-trial world's contact
+    impedance, margin and time constant, friction and contact dimension (one contact model)."""
+    from sr_mjx.assets.gripper import get_gripper
+    from sr_mjx.assets.objects import load_object
+    from sr_mjx.grasps.trial_world import trial_world
+
+    tw = trial_world(get_gripper(name), load_object("004_sugar_box", "proxy"), 0)
+    t = tw.model
+    pad, palm = t.geom("gripper:left_pad").id, t.geom("gripper:palm").id
+    m = robot_model(name)
+    spec = get_robot(name)
+    fingers = {m.joint(j).bodyid[0] for j in spec.gripper_joints}
+    hand = {int(m.body_parentid[b]) for b in fingers}
+    collides = lambda g: m.geom_contype[g] or m.geom_conaffinity[g]  # noqa: E731
+    pads = [g for g in range(m.ngeom) if m.geom_bodyid[g] in fingers and collides(g)]
+    palms = [g for g in range(m.ngeom) if m.geom_bodyid[g] in hand and collides(g)]
+    assert pads and palms
+    for g in pads:
+        for field in ("geom_solimp", "geom_margin", "geom_solref", "geom_friction", "geom_condim"):
+            np.testing.assert_allclose(getattr(m, field)[g], getattr(t, field)[pad], err_msg=field)
+    for g in palms:
+        for field in ("geom_solimp", "geom_margin", "geom_solref"):
+            np.testing.assert_allclose(getattr(m, field)[g], getattr(t, field)[palm], err_msg=field)
