@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Grasp trials against the whole robot after the finger-speed fix (issue 18, grasp protocols 4 and 5).
+"""Grasp trials against the whole robot after the finger-speed fix (issue 18, grasp protocols 4-6).
 
 The execution-calibration study (``study_execution_calibration.py``, protocol 3) found the trial
 world 30-43 points more pessimistic than the whole robot under the database's perception noise.
@@ -19,6 +19,10 @@ benchmark's way. It reports the stored database score next to both, overall, per
 score bin. One thread, on the CPU this runs on.
 
     python benchmarks/study_finger_speed.py --out benchmarks/results/finger_speed.json
+
+Protocol 6's run (2026-12-17): ``--same-triples results/finger_speed_protocol5.json --report
+results/calibration_protocol4/selected_model_based_trial_noise`` (the triples of protocol 4's
+trial-noise report, as protocol 5's run), with protocol 5's grasp reference as a trial variant.
 """
 from __future__ import annotations
 
@@ -38,12 +42,26 @@ sys.path.insert(0, str(HERE))
 import study_execution_calibration as C  # noqa: E402  (the triples, draws, planning and robot rollout)
 
 
-VARIANTS = (("protocol4_lift_0.35s", 0.35, False), ("lift_0.7s", 0.7, False), ("lift_1.0s_robot_hand", 1.0, True))
-# trial-world variants measured beside the shipped protocol (5: a 1.0 s minimum-jerk lift, as the
-# robot's ~1 s toppra-timed lift, peaking at 0.15 g): protocol 4's 0.35 s lift (peaking at 1.2 g),
-# a 0.7 s lift, and the robot's hand dynamics at this grasp (operational-space mass and servo
-# stiffness, ``robot_hand_at_grasp``). Protocol 4's run (results/finger_speed_protocol4.json)
-# measured its shipped 0.35 s lift beside 0.7 s, 1.0 s and 0.7 s with the robot hand.
+VARIANTS = (("protocol4_lift_0.35s", 0.35, False, 0.0), ("lift_0.7s", 0.7, False, 0.0), ("lift_1.0s_robot_hand", 1.0, True, 0.0),
+            ("protocol5_reference_2mm_above_rest", 1.0, False, 0.002))
+# trial-world variants measured beside the shipped protocol (6: grasps referenced to the settled
+# object; 5: a 1.0 s minimum-jerk lift, as the robot's ~1 s toppra-timed lift, peaking at 0.15 g):
+# protocol 4's 0.35 s lift (peaking at 1.2 g), a 0.7 s lift, the robot's hand dynamics at this
+# grasp (operational-space mass and servo stiffness, ``robot_hand_at_grasp``) and protocol 5's
+# grasp reference, the object's start 2 mm above its rest (the last field: m added to the
+# reference's height). Protocol 4's run (results/finger_speed_protocol4.json) measured its shipped
+# 0.35 s lift beside 0.7 s, 1.0 s and 0.7 s with the robot hand.
+
+
+def raised_reference(tw, dz: float):
+    """Trial world ``tw`` with its grasp reference ``dz`` m above the settled object (protocol 5's: 0.002)."""
+    import dataclasses
+
+    if not dz:
+        return tw
+    p = list(tw.object_pose)
+    p[2] += dz
+    return dataclasses.replace(tw, object_pose=tuple(p))
 
 
 def run_triple(t: dict, n: int) -> dict:
@@ -70,8 +88,8 @@ def run_triple(t: dict, n: int) -> dict:
     rh = C.robot_hand_at_grasp(ew, plan.stages)
     robot_hand = {"mass": rh["mass_kg"], "inertia": rh["inertia_kgm2"], "kp_lin": rh["kp_lin"], "kp_rot": rh["kp_rot"]}
     variants = {}
-    for name, lift_s, hand in VARIANTS:
-        w = C.hand_variant(tw, **robot_hand) if hand else tw
+    for name, lift_s, hand, dz in VARIANTS:
+        w = raised_reference(C.hand_variant(tw, **robot_hand) if hand else tw, dz)
         with C.timeline(LIFT_S=lift_s):
             variants[name] = {"noisy": float((T.run_trials(w, T.make_trials(w, g[None], C.POS_NOISE, C.YAW_NOISE, n, t["seed"]), threads=1) == 0).mean()),
                               "exact": float((T.run_trials(w, T.make_trials(w, g[None]), threads=1) == 0).mean())}

@@ -28,19 +28,21 @@ the grasp requested); the robot's fixed joints (Fetch's torso and head) at their
 Contact forces are MuJoCo's (``mj_contactForce``, normal component) at the recorded state under
 that step's controls.
 
-Measured with grasp protocol 3's finger drive (2026-12-16; protocol 4 changed how the fingers
-close, and these 44 picks were not re-measured; the tests' bounds still hold) on the whole-robot
-Fetch (native physics, 44 picks of built-in proxies on the default
-table: the soup can, tuna can, sugar box standing and the gelatin box, potted meat can, pudding box
-lying, offline grasps the database scores 0.5-1.0 planned alone by ``plan_pick``, and the oracle
-benchmark run of the tests' open scene): the hand ends the approach 1.1-4.6 mm (median 3.0) and
-0.12-0.91 deg (median 0.5) from its planned grasp pose; the arm joints track their targets to
-within 3-16 mrad over the approach, the largest error a steady offset of the forearm roll (7-10
-mrad on the oracle can pick, the same while the arm holds still through the close), not lag.
-Every one of these grasps closed with both fingers on the object, 60.0 N in all (two fingers at
-half of the rated 60 N each), and lifted it with at most 3.4 mm and 1.0 deg of slip in the hand.
-``TRACKING_BOUND_M`` / ``TRACKING_BOUND_DEG`` bound the tracking error at the grasp with margin
-over that.
+Measured on the benchmark's own runs (2026-12-17, grasp protocol 6, native physics, the four
+oracle reports of ``benchmarks/results/reports``: 784 executed picks; the robot's arm without the
+gym Fetch's forearm-roll spring, ``assets.robots._servos_only``): the Fetch's hand ends the
+approach a median 1.5 mm (95th percentile 2.6 mm, at most 3.6 mm) and 0.09 deg (at most 0.25
+deg) from its planned grasp pose, the Panda's 0.8 mm (at most 3.0 mm) and 0.11 deg; the arm
+joints track their targets to a median 3.0 mrad over the approach (the Fetch; at most 3.9), lag
+of the timed approach that settles while the fingers close. With the spring (protocol 5's runs)
+the Fetch's hand ended the approach a median 2.8 mm and 0.44 deg off, the forearm roll held 5-10
+mrad off its target even at rest. Under the database's perception noise
+(``model_based_trial_noise``) one of 199 picks ended 8.6 mm / 1.1 deg off (16 mrad at a joint):
+the hand met the displaced object before the grasp (inferred, not traced). Placed picks closed
+with both fingers on the object at 60.0 N (two fingers at half of the rated 60 N each) and
+slipped a median 2.1 mm in the hand over the lift; picks later dropped in transit slipped 7.4 mm
+(default set; YCB replica 3.7 and 15.8 mm). ``TRACKING_BOUND_M`` / ``TRACKING_BOUND_DEG`` bound
+the tracking error at the grasp of an unperturbed pick with margin over that.
 """
 from __future__ import annotations
 
@@ -49,8 +51,8 @@ from dataclasses import asdict, dataclass
 import mujoco
 import numpy as np
 
-TRACKING_BOUND_M = 0.006  # m: the ee site's position error at the grasp stays under this (measured <= 4.6 mm)
-TRACKING_BOUND_DEG = 1.5  # deg: ... and its orientation error (measured <= 0.91 deg)
+TRACKING_BOUND_M = 0.004  # m: the ee site's position error at the grasp stays under this (oracle runs: <= 3.6 mm)
+TRACKING_BOUND_DEG = 0.5  # deg: ... and its orientation error (oracle runs: <= 0.29 deg)
 EXECUTION_KEYS = ("grasp_position_error_m", "grasp_rotation_error_deg", "approach_joint_error_rad", "close_finger_m",
                   "close_touching", "close_force_n", "lift_slip_m", "lift_turn_deg", "lift_force_n")
 _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
