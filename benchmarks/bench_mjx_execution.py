@@ -163,15 +163,20 @@ def execution_workload(batches: list[int], steps: int | None, scene_file=DEFAULT
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", default=str(DEFAULT_SCENES), help="a scene file (default: the default set's report scenes)")
-    ap.add_argument("--scene-index", type=int, default=0)
+    ap.add_argument("--scene-index", default="0", help="a scene's index in the file, or several, comma-separated (one result each)")
     ap.add_argument("--picks", type=int, default=None, help="at most this many picks (default: all of the scene)")
     ap.add_argument("--until", choices=("end", "lift"), default="end", help="whole picks, or up to the end of the lift")
     ap.add_argument("--tiny", action="store_true", help="2 picks, 60 steps each: a smoke run (figures mean nothing)")
     ap.add_argument("--ycb-root", default=None)
     ap.add_argument("--mjx-solver", type=int, nargs=2, default=None, metavar=("ITERATIONS", "LS_ITERATIONS"),
                     help="MJX solver caps instead of common.mjx_settings.EXECUTION (e.g. 100 50: MuJoCo's defaults)")
+    ap.add_argument("--backends", default="native,native_twin,mjx",
+                    help="comma-separated, native first: native, native_twin (native MuJoCo on the MJX twin), mjx")
     ap.add_argument("--out", default=str(RESULTS / "mjx_execution.json"))
     args = ap.parse_args()
+    backends = tuple(b.strip() for b in args.backends.split(","))
+    if backends[0] != "native" or not set(backends) <= {"native", "native_twin", "mjx"}:
+        ap.error(f"--backends must start with native and name only native, native_twin, mjx; got {args.backends!r}")
     from sr_mjx.bench import execution as E
     from sr_mjx.common.mjx_settings import MjxSolverSettings
 
@@ -183,21 +188,35 @@ def main() -> None:
     from sr_mjx.scenes.files import load_scenes
 
     scenes, _ = load_scenes(args.scenes, ycb_root=args.ycb_root)
-    scene = scenes[args.scene_index]
-    t0 = time.perf_counter()
-    _, runs, plans = plan_scene_picks(scene, args.ycb_root, 2 if args.tiny else args.picks)
-    t_plan = time.perf_counter() - t0
-    if args.tiny:
-        runs = [truncated(r, 60) for r in runs]
-    elif args.until == "lift":
-        runs = [truncated(r, r.marks["lift"]) for r in runs]
+    indices = [int(k) for k in args.scene_index.split(",")]
+    results = []
+    for k in indices:
+        scene = scenes[k]
+        t0 = time.perf_counter()
+        _, runs, plans = plan_scene_picks(scene, args.ycb_root, 2 if args.tiny else args.picks)
+        t_plan = time.perf_counter() - t0
+        if args.tiny:
+            runs = [truncated(r, 60) for r in runs]
+        elif args.until == "lift":
+            runs = [truncated(r, r.marks["lift"]) for r in runs]
+        one = {"scene_id": scene.scene_id, "objects": [o.object_id for o in scene.objects], "planned": len(runs),
+               "of": len(scene.order_near_to_far[: 2 if args.tiny else args.picks]), "plan_s": round(t_plan, 1)}
+        one.update(compare(scene, runs, backends))
+        results.append(one)
     report = {"benchmark": "mjx_execution", "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "tiny": args.tiny, "until": args.until,
               "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "jax_backend": jax.default_backend()},
               "versions": {"jax": jax.__version__, "mujoco": mujoco.__version__},
               "mjx_solver": {"iterations": E.MJX_SOLVER.iterations, "ls_iterations": E.MJX_SOLVER.ls_iterations},
-              "scene_file": args.scenes, "scene_id": scene.scene_id, "objects": [o.object_id for o in scene.objects],
-              "planned": len(runs), "of": len(scene.order_near_to_far[: 2 if args.tiny else args.picks]), "plan_s": round(t_plan, 1)}
-    report.update(compare(scene, runs))
+              "twin": "capsule arm links, the hand's bounding boxes, each object's convex parts (bench.execution._compose)",
+              "scene_file": args.scenes, "backends": list(backends)}
+    if len(results) == 1:
+        report.update(results[0])
+    else:
+        report["scenes"] = results
+        for b in backends[1:]:
+            key = f"{b}_vs_native"
+            report[key] = {"same_verdict": sum(r[key]["same_verdict"] for r in results), "of": sum(r[key]["of"] for r in results),
+                           "max_rise_difference_m": max(r[key]["max_rise_difference_m"] for r in results)}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(report, indent=1) + "\n")
     print(json.dumps({k: v for k, v in report.items() if k.endswith("_vs_native") or k == "timing"}, indent=1))

@@ -64,3 +64,36 @@ def link_capsules(robot_name: str) -> tuple[Capsule, ...]:
         p0, p1, r = fit_capsule(np.vstack(chunks))
         out.append(Capsule(model.body(body_id).name, p0, p1, r))
     return tuple(out)
+
+
+@dataclass(frozen=True)
+class LinkBox:
+    body: str
+    pos: np.ndarray  # (3,) box centre, body frame
+    quat_wxyz: np.ndarray  # (4,) box orientation in the body frame
+    half_size: np.ndarray  # (3,) m
+
+
+@lru_cache(maxsize=8)
+def hand_boxes(robot_name: str) -> tuple[LinkBox, ...]:
+    """One oriented bounding box per hand body (``RobotSpec.hand_bodies``) that has mesh collision
+    geoms, containing every vertex: for the MJX execution twin, whose hand meets objects and the
+    table, where a capsule fitted to a palm mesh bulges centimetres past its faces."""
+    import trimesh
+
+    from ..common.poses import quat_wxyz_from_matrix
+    from .robots import get_robot, robot_model
+
+    model = robot_model(robot_name)
+    hand = set(get_robot(robot_name).hand_bodies)
+    by_body: dict[int, list[np.ndarray]] = {}
+    for g in range(model.ngeom):
+        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and model.geom_contype[g] and model.body(int(model.geom_bodyid[g])).name in hand:
+            by_body.setdefault(int(model.geom_bodyid[g]), []).append(geom_vertices_in_body(model, g))
+    out = []
+    for body_id, chunks in sorted(by_body.items()):
+        to_origin, extents = trimesh.bounds.oriented_bounds(np.vstack(chunks))
+        box_in_body = np.linalg.inv(to_origin)
+        out.append(LinkBox(model.body(body_id).name, box_in_body[:3, 3].copy(), np.asarray(quat_wxyz_from_matrix(box_in_body[:3, :3])),
+                           np.asarray(extents, float) / 2))
+    return tuple(out)

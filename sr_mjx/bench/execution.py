@@ -49,8 +49,13 @@ FLOOR = TableSpec(height=0.001)  # the floor as a "table" for resting poses
 
 def _compose(desc, variant: str, grip_force_scale: float) -> World:
     """The execution world of ``desc`` (a ``WorldDescription``) in ``variant``: the grasp-trial
-    world's impratio and integrator, the fingers' force limit scaled by ``grip_force_scale``."""
-    world = desc.build(variant, impratio=IMPRATIO, integrator="implicitfast")
+    world's impratio and integrator, the fingers' force limit scaled by ``grip_force_scale``. The
+    MJX twin keeps each object's convex parts and gives the hand its links' bounding boxes
+    (``compose_world``'s ``mjx_object_geometry`` and ``mjx_hand``): with one hull per object and a
+    capsule palm, native MuJoCo on the twin matched 3 of 5 lifts of a scene; with parts and boxes
+    25 of 25 over five scenes, to the same rise (README, "MJX execution")."""
+    extra = {"mjx_hand": "boxes", "mjx_object_geometry": "parts"} if variant == "mjx" else {}
+    world = desc.build(variant, impratio=IMPRATIO, integrator="implicitfast", **extra)
     for j in world.robot.gripper_joints:
         world.model.actuator_forcerange[world.model.actuator(f"act:{j}").id] *= float(grip_force_scale)
     return world
@@ -81,7 +86,8 @@ class ExecutionWorld:
         return cls(world, dict(zip(world.object_bodies, world.object_qpos_slices())), models, desc, float(grip_force_scale))
 
     def mjx_twin(self) -> World:
-        """The scene composed for MJX (capsule links, one convex hull per object, no visuals), built
+        """The scene composed for MJX (capsule arm links, the hand's bounding boxes, the objects'
+        convex parts, no visuals), built
         once: the same joints, actuators, physics options and finger force, so this world's
         states and controls run on it unchanged (checked)."""
         if self._twin is None:

@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 from ..assets import mjcf
-from ..assets.capsules import link_capsules
+from ..assets.capsules import hand_boxes, link_capsules
 from ..assets.objects import ObjectModel
 from ..assets.robots import RobotSpec
 from ..assets.textures import object_texture
@@ -32,6 +32,7 @@ from .appearance import FLOOR_RGBA, apply_neutral_look
 from .table import TableSpec, add_table
 
 VARIANTS = ("native", "mjx")
+MJX_HANDS = ("capsules", "boxes")  # the MJX robot's hand: fitted capsules (reach, settle) or bounding boxes (execution twin)
 
 
 @dataclass(frozen=True)
@@ -125,14 +126,30 @@ def add_dropoff_bin(spec: mujoco.MjSpec, bin) -> None:
         mjcf.set_static_collision(g)
 
 
-def _capsulise_robot(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
-    """Replace every mesh geom of the robot by the capsule fitted to its body's meshes."""
+def _capsulise_robot(spec: mujoco.MjSpec, robot: RobotSpec, hand: str = "capsules") -> None:
+    """Replace every mesh geom of the robot by the capsule fitted to its body's meshes; with
+    ``hand="boxes"`` the hand bodies' meshes by their oriented bounding boxes instead."""
+    if hand not in MJX_HANDS:
+        raise WorldError(f"mjx_hand must be one of {MJX_HANDS}, got {hand!r}")
     for g in list(spec.geoms):
         if g.type == mujoco.mjtGeom.mjGEOM_MESH:
             spec.delete(g)
     for mesh in list(spec.meshes):
         spec.delete(mesh)
+    boxed = set()
+    if hand == "boxes":
+        for box in hand_boxes(robot.name):
+            g = spec.body(box.body).add_geom()
+            g.name = f"{box.body}:box"
+            g.type = mujoco.mjtGeom.mjGEOM_BOX
+            g.pos, g.quat, g.size = box.pos, box.quat_wxyz, box.half_size
+            g.mass = 0.0
+            g.density = 0.0
+            mjcf.set_robot_collision(g)
+            boxed.add(box.body)
     for cap in link_capsules(robot.name):
+        if cap.body in boxed:
+            continue
         g = spec.body(cap.body).add_geom()
         g.name = f"{cap.body}:capsule"
         if np.linalg.norm(cap.p1 - cap.p0) < 1e-4:
@@ -172,6 +189,7 @@ def compose_world(
     impratio: float = 1.0,
     integrator: str = "euler",
     textured: bool = False,
+    mjx_hand: str = "capsules",
 ) -> World:
     """Table + robot (or none) + objects at their poses, compiled.
 
@@ -187,6 +205,10 @@ def compose_world(
     ``textured`` (native only): draw scanned objects with their own textures
     (``assets.textures``; reference renders), proxies keep their flat palette colours. It loads
     one texture image per object, so planning and physics worlds leave it off.
+
+    ``mjx_hand`` (MJX only): the hand bodies' meshes as fitted capsules (``"capsules"``, as every
+    other link and the reach map's collision model) or as their oriented bounding boxes
+    (``"boxes"``: the execution twin, whose palm meets objects; ``assets.capsules.hand_boxes``).
 
     ``contact_cap`` (MJX only) sets ``max_contact_points``: MJX then keeps only that many deepest
     contacts per condim group; leave it None to keep all.
@@ -205,7 +227,7 @@ def compose_world(
     if integrator == "implicitfast":
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     if variant == "mjx" and robot is not None:
-        _capsulise_robot(spec, robot)
+        _capsulise_robot(spec, robot, mjx_hand)
     if variant == "mjx":
         _drop_visuals(spec)
     apply_neutral_look(spec)

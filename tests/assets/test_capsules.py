@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from sr_mjx.assets.capsules import fit_capsule, link_capsules
 
@@ -23,3 +24,34 @@ def test_every_arm_link_has_a_capsule():
     names = {c.body for c in link_capsules("fetch")}
     assert {"robot0:shoulder_pan_link", "robot0:wrist_roll_link", "robot0:gripper_link"} <= names
     assert len(link_capsules("panda")) >= 8
+
+
+@pytest.mark.parametrize("robot", ["fetch", "panda"])
+def test_hand_boxes_contain_the_hand_meshes_and_stay_behind_the_grasp_point(robot):
+    """Each hand body's bounding box holds every vertex of its collision meshes, and no box
+    reaches the ee site (the grasp point between the fingers), where the palm's fitted capsule
+    of the Fetch bulges 1.9 cm past it."""
+    import mujoco
+
+    from sr_mjx.assets.capsules import geom_vertices_in_body, hand_boxes
+    from sr_mjx.assets.robots import EE_SITE, default_qpos, get_robot, robot_model
+
+    m = robot_model(robot)
+    d = mujoco.MjData(m)
+    d.qpos[:] = default_qpos(get_robot(robot), m)
+    mujoco.mj_kinematics(m, d)
+    boxes = hand_boxes(robot)
+    assert boxes
+    for box in boxes:
+        b = m.body(box.body).id
+        pts = np.vstack([geom_vertices_in_body(m, g) for g in range(m.ngeom)
+                         if m.geom_bodyid[g] == b and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and m.geom_contype[g]])
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, box.quat_wxyz)
+        local = (pts - box.pos) @ R.reshape(3, 3)
+        assert np.all(np.abs(local) <= box.half_size + 1e-6)
+        ee_in_body = d.xmat[b].reshape(3, 3).T @ (d.site(EE_SITE).xpos - d.xpos[b])
+        assert np.any(np.abs((ee_in_body - box.pos) @ R.reshape(3, 3)) > box.half_size)
+    if robot == "fetch":
+        cap = next(c for c in link_capsules("fetch") if c.body == "robot0:gripper_link")
+        assert max(cap.p0[0], cap.p1[0]) + cap.radius > 0.01  # the capsule palm reaches past the ee origin

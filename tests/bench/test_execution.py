@@ -77,7 +77,9 @@ def test_unknown_execution_backend_is_refused():
         execute([], backend="warp")
 
 
-def test_mjx_twin_is_the_scene_with_capsule_links_and_the_same_joints(executed):
+def test_mjx_twin_is_the_scene_with_primitive_links_the_objects_parts_and_the_same_joints(executed):
+    """The MJX twin has the same joints and finger force, no robot mesh (capsule arm links, the
+    hand's bounding boxes) and each object's own convex parts, as many as the native world's."""
     _, ew, *_ = executed
     twin = ew.mjx_twin()
     a, b = ew.world.model, twin.model
@@ -86,6 +88,12 @@ def test_mjx_twin_is_the_scene_with_capsule_links_and_the_same_joints(executed):
     robot_meshes = [i for i in range(b.ngeom) if b.geom_type[i] == mujoco.mjtGeom.mjGEOM_MESH and b.geom_bodyid[i] not in
                     {b.body(o).id for o in ew.slices}]
     assert robot_meshes == [] and np.allclose(a.actuator_forcerange, b.actuator_forcerange)
+    palm = b.body("robot0:gripper_link").id
+    assert [b.geom_type[g] for g in range(b.ngeom) if b.geom_bodyid[g] == palm] == [mujoco.mjtGeom.mjGEOM_BOX]
+    collides = lambda m, g: m.geom_contype[g] or m.geom_conaffinity[g]  # noqa: E731
+    for o in ew.slices:
+        parts = lambda m: sum(1 for g in range(m.ngeom) if m.geom_bodyid[g] == m.body(o).id and collides(m, g))  # noqa: E731
+        assert parts(b) == parts(a) == len(ew.models[o].collision_parts)
 
 
 @pytest.fixture(scope="module")
