@@ -8,7 +8,6 @@ at the worst vertex. Results to benchmarks/results/reference_framing.json.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
