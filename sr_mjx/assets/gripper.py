@@ -35,8 +35,9 @@ PAD_FRICTION = (1.0, 0.01, 0.0001)  # sliding, torsional, rolling
 PAD_CONDIM = 6  # torsional and rolling friction at the pads: a held cylinder does not spin out
 # Contact impedance and margin of the pads and the palm, MuJoCo's defaults, set explicitly in both
 # worlds: the gym Fetch's own (solimp 0.99 0.99 0.01, margin 1 mm, on every robot geom) made the
-# robot's pads 10x stiffer in friction than the trial world's, so the robot held knife-edge grasps
-# that the trials let slip (README, "one contact model").
+# robot's pad contacts about 10x less soft than the trial world's (MuJoCo's regulariser scales with
+# (1 - d) / d: 0.01 against 0.11), so the robot held knife-edge grasps that the trials let slip
+# (README, "one contact model").
 HAND_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
 HAND_MARGIN = 0.0  # m
 HAND_SOLREF = (0.02, 1.0)  # palm; the pads use a 2-step time constant

@@ -133,9 +133,9 @@ def _add_position_actuator(spec: mujoco.MjSpec, joint: str, kp: float, ctrlrange
 
 def _servos_only(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
     """Remove joint springs from the arm: the position servos alone hold it. The gym Fetch's
-    ``forearm_roll_joint`` carries a 10 Nm/rad spring to 0 rad, which pulled that joint 6.8 mrad
-    off its servo target at rest (10 q / kp, q = 1.36 rad) and put the gripper ~2 mm off every
-    planned grasp (``tests/assets/test_robots.py`` holds a posture to 0.1 mrad)."""
+    ``forearm_roll_joint`` carries a 10 Nm/rad spring to 0 rad, which held that joint 10 q / kp
+    off its servo target (4.6 mrad at home, 6.8 mrad at a grasp with q = 1.36 rad) and put the
+    gripper ~2 mm off every planned grasp (``tests/assets/test_robots.py`` holds a posture to 0.1 mrad)."""
     for name in robot.arm_joints:
         j = spec.joint(name)
         j.stiffness = np.zeros(3)

@@ -223,7 +223,7 @@ def settled_object_pose(model: mujoco.MjModel, hand_qadr, finger_qadr, object_qa
     model's initial state (2 mm above contact) with the open gripper held 1 m above the table: the
     pose the object truly rests in, to which every trial's grasp is referenced, as the benchmark's
     scenes reference grasps to their settled poses. (Grasp protocols 1-5 referenced the pose 2 mm
-    above contact, so every trial grasped ~2.2 mm higher on the object than its grasp said.)"""
+    above contact, so every trial grasped 2 mm higher on the object than its grasp said.)"""
     d = mujoco.MjData(model)
     d.qpos[:] = model.qpos0
     d.qpos[hand_qadr[2]] = top_z + 1.0
