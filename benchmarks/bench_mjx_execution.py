@@ -193,7 +193,7 @@ def main() -> None:
     for k in indices:
         scene = scenes[k]
         t0 = time.perf_counter()
-        _, runs, plans = plan_scene_picks(scene, args.ycb_root, 2 if args.tiny else args.picks)
+        _, runs, _ = plan_scene_picks(scene, args.ycb_root, 2 if args.tiny else args.picks)
         t_plan = time.perf_counter() - t0
         if args.tiny:
             runs = [truncated(r, 60) for r in runs]

@@ -49,21 +49,23 @@ def geom_vertices_in_body(model: mujoco.MjModel, geom_id: int) -> np.ndarray:
     return verts @ rot.reshape(3, 3).T + model.geom_pos[geom_id]
 
 
+def mesh_vertices_by_body(model: mujoco.MjModel, bodies: set[str] | None = None) -> dict[str, np.ndarray]:
+    """Body name -> (N, 3) vertices (body frame) of its collision meshes, for every body with
+    any (only those in ``bodies`` when given), in body order."""
+    chunks: dict[int, list[np.ndarray]] = {}
+    for g in range(model.ngeom):
+        b = int(model.geom_bodyid[g])
+        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and model.geom_contype[g] and (bodies is None or model.body(b).name in bodies):
+            chunks.setdefault(b, []).append(geom_vertices_in_body(model, g))
+    return {model.body(b).name: np.vstack(c) for b, c in sorted(chunks.items())}
+
+
 @lru_cache(maxsize=8)
 def link_capsules(robot_name: str) -> tuple[Capsule, ...]:
     """One capsule per robot body that has mesh collision geoms (robot model, body frames)."""
     from .robots import robot_model
 
-    model = robot_model(robot_name)
-    by_body: dict[int, list[np.ndarray]] = {}
-    for g in range(model.ngeom):
-        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and model.geom_contype[g]:
-            by_body.setdefault(int(model.geom_bodyid[g]), []).append(geom_vertices_in_body(model, g))
-    out = []
-    for body_id, chunks in sorted(by_body.items()):
-        p0, p1, r = fit_capsule(np.vstack(chunks))
-        out.append(Capsule(model.body(body_id).name, p0, p1, r))
-    return tuple(out)
+    return tuple(Capsule(body, *fit_capsule(pts)) for body, pts in mesh_vertices_by_body(robot_model(robot_name)).items())
 
 
 @dataclass(frozen=True)
@@ -84,16 +86,9 @@ def hand_boxes(robot_name: str) -> tuple[LinkBox, ...]:
     from ..common.poses import quat_wxyz_from_matrix
     from .robots import get_robot, robot_model
 
-    model = robot_model(robot_name)
-    hand = set(get_robot(robot_name).hand_bodies)
-    by_body: dict[int, list[np.ndarray]] = {}
-    for g in range(model.ngeom):
-        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and model.geom_contype[g] and model.body(int(model.geom_bodyid[g])).name in hand:
-            by_body.setdefault(int(model.geom_bodyid[g]), []).append(geom_vertices_in_body(model, g))
     out = []
-    for body_id, chunks in sorted(by_body.items()):
-        to_origin, extents = trimesh.bounds.oriented_bounds(np.vstack(chunks))
+    for body, pts in mesh_vertices_by_body(robot_model(robot_name), set(get_robot(robot_name).hand_bodies)).items():
+        to_origin, extents = trimesh.bounds.oriented_bounds(pts)
         box_in_body = np.linalg.inv(to_origin)
-        out.append(LinkBox(model.body(body_id).name, box_in_body[:3, 3].copy(), np.asarray(quat_wxyz_from_matrix(box_in_body[:3, :3])),
-                           np.asarray(extents, float) / 2))
+        out.append(LinkBox(body, box_in_body[:3, 3].copy(), np.asarray(quat_wxyz_from_matrix(box_in_body[:3, :3])), np.asarray(extents, float) / 2))
     return tuple(out)

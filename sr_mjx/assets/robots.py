@@ -161,11 +161,11 @@ def _finger_drive(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
                 g.friction = np.array(PAD_FRICTION)
                 g.solref = np.array([2 * TIMESTEP, 1.0])
                 g.solimp, g.margin = np.array(HAND_SOLIMP), HAND_MARGIN
-        for g in body.parent.geoms:  # the hand (palm)
-            if g.contype or g.conaffinity:
-                g.solref, g.solimp, g.margin = np.array(HAND_SOLREF), np.array(HAND_SOLIMP), HAND_MARGIN
         _add_position_actuator(spec, name, kp=FINGER_KP, kv=FINGER_KV, ctrlrange=(SQUEEZE_TARGET, robot.gripper_open_q),
                                forcerange=(-force, force))
+    for g in spec.joint(robot.gripper_joints[0]).parent.parent.geoms:  # the hand (palm) carrying the fingers
+        if g.contype or g.conaffinity:
+            g.solref, g.solimp, g.margin = np.array(HAND_SOLREF), np.array(HAND_SOLIMP), HAND_MARGIN
     # Both grippers move their fingers together (one motor on the Fetch; the Panda's fingers mimic
     # each other): a held object cannot drift along the closing axis with a floating finger pair.
     eq = spec.add_equality()

@@ -33,10 +33,11 @@ oracle reports of ``benchmarks/results/reports``: 784 executed picks; the robot'
 gym Fetch's forearm-roll spring, ``assets.robots._servos_only``): the Fetch's hand ends the
 approach a median 1.5 mm (95th percentile 2.6 mm, at most 3.6 mm) and 0.09 deg (at most 0.25
 deg) from its planned grasp pose, the Panda's 0.8 mm (at most 3.0 mm) and 0.11 deg; the arm
-joints track their targets to a median 3.0 mrad over the approach (the Fetch; at most 3.9), lag
-of the timed approach that settles while the fingers close. With the spring (protocol 5's runs)
-the Fetch's hand ended the approach a median 2.8 mm and 0.44 deg off, the forearm roll held 5-10
-mrad off its target even at rest. Under the database's perception noise
+joints track their targets to a median 3.0 mrad over the approach (the Fetch; at most 3.9); on
+one traced pick (the mustard bottle's grasp 24) that is lag of the timed approach: 1.3 mm at its
+end, 0.4 mm 0.2 s into the close. With the spring (protocol 5's runs) the Fetch's hand ended the
+approach a median 2.8 mm and 0.44 deg off; the forearm roll sat 4.6 mrad off its target at home
+and 6.8 mrad at that traced grasp, at rest. Under the database's perception noise
 (``model_based_trial_noise``) one of 199 picks ended 8.6 mm / 1.1 deg off (16 mrad at a joint):
 the hand met the displaced object before the grasp (inferred, not traced). Placed picks closed
 with both fingers on the object at 60.0 N (two fingers at half of the rated 60 N each) and

@@ -52,8 +52,9 @@ def _compose(desc, variant: str, grip_force_scale: float) -> World:
     world's impratio and integrator, the fingers' force limit scaled by ``grip_force_scale``. The
     MJX twin keeps each object's convex parts and gives the hand its links' bounding boxes
     (``compose_world``'s ``mjx_object_geometry`` and ``mjx_hand``): with one hull per object and a
-    capsule palm, native MuJoCo on the twin matched 3 of 5 lifts of a scene; with parts and boxes
-    25 of 25 over five scenes, to the same rise (README, "MJX execution")."""
+    capsule palm, native MuJoCo on the twin matched 3 of 5 lifts of protocol 5's first default scene;
+    with parts and boxes 25 of 25 picks of protocol 6's first five, to the same rise (README, "MJX
+    execution")."""
     extra = {"mjx_hand": "boxes", "mjx_object_geometry": "parts"} if variant == "mjx" else {}
     world = desc.build(variant, impratio=IMPRATIO, integrator="implicitfast", **extra)
     for j in world.robot.gripper_joints:

@@ -229,8 +229,10 @@ def settled_object_pose(model: mujoco.MjModel, hand_qadr, finger_qadr, object_qa
     d.qpos[hand_qadr[2]] = top_z + 1.0
     d.qpos[finger_qadr] = opened
     d.ctrl[:] = 0.0
-    d.ctrl[:6] = d.qpos[hand_qadr]
-    d.ctrl[6:8] = opened
+    for name, adr in zip(("x", "y", "z", "yaw", "pitch", "roll"), hand_qadr):
+        d.ctrl[model.actuator(f"act:{name}").id] = d.qpos[adr]
+    for side in ("left", "right"):
+        d.ctrl[model.actuator(f"act:{side}").id] = opened
     mujoco.mj_step(model, d, nstep=int(round(SETTLE_S / TIMESTEP)))
     q = d.qpos[object_qadr:object_qadr + 7]
     if not np.all(np.isfinite(q)):
