@@ -18,7 +18,6 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-import jax.scipy.linalg
 import mujoco
 import numpy as np
 
@@ -87,14 +86,26 @@ def build_chain(robot: RobotSpec, model: mujoco.MjModel | None = None) -> Chain:
                  model.site_pos[site.id].copy(), m9.reshape(3, 3), limits[:, 0], limits[:, 1])
 
 
-def _axis_rotation(axis, angle):
-    """Rodrigues rotation matrix about a unit ``axis`` by ``angle`` (rad)."""
-    x, y, z = axis[0], axis[1], axis[2]
-    c, s = jnp.cos(angle), jnp.sin(angle)
-    C = 1.0 - c
-    return jnp.array([[c + x * x * C, x * y * C - z * s, x * z * C + y * s],
-                      [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
-                      [z * x * C - y * s, z * y * C + x * s, c + z * z * C]])
+def _mat_mul(A, B):
+    """A @ B for small matrices as a broadcast product and sum (numpy when both are numpy). XLA
+    on CPU runs a vmapped ``@`` of tiny matrices as one small dot per batch element; this form
+    fuses with the elementwise code around it (about 4x faster per IK step, see ``solve_ik``)."""
+    xp = np if isinstance(A, np.ndarray) and isinstance(B, np.ndarray) else jnp
+    return xp.sum(A[:, :, None] * B[None, :, :], axis=1)
+
+
+def _mat_vec(A, v):
+    """A @ v as a broadcast product and sum (see ``_mat_mul``)."""
+    xp = np if isinstance(A, np.ndarray) and isinstance(v, np.ndarray) else jnp
+    return xp.sum(A * v[None, :], axis=1)
+
+
+def _hinge_terms(body_rot, axis):
+    """(C, S, P) with body_rot @ Rot(axis, t) = C cos t + S sin t + P (Rodrigues' formula)."""
+    a = np.asarray(axis, float)
+    cross = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    outer = np.outer(a, a)
+    return body_rot @ (np.eye(3) - outer), body_rot @ cross, body_rot @ outer
 
 
 class FkResult(NamedTuple):
@@ -105,26 +116,31 @@ class FkResult(NamedTuple):
 
 
 def forward_kinematics(chain: Chain, q: jax.Array) -> FkResult:
-    """World poses of the chain's bodies and of the end-effector site for arm joints ``q`` (n,)."""
-    p = jnp.zeros(3)
-    R = jnp.eye(3)
+    """World poses of the chain's bodies and of the end-effector site for arm joints ``q`` (n,).
+
+    Each body is one 3x3 product, its fixed rotation folded into its joint's; bodies before the
+    first arm joint stay numpy constants (folded at trace time)."""
+    p, R = np.zeros(3), np.eye(3)
     ps, Rs = [], []
     for k in range(len(chain.names)):
-        p = p + R @ chain.body_pos[k]
-        R = R @ chain.body_rot[k]
-        if chain.joint_kind[k]:
-            value = q[chain.arm_index[k]] if chain.arm_index[k] >= 0 else chain.fixed_value[k]
-            if chain.joint_kind[k] == 1:
-                R = R @ _axis_rotation(chain.joint_axis[k], value)
-            else:
-                p = p + R @ (chain.joint_axis[k] * value)
+        kind, arm = int(chain.joint_kind[k]), int(chain.arm_index[k])
+        value = q[arm] if arm >= 0 else chain.fixed_value[k]
+        p = p + _mat_vec(R, chain.body_pos[k])
+        if kind == 1:
+            C, S, P = _hinge_terms(chain.body_rot[k], chain.joint_axis[k])
+            cos, sin = (jnp.cos, jnp.sin) if arm >= 0 else (np.cos, np.sin)
+            R = _mat_mul(R, C * cos(value) + S * sin(value) + P)
+        else:
+            R = _mat_mul(R, chain.body_rot[k])
+            if kind == 2:
+                p = p + _mat_vec(R, chain.joint_axis[k]) * value
         ps.append(p)
         Rs.append(R)
-    return FkResult(jnp.stack(ps), jnp.stack(Rs), p + R @ chain.site_pos, R @ chain.site_rot)
+    return FkResult(jnp.stack(ps), jnp.stack(Rs), jnp.asarray(p + _mat_vec(R, chain.site_pos)), jnp.asarray(_mat_mul(R, chain.site_rot)))
 
 
 def jacobian(chain: Chain, q: jax.Array, fk: FkResult | None = None) -> jax.Array:
-    """(6, n) geometric Jacobian of the end-effector site (linear rows first) for hinge arm joints."""
+    """(6, n) geometric Jacobian of the end-effector site (linear rows first) for the arm joints."""
     fk = forward_kinematics(chain, q) if fk is None else fk
     n = len(chain.lower)
     cols = [None] * n
@@ -132,7 +148,7 @@ def jacobian(chain: Chain, q: jax.Array, fk: FkResult | None = None) -> jax.Arra
         i = int(chain.arm_index[k])
         if i < 0:
             continue
-        a = fk.body_rot[k] @ chain.joint_axis[k]
+        a = _mat_vec(fk.body_rot[k], chain.joint_axis[k])
         if chain.joint_kind[k] == 1:
             cols[i] = jnp.concatenate([jnp.cross(a, fk.ee_pos - fk.body_pos[k]), a])
         else:
@@ -159,7 +175,32 @@ def manipulability(chain: Chain, q: jax.Array, kinematics=None) -> jax.Array:
     """Yoshikawa manipulability sqrt(det(J J^T)) of the end effector at ``q`` (0 at singularities).
     ``kinematics``: the backend giving J (default: the chain's)."""
     J = jacobian(chain, q) if kinematics is None else kinematics.fk_jac(q)[2]
-    return jnp.sqrt(jnp.maximum(jnp.linalg.det(J @ J.T), 0.0))
+    return jnp.sqrt(jnp.maximum(jnp.linalg.det(_gram(J)), 0.0))
+
+
+def _gram(J):
+    """J @ J.T (6 x 6) as a broadcast product (see ``_mat_mul``)."""
+    return jnp.sum(J[:, None, :] * J[None, :, :], axis=-1)
+
+
+def _spd_solve(A, b):
+    """x with A x = b for a small symmetric positive-definite A (m, m): Cholesky, then forward and
+    back substitution, unrolled into elementwise operations (1.4x faster under vmap on CPU than
+    ``jax.scipy.linalg.cho_solve``, which runs one small LAPACK call per batch element)."""
+    m = A.shape[0]
+    L = [[None] * m for _ in range(m)]
+    for j in range(m):
+        d = jnp.sqrt(A[j, j] - sum((L[j][k] * L[j][k] for k in range(j)), 0.0))
+        L[j][j] = d
+        for i in range(j + 1, m):
+            L[i][j] = (A[i, j] - sum((L[i][k] * L[j][k] for k in range(j)), 0.0)) / d
+    y = [None] * m
+    for i in range(m):
+        y[i] = (b[i] - sum((L[i][k] * y[k] for k in range(i)), 0.0)) / L[i][i]
+    x = [None] * m
+    for i in reversed(range(m)):
+        x[i] = (y[i] - sum((L[k][i] * x[k] for k in range(i + 1, m)), 0.0)) / L[i][i]
+    return jnp.stack(x)
 
 
 def pose_error(ee_pos, ee_rot, target_pos, target_rot):
@@ -170,7 +211,7 @@ def pose_error(ee_pos, ee_rot, target_pos, target_rot):
 
 def rotation_angle(Ra, Rb):
     """Angle (rad) of the relative rotation Ra^T Rb."""
-    c = (jnp.trace(Ra.T @ Rb) - 1.0) / 2.0
+    c = (jnp.sum(Ra * Rb) - 1.0) / 2.0
     return jnp.arccos(jnp.clip(c, -1.0, 1.0))
 
 
@@ -195,8 +236,7 @@ def solve_ik(chain: Chain, target_pos, target_rot, q_init, iterations: int = 60,
         def body(_, q):
             ee_pos, ee_rot, J = kin.fk_jac(q)
             e = pose_error(ee_pos, ee_rot, target_pos, target_rot)
-            A = J @ J.T + damping**2 * jnp.eye(6)
-            dq = J.T @ jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(A), e)
+            dq = jnp.sum(J * _spd_solve(_gram(J) + damping**2 * jnp.eye(6), e)[:, None], axis=0)
             dq = dq * jnp.minimum(1.0, max_step / (jnp.max(jnp.abs(dq)) + 1e-12))
             return jnp.clip(q + dq, lower, upper)
 
@@ -228,3 +268,46 @@ def reach_sphere(chain: Chain, samples: int = 20000, seed: int = 0) -> tuple[np.
     centre = np.asarray(fk.body_pos[0, first])
     radius = float(np.max(np.linalg.norm(np.asarray(fk.ee_pos) - centre, axis=1))) + 0.01
     return centre, radius
+
+
+class WristBound(NamedTuple):
+    """A necessary condition for reaching an end-effector pose, tighter than ``reach_sphere``.
+
+    ``offset`` (3,) is the position of chain body ``body`` (the wrist) in the end-effector frame,
+    the same in every configuration: the wrist is wherever the target pose puts it. ``centre`` is
+    the first arm joint's world position and ``radius`` m the most the wrist can be from it."""
+
+    body: int
+    offset: np.ndarray  # (3,) m, in the ee frame
+    centre: np.ndarray  # (3,) m, world
+    radius: float  # m
+
+
+def wrist_bound(chain: Chain, samples: int = 20000, seed: int = 0) -> WristBound:
+    """The chain body farthest from the end effector whose origin is fixed in the ee frame (spread
+    under 0.1 mm over random configurations), and how far it can be from the first arm joint: the
+    largest distance seen over the same configurations + 1 cm, never more than the sum of the link
+    offsets between them (the straight-arm bound, which no configuration exceeds)."""
+    first = min(k for k in range(len(chain.names)) if chain.arm_index[k] >= 0)
+    qs = np.random.default_rng(seed).uniform(chain.lower, chain.upper, size=(samples, len(chain.lower)))
+    fk = jax.jit(jax.vmap(lambda q: forward_kinematics(chain, q)))(jnp.asarray(qs, jnp.float32))
+    body_pos, ee_pos, ee_rot = np.asarray(fk.body_pos), np.asarray(fk.ee_pos), np.asarray(fk.ee_rot)
+    offsets = np.einsum("nji,nkj->nki", ee_rot, body_pos - ee_pos[:, None])  # (samples, K, 3) in the ee frame
+    fixed = [k for k in range(first, len(chain.names)) if offsets[:, k].std(axis=0).max() < 1e-4]
+    k = fixed[0]
+    centre = body_pos[0, first]
+    seen = float(np.max(np.linalg.norm(body_pos[:, k] - centre, axis=1)))
+    straight = float(sum(np.linalg.norm(chain.body_pos[j]) for j in range(first + 1, k + 1)))
+    return WristBound(k, offsets[:, k].mean(axis=0), centre, min(seen + 0.01, straight + 1e-6))
+
+
+def top_down_wrist_reachable(bound: WristBound, target_pos: np.ndarray, pos_tol: float, rot_tol: float) -> np.ndarray:
+    """(N,) False where no yaw of a top-down target at ``target_pos`` (N, 3) m can be reached within
+    ``pos_tol`` m and ``rot_tol`` rad: its wrist (on a horizontal circle of the offset's
+    yaw-dependent part around the point the approach part puts it) is beyond ``bound.radius``.
+    The tolerances widen the bound by what they let the wrist move (pos_tol + |offset| rot_tol)."""
+    along = bound.offset[0]  # along the approach axis, which is -z for a top-down pose
+    across = float(np.linalg.norm(bound.offset[1:]))
+    axis_point = np.asarray(target_pos, float) + np.array([0.0, 0.0, -along])
+    slack = pos_tol + float(np.linalg.norm(bound.offset)) * rot_tol
+    return np.linalg.norm(axis_point - bound.centre, axis=-1) - across <= bound.radius + slack

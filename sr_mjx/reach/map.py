@@ -25,18 +25,20 @@ from ..common.files import atomic_write_bytes, atomic_write_json
 from ..world.collision_policy import CLEARANCE, ArmBatch
 from ..world.compose import compose_world
 from ..world.table import TableSpec
-from .kinematics import top_down_rotation
+from .kinematics import top_down_rotation, top_down_wrist_reachable
 from .solve import (
     BACKENDS,
     SolverKey,
     restarts_solver,
     robot_chain,
     robot_reach_sphere,
+    robot_wrist_bound,
     run_chunks,
     warm_solver,
 )
 
 FORMAT_VERSION = 2  # 2: verdicts under the collision policy, best_height / best_yaw stored
+REPAIR_SEEDS_PER_ROUND = 2  # the repair tries its random seeds this many at a time; a target leaves at its first good round
 
 
 @dataclass(frozen=True)
@@ -180,11 +182,15 @@ def compute_reach_map(robot_name: str, table: TableSpec = TableSpec(), config: R
                       progress: bool = False) -> ReachMap:
     """Solve every (cell, height, yaw) target in fixed-size chunks and assemble the map.
 
-    Targets outside the arm's reach sphere are unreachable without solving. After the ``warm``
+    Targets outside the arm's reach sphere, or whose wrist would be out of the arm's reach
+    (``kinematics.top_down_wrist_reachable``), are unreachable without solving. After the ``warm``
     chains, failed yaws are re-solved from random restarts in every (cell, height) item where
     another yaw converged, the cell converged at another height, or a neighbouring cell converged
     at this height (a joint limit can break a whole warm chain). Every converged solution is then
-    checked for collision with the table and the robot itself under the collision policy.
+    checked for collision with the table and the robot itself under the collision policy. The
+    repair runs its seeds ``REPAIR_SEEDS_PER_ROUND`` at a time and keeps, per target, the
+    best-manipulability good solution of the first round that has one: the verdicts are those of
+    trying every seed at once, at the cost of the rounds actually needed.
     """
     config.validate()
     robot = get_robot(robot_name)
@@ -202,7 +208,9 @@ def compute_reach_map(robot_name: str, table: TableSpec = TableSpec(), config: R
     t0 = time.perf_counter()
     _, chain = robot_chain(robot.name)
     centre, radius = robot_reach_sphere(robot.name)
-    inside = np.flatnonzero(np.linalg.norm(item_pos - centre, axis=1) <= radius)
+    wrist = robot_wrist_bound(robot.name)
+    inside = np.flatnonzero((np.linalg.norm(item_pos - centre, axis=1) <= radius)
+                            & top_down_wrist_reachable(wrist, item_pos, config.pos_tol, np.radians(config.rot_tol_deg)))
 
     def seeds(n, r):
         out = rng.uniform(chain.lower, chain.upper, size=(n, r, n_arm)).astype(np.float32)
@@ -235,20 +243,28 @@ def compute_reach_map(robot_name: str, table: TableSpec = TableSpec(), config: R
         key = config.solver_key()._replace(restarts=config.repair_restarts, iterations=config.repair_iterations)
         rsolver, _ = restarts_solver(robot.name, key)
         fi, fw = todo
-        res, t_r = run_chunks(rsolver, [item_pos[fi], (fw * np.pi / nw).astype(np.float32), seeds(len(fi), config.repair_restarts)],
-                              len(fi), max(1, config.chunk // config.repair_restarts))
-        t_first = t_first or t_r
-        rq, rok, rmanip = res
-        t1 = time.perf_counter()
-        rvalid = np.zeros_like(rok)
-        rvalid[rok] = checker.valid(rq[rok])
-        t_check += time.perf_counter() - t1
-        good = rok & rvalid
-        hit = good.any(axis=1)
-        pick = np.argmax(np.where(good, rmanip, -1.0), axis=1)
-        rows = np.flatnonzero(hit)
-        q[fi[rows], fw[rows]], manip[fi[rows], fw[rows]] = rq[rows, pick[rows]], rmanip[rows, pick[rows]]
-        ok[fi[rows], fw[rows]] = valid[fi[rows], fw[rows]] = True
+        repair_pos, repair_yaw = item_pos[fi], (fw * np.pi / nw).astype(np.float32)
+        repair_seeds = seeds(len(fi), config.repair_restarts)
+        left = np.arange(len(fi))  # repair targets without a good solution yet
+        for start in range(0, config.repair_restarts, REPAIR_SEEDS_PER_ROUND):
+            if not len(left):
+                break
+            res, t_r = run_chunks(rsolver, [repair_pos[left], repair_yaw[left], repair_seeds[left, start:start + REPAIR_SEEDS_PER_ROUND]],
+                                  len(left), max(1, config.chunk // REPAIR_SEEDS_PER_ROUND))
+            t_first = t_first or t_r
+            rq, rok, rmanip = res
+            t1 = time.perf_counter()
+            rvalid = np.zeros_like(rok)
+            rvalid[rok] = checker.valid(rq[rok])
+            t_check += time.perf_counter() - t1
+            good = rok & rvalid
+            hit = good.any(axis=1)
+            pick = np.argmax(np.where(good, rmanip, -1.0), axis=1)
+            rows = np.flatnonzero(hit)
+            ti, tw = fi[left[rows]], fw[left[rows]]
+            q[ti, tw], manip[ti, tw] = rq[rows, pick[rows]], rmanip[rows, pick[rows]]
+            ok[ti, tw] = valid[ti, tw] = True
+            left = left[~hit]
     if bar is not None:
         bar.close()
     reachable = (ok & valid).reshape(nx, ny, nh, nw)
@@ -257,7 +273,9 @@ def compute_reach_map(robot_name: str, table: TableSpec = TableSpec(), config: R
             "strategy": config.strategy, "backend": config.backend, "first_chunk_s_including_compile": round(t_first, 3),
             "collision_check_s": round(t_check, 3), "total_s": round(time.perf_counter() - t0, 3),
             "ik_converged": float(ok.mean()), "in_collision": float((ok & ~valid).mean()), "reachable": float(reachable.mean()),
-            "reach_sphere": {"centre": np.round(centre, 4).tolist(), "radius_m": round(radius, 4)}}
+            "reach_sphere": {"centre": np.round(centre, 4).tolist(), "radius_m": round(radius, 4)},
+            "wrist_bound": {"body": robot_chain(robot.name)[1].names[wrist.body], "offset_in_ee_m": np.round(wrist.offset, 4).tolist(),
+                            "centre": np.round(wrist.centre, 4).tolist(), "radius_m": round(wrist.radius, 4)}}
     return ReachMap(robot.name, table, config, xs, ys, reachable, best_q, best_m, best_h, best_w, meta)
 
 

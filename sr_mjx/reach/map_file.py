@@ -18,7 +18,7 @@ from .solve import BACKENDS
 
 HEADER_KEYS = ("format", "format_version", "sr_mjx", "robot", "table", "config", "grid", "thresholds", "versions")
 META_KEYS = ("targets", "targets_solved", "repaired_targets", "strategy", "backend", "first_chunk_s_including_compile", "collision_check_s",
-             "total_s", "ik_converged", "in_collision", "reachable", "reach_sphere")  # what compute_reach_map records
+             "total_s", "ik_converged", "in_collision", "reachable", "reach_sphere", "wrist_bound")  # what compute_reach_map records
 ARRAYS = ("xs", "ys", "reachable", "best_q", "manipulability", "best_height", "best_yaw")
 
 

@@ -28,6 +28,7 @@ from .kinematics import (
     reach_sphere,
     solve_ik,
     top_down_rotation,
+    wrist_bound,
 )
 
 
@@ -123,6 +124,12 @@ def warm_solver(robot_name: str, key: SolverKey):
 def robot_reach_sphere(robot_name: str) -> tuple[np.ndarray, float]:
     """(centre, radius m) of the sphere the arm's end effector never leaves."""
     return reach_sphere(robot_chain(robot_name)[1])
+
+
+@lru_cache(maxsize=4)
+def robot_wrist_bound(robot_name: str):
+    """``kinematics.WristBound`` of the robot's arm (computed once per robot)."""
+    return wrist_bound(robot_chain(robot_name)[1])
 
 
 def run_chunks(solver, inputs: list[np.ndarray], n: int, chunk: int, bar=None) -> tuple[list[np.ndarray], float]:

@@ -86,3 +86,39 @@ def test_far_target_is_unreachable_not_an_error(robot_chain, batched_ik):
     res = batched_ik(np.array([[2.3, 0.0, 0.9]], np.float32), np.zeros(1, np.float32), seeds)
     assert not bool(res.converged[0])
     assert float(res.pos_err[0]) > 0.5 and np.all(np.isfinite(res.q))
+
+
+def test_the_wrist_bound_holds_for_configurations_it_was_not_fitted_on(robot_chain):
+    """The wrist body sits at the same ee-frame offset in any configuration, never farther than the
+    bound's radius from the first arm joint (fresh random configurations, another seed)."""
+    from sr_mjx.reach.kinematics import wrist_bound
+
+    robot, chain = robot_chain
+    bound = wrist_bound(chain, samples=4000)
+    qs = np.random.default_rng(7).uniform(chain.lower, chain.upper, size=(2000, 7)).astype(np.float32)
+    fk = jax.jit(jax.vmap(lambda q: forward_kinematics(chain, q)))(jnp.asarray(qs))
+    wrist = np.asarray(fk.body_pos)[:, bound.body]
+    predicted = np.asarray(fk.ee_pos) + np.einsum("nij,j->ni", np.asarray(fk.ee_rot), bound.offset)
+    assert np.abs(wrist - predicted).max() < 1e-4
+    assert np.linalg.norm(wrist - bound.centre, axis=1).max() <= bound.radius
+    assert np.linalg.norm(bound.offset) > 0.15  # a wrist well behind the grasp point, not the ee itself
+
+
+def test_the_top_down_wrist_test_keeps_every_target_ik_reaches(robot_chain, batched_ik):
+    """Top-down targets spread over and past the arm's reach: every one IK reaches passes
+    ``top_down_wrist_reachable``, and the test rejects the far ones."""
+    from sr_mjx.reach.kinematics import top_down_wrist_reachable, wrist_bound
+
+    robot, chain = robot_chain
+    bound = wrist_bound(chain)
+    rng = np.random.default_rng(3)
+    n = 96
+    targets = np.stack([rng.uniform(0.2, 1.3, n), rng.uniform(-0.8, 0.8, n), rng.uniform(0.75, 1.0, n)], axis=1).astype(np.float32)
+    yaws = rng.uniform(0, np.pi, n).astype(np.float32)
+    seeds = rng.uniform(chain.lower, chain.upper, size=(n, 6, 7)).astype(np.float32)
+    seeds[:, 0] = robot.home
+    reached = np.asarray(batched_ik(targets, yaws, seeds).converged)
+    passes = top_down_wrist_reachable(bound, targets, 0.002, np.radians(2.0))
+    assert reached.sum() >= 10
+    assert np.all(passes[reached])
+    assert (~passes).sum() >= 10

@@ -115,3 +115,16 @@ def test_a_resolution_that_leaves_one_cell_is_refused():
     """``resolution`` 5 m used to make a one-cell map silently."""
     with pytest.raises(SrMjxError, match="resolution"):
         compute_reach_map("fetch", TableSpec(), ReachConfig(resolution=5.0))
+
+
+def test_repair_rounds_give_the_verdicts_of_all_seeds_at_once(monkeypatch):
+    """Trying the repair seeds two at a time (dropping targets that found a good solution) marks
+    exactly the targets reachable that trying all of them at once does."""
+    from sr_mjx.reach import map as reach_map
+
+    cfg = ReachConfig(resolution=0.08, n_yaws=4, heights=(0.05,), restarts=2, iterations=10, warm_iterations=3, repair_restarts=6, chunk=256)
+    rounds = compute_reach_map("fetch", TableSpec(), cfg)
+    monkeypatch.setattr(reach_map, "REPAIR_SEEDS_PER_ROUND", cfg.repair_restarts)
+    at_once = compute_reach_map("fetch", TableSpec(), cfg)
+    assert rounds.meta["repaired_targets"] > 20
+    np.testing.assert_array_equal(rounds.reachable, at_once.reachable)
