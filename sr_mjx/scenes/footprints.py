@@ -125,19 +125,25 @@ def footprint_edges(polys: np.ndarray, dtype=np.float32):
     return n.astype(dtype), np.sum(n * polys, axis=-1).astype(dtype), length > 1e-9
 
 
-def moved_edges(normals, offsets, R, xy):
-    """Edges of a footprint rotated by ``R`` (2, 2) and moved to each of ``xy`` (T, 2): the
-    rotated normals (K, 2) and the offsets (T, K) (a rotation turns the normals; a translation
-    t adds n . t to each offset)."""
-    n = normals @ R.T
-    return n, offsets[None, :] + xy @ n.T
-
-
 def overlap_with_edges(a, na, da, oka, b, nb, db, okb, clearance: float = 0.0):
     """``polygons_overlap`` with both polygons' edges given (normals, offsets, validity), so
     they are computed once per polygon instead of once per pair."""
     sep_a = jnp.any(oka & ((b @ na.T).min(axis=0) - da >= clearance))
     sep_b = jnp.any(okb & ((a @ nb.T).min(axis=0) - db >= clearance))
+    return ~(sep_a | sep_b)
+
+
+def overlap_of_translates(a, na, da, oka, shifts, b, nb, db, okb, clearance: float = 0.0):
+    """(T,) ``overlap_with_edges`` of polygon ``a`` (K, 2) moved by each of ``shifts`` (T, 2) m
+    against one polygon ``b``, with ``a``'s edges (normals ``na``, offsets ``da``, validity ``oka``)
+    given where ``a`` is unmoved. The same separating-axis test, shared between the shifts: a
+    translation t moves every projection on a fixed normal by n . t, so the vertex minima
+    min_v (b_v . na_k) and min_v (a_v . nb_k) are computed once per pair of polygons (2 K^2
+    products) and each shift costs 4 K instead of 2 K^2."""
+    b_on_a = jnp.min(b @ na.T, axis=0)  # (K,) min over b's vertices, per edge of a
+    a_on_b = jnp.min(a @ nb.T, axis=0)  # (K,) min over a's (unmoved) vertices, per edge of b
+    sep_a = jnp.any(oka[None] & (b_on_a[None] - da[None] - shifts @ na.T >= clearance), axis=1)
+    sep_b = jnp.any(okb[None] & (a_on_b[None] + shifts @ nb.T - db[None] >= clearance), axis=1)
     return ~(sep_a | sep_b)
 
 

@@ -28,8 +28,7 @@ from .footprints import (
     MAX_VERTICES,
     footprint_edges,
     footprint_polygon,
-    moved_edges,
-    overlap_with_edges,
+    overlap_of_translates,
 )
 
 N_OBJECTS = 5
@@ -143,11 +142,6 @@ def _reach_lookup(t: SamplerTables, xy):
     return jnp.where(inside, jnp.asarray(t.reach_frac)[jnp.clip(ix, 0, nx - 1), jnp.clip(iy, 0, ny - 1)], 0.0)
 
 
-def _on_table(t: SamplerTables, poly):
-    b = t.table_box
-    return (poly[:, 0].min() >= b[0]) & (poly[:, 0].max() <= b[1]) & (poly[:, 1].min() >= b[2]) & (poly[:, 1].max() <= b[3])
-
-
 def sample_candidate(t: SamplerTables, cfg: SamplerConfig, key, fixed_objects=None):
     """One candidate (pure JAX). ``fixed_objects`` (N,) int array or None for a random choice."""
     n_obj = t.footprints.shape[0]
@@ -179,29 +173,31 @@ def sample_candidate(t: SamplerTables, cfg: SamplerConfig, key, fixed_objects=No
     placed_d = jnp.zeros((N_OBJECTS, MAX_VERTICES))
 
     def choose(xy_tries, i, placed_poly, placed_n, placed_d, n_placed):
-        # The try polygons and their edges: rotated once per object, moved per try (the SAT's
-        # normals are not recomputed per pair).
+        # The object's footprint and edges rotated once (a rotation turns the normals and keeps the
+        # offsets n . v at the origin); every try is a translate of it, so the table test needs
+        # only the footprint's extent and the separating-axis test shares its projections.
         c, s = jnp.cos(yaws[i]), jnp.sin(yaws[i])
         R = jnp.array([[c, -s], [s, c]])
-        rot = polys[i] @ R.T
-        polys_t = rot[None] + xy_tries[:, None, :]  # (T, K, 2)
-        n_rot, d_tries = moved_edges(normals0[i], offsets0[i], R, xy_tries)  # (K, 2), (T, K)
-        on_table = jax.vmap(lambda p: _on_table(t, p))(polys_t)
+        rot = polys[i] @ R.T  # (K, 2) at the origin
+        n_rot = normals0[i] @ R.T  # (K, 2)
+        lo, hi = rot.min(axis=0), rot.max(axis=0)
+        box = t.table_box
+        on_table = ((xy_tries[:, 0] + lo[0] >= box[0]) & (xy_tries[:, 0] + hi[0] <= box[1])
+                    & (xy_tries[:, 1] + lo[1] >= box[2]) & (xy_tries[:, 1] + hi[1] <= box[3]))
 
         if n_placed == 0:
             free = on_table
         else:  # n_placed is static: compare with the placed footprints only
-            def clear(p, d):
-                hit = jax.vmap(lambda q, qn, qd, qok: overlap_with_edges(p, n_rot, d, edge_ok[i], q, qn, qd, qok, cfg.clearance))(
-                    placed_poly[:n_placed], placed_n[:n_placed], placed_d[:n_placed], placed_ok[:n_placed])
-                return ~jnp.any(hit)
-
-            free = on_table & jax.vmap(clear)(polys_t, d_tries)
+            hit = jax.vmap(lambda q, qn, qd, qok: overlap_of_translates(rot, n_rot, offsets0[i], edge_ok[i], xy_tries, q, qn, qd, qok,
+                                                                        cfg.clearance))(
+                placed_poly[:n_placed], placed_n[:n_placed], placed_d[:n_placed], placed_ok[:n_placed])  # (placed, T)
+            free = on_table & ~jnp.any(hit, axis=0)
         reach_ok = _reach_lookup(t, xy_tries) >= cfg.min_reach_fraction
         good = free & reach_ok
         idx = jnp.argmax(good)
         code = jnp.where(jnp.any(good), REJECT_NONE, jnp.where(jnp.any(free), REJECT_REACH, REJECT_FOOTPRINT))
-        return xy_tries[idx], polys_t[idx], n_rot, d_tries[idx], jnp.any(good), code
+        spot = xy_tries[idx]
+        return spot, rot + spot, n_rot, offsets0[i] + n_rot @ spot, jnp.any(good), code
 
     p0, poly0, n0, d0, ok0, code0 = choose(xy_try0, 0, placed_poly, placed_n, placed_d, 0)
     xy = xy.at[0].set(p0)
@@ -227,15 +223,16 @@ def sample_candidate(t: SamplerTables, cfg: SamplerConfig, key, fixed_objects=No
     return objs, poses, yaws, xy, ok_all, reject
 
 
-SUB_BATCH = 2048  # candidates per vmapped block inside one call (lax.map over blocks)
+SUB_BATCH = 4096  # candidates per vmapped block inside one call (lax.map over blocks)
 
 
 @lru_cache(maxsize=8)
 def _batched(cfg: SamplerConfig, tables_id: int, fixed: bool, sub: int | None = None):
     """jit of the vmapped sampler; with ``sub``, a ``lax.map`` over blocks of ``sub`` candidates.
-    Measured (16,384 candidates, 2 cores): one vmap over all 27k candidates/s, blocks of 1,024 /
-    2,048 / 4,096 35k / 38k / 33k: the vmap of the whole batch materialises every intermediate
-    (3.8 GB of memory traffic per call, ``cost_analysis``), a block's stay in cache."""
+    Measured (16,384 candidates, 2 cores, 2026-12-17, translate-shared separating-axis test):
+    blocks of 1,024 / 2,048 / 4,096 / 8,192 and one vmap of all: 51k / 65k / 71k / 71k / 66k
+    candidates/s (before that test, when every try materialised its own polygon products: 35k /
+    38k / 33k and 27k for one vmap)."""
     from ..common.cache import enable_jax_compilation_cache
 
     enable_jax_compilation_cache()

@@ -77,3 +77,25 @@ def test_jax_and_numpy_overlap_agree_on_random_pairs():
         xy, yaw = rng.uniform(-0.15, 0.15, 2), rng.uniform(0, 2 * np.pi)
         b = np.asarray(transform_polygon(fp, xy, yaw))
         assert bool(polygons_overlap(fp, b, 0.01)) == polygons_overlap_np(fp, b, 0.01)
+
+
+def test_shared_translate_test_equals_the_pairwise_test():
+    """``overlap_of_translates`` (projections shared between the shifts of one footprint) gives
+    the numpy twin's verdict for every shift: 40 footprint pairs of different objects and poses,
+    each with 64 shifts around the contact distance."""
+    from sr_mjx.scenes.footprints import footprint_edges, overlap_of_translates, transform_polygon
+
+    polys = [footprint_polygon(load_object(o, "proxy"), p) for o, p in (("004_sugar_box", 0), ("006_mustard_bottle", 1), ("025_mug", 0))]
+    rng = np.random.default_rng(1)
+    checked = hits = 0
+    for _ in range(40):
+        a0 = np.asarray(transform_polygon(polys[rng.integers(3)], np.zeros(2), rng.uniform(0, 2 * np.pi)))
+        b = np.asarray(transform_polygon(polys[rng.integers(3)], rng.uniform(-0.05, 0.05, 2), rng.uniform(0, 2 * np.pi)))
+        shifts = rng.uniform(-0.2, 0.2, (64, 2)).astype(np.float32)
+        na, da, oka = footprint_edges(a0)
+        nb, db, okb = footprint_edges(b)
+        got = np.asarray(overlap_of_translates(a0, na, da, oka, shifts, b, nb, db, okb, 0.01))
+        want = np.array([polygons_overlap_np(a0 + s, b, 0.01) for s in shifts])
+        np.testing.assert_array_equal(got, want)
+        checked, hits = checked + len(shifts), hits + int(want.sum())
+    assert 0.2 * checked < hits < 0.8 * checked  # both verdicts well represented
