@@ -9,9 +9,10 @@ the parent compares the two revisions' outputs. Stages:
   heights, 8 yaws), computed twice (the first call includes the JAX compile, read from the
   persistent compilation cache when warm); the verdicts compared target by target, and for scale
   the current code's own seed-to-seed agreement (seed 0 against seed 1).
-- ``sampler``: sampling + footprints + reach (``sample_candidates``, JAX) on the proxies with the
-  job's Fetch reach map, best of 3 timed calls after a compile, at batches 4,096 (a job's chunk)
-  and 16,384; the candidates of both revisions compared field by field.
+- ``sampler``: sampling + footprints + reach (``sample_candidates``, JAX) on the proxies with one
+  Fetch reach map for both (the baseline's job map, saved by its child and read by the current
+  one, so only the sampler differs), best of 3 timed calls after a compile, at batches 4,096 (a
+  job's chunk) and 16,384; the candidates of both revisions compared field by field.
 
     python benchmarks/bench_speed_vs_baseline.py [--baseline d689310] [--stages reach,sampler] [--robots fetch,panda]
 
@@ -54,12 +55,17 @@ import jax
 import numpy as np
 from sr_mjx.assets.catalogue import object_ids
 from sr_mjx.assets.objects import load_object
+from sr_mjx.reach.map import ReachMap
 from sr_mjx.scenes.job import load_or_compute_reach
 from sr_mjx.scenes.sampler import SamplerConfig, build_tables, sample_candidates
 from sr_mjx.world.table import TableSpec
-out = sys.argv[1]
-with tempfile.TemporaryDirectory() as tmp:
-    rmap = load_or_compute_reach(Path(tmp), "fetch", TableSpec(), 0.01)
+out, map_path, mode = sys.argv[1], sys.argv[2], sys.argv[3]
+if mode == "save":
+    with tempfile.TemporaryDirectory() as tmp:
+        rmap = load_or_compute_reach(Path(tmp), "fetch", TableSpec(), 0.01)
+    rmap.save(map_path)
+else:
+    rmap = ReachMap.load(map_path)
 models = [load_object(o, "proxy") for o in object_ids()]
 cfg = SamplerConfig()
 tables = build_tables(models, rmap, cfg)
@@ -101,8 +107,8 @@ def reach_stage(base_tree: Path, tmp: Path, robots: list[str]) -> dict:
 
 def sampler_stage(base_tree: Path, tmp: Path) -> dict:
     row = {}
-    for name, tree in (("before", base_tree), ("after", ROOT)):
-        row[name] = run_child(tree, SAMPLER_CHILD, str(tmp / f"sampler_{name}.npz"))
+    for name, tree, mode in (("before", base_tree, "save"), ("after", ROOT, "load")):
+        row[name] = run_child(tree, SAMPLER_CHILD, str(tmp / f"sampler_{name}.npz"), str(tmp / "reach_map"), mode)
         print(f"sampler {name}: {row[name]}", flush=True)
     a, b = np.load(tmp / "sampler_before.npz"), np.load(tmp / "sampler_after.npz")
     row["candidates_identical"] = bool(all(np.array_equal(a[k], b[k]) for k in a.files))
