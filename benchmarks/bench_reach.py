@@ -248,7 +248,7 @@ def main() -> None:
         "thresholds": {"pos_m": cfg.pos_tol, "rot_deg": cfg.rot_tol_deg},
         "jax_warm": {"first_run_in_process_s": round(first_wall, 2), "steady_s": rmap.meta["total_s"],
                      "targets_per_s": round(rmap.meta["targets"] / rmap.meta["total_s"], 1), "reachable_fraction": rmap.meta["reachable"],
-                     "note": "IK + capsule table/self collision + manipulability, float32, CPU"},
+                     "note": "IK + mesh collision under the collision policy + manipulability, float32, CPU"},
         "jax_restarts": {"steady_s": restarts.meta["total_s"], "reachable_fraction": restarts.meta["reachable"],
                          "agreement_with_warm": float(np.mean(restarts.reachable == rmap.reachable)),
                          "reachable_only_with_restarts": float(np.mean(restarts.reachable & ~rmap.reachable))},
