@@ -3,7 +3,9 @@
 its own process (one after the other, so none shares the cores with another), then one JSON with
 the machine's description and versions (``benchmarks/results/run_all.json``) and one table of
 the headline figures, so a regression shows at once. Each benchmark runs with its own default
-settings and writes its usual result file, so those files stay the canonical figures.
+settings and writes its usual result file, so those files stay the canonical figures. With
+``--only`` the other benchmarks' rows of the previous ``run_all.json`` are kept, each with the date
+it was measured.
 
 The guard: on jax >= 0.7.1 MJX on the CPU is hundreds of times slower (or deadlocks;
 ``shared/docs/MEASUREMENTS.md``). An unbatched, jitted ``mjx.kinematics`` of a 7-link chain takes
@@ -133,6 +135,13 @@ def main() -> None:
     if bad:
         raise SystemExit(f"unknown benchmarks {bad}; known: {list(BENCHMARKS)}")
     report = {"benchmark": "run_all", "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "machine": machine(), "guard": jax_trap_guard(), "runs": {}}
+    previous = RESULTS / "run_all.json"
+    if args.only and previous.exists():  # a subset re-run keeps the other benchmarks' rows, each with its own date
+        try:
+            old = json.loads(previous.read_text())
+            report["runs"] = {k: {"date": old.get("date"), **v} for k, v in old.get("runs", {}).items() if k not in names and k in BENCHMARKS}
+        except (OSError, ValueError):
+            pass
     g = report["guard"]
     print(f"jax trap guard: unbatched mjx.kinematics of a 7-link chain {g['median_ms']} ms (limit {GUARD_MS} ms)")
     if not g["ok"]:
@@ -156,7 +165,7 @@ def main() -> None:
                 data = json.loads((RESULTS / result).read_text())
             except (OSError, ValueError) as exc:
                 rc, tail = "no result file", str(exc)
-        report["runs"][name] = {"script": script, "args": extra, "wall_s": wall, "returncode": rc, "result_file": f"benchmarks/results/{result}",
+        report["runs"][name] = {"date": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "script": script, "args": extra, "wall_s": wall, "returncode": rc, "result_file": f"benchmarks/results/{result}",
                                 "headline": {label: _path_get(data, path) for label, path, _ in BENCHMARKS[name][3]} if data else None,
                                 "error_tail": None if rc == 0 else tail}
         print(f"{name}: {'ok' if rc == 0 else rc} in {wall} s", flush=True)
@@ -169,8 +178,9 @@ def main() -> None:
         if run["headline"] is None:
             print(f"| {name} | FAILED ({run['returncode']}) | | |")
             continue
-        for label, _path, unit in BENCHMARKS[name][3]:
-            print(f"| {name} | {label} | {run['headline'][label]} | {unit} |")
+        units = {label: unit for label, _path, unit in BENCHMARKS[name][3]}
+        for label, value in run["headline"].items():  # a kept row may carry labels of its own day
+            print(f"| {name} | {label} | {value} | {units.get(label, '')} |")
 
 
 if __name__ == "__main__":

@@ -287,7 +287,8 @@ def wrist_bound(chain: Chain, samples: int = 20000, seed: int = 0) -> WristBound
     """The chain body farthest from the end effector whose origin is fixed in the ee frame (spread
     under 0.1 mm over random configurations), and how far it can be from the first arm joint: the
     largest distance seen over the same configurations + 1 cm, never more than the sum of the link
-    offsets between them (the straight-arm bound, which no configuration exceeds)."""
+    offsets between them when only hinges lie between (the straight-arm bound, which no
+    configuration exceeds)."""
     first = min(k for k in range(len(chain.names)) if chain.arm_index[k] >= 0)
     qs = np.random.default_rng(seed).uniform(chain.lower, chain.upper, size=(samples, len(chain.lower)))
     fk = jax.jit(jax.vmap(lambda q: forward_kinematics(chain, q)))(jnp.asarray(qs, jnp.float32))
@@ -297,8 +298,10 @@ def wrist_bound(chain: Chain, samples: int = 20000, seed: int = 0) -> WristBound
     k = fixed[0]
     centre = body_pos[0, first]
     seen = float(np.max(np.linalg.norm(body_pos[:, k] - centre, axis=1)))
-    straight = float(sum(np.linalg.norm(chain.body_pos[j]) for j in range(first + 1, k + 1)))
-    return WristBound(k, offsets[:, k].mean(axis=0), centre, min(seen + 0.01, straight + 1e-6))
+    radius = seen + 0.01
+    if not any(chain.joint_kind[j] == 2 for j in range(first, k + 1)):  # the link sum bounds a chain of hinges only
+        radius = min(radius, float(sum(np.linalg.norm(chain.body_pos[j]) for j in range(first + 1, k + 1))) + 1e-6)
+    return WristBound(k, offsets[:, k].mean(axis=0), centre, radius)
 
 
 def top_down_wrist_reachable(bound: WristBound, target_pos: np.ndarray, pos_tol: float, rot_tol: float) -> np.ndarray:
