@@ -4,7 +4,8 @@ diversity.
 Score = sum over objects of the Shannon entropy (nats) of the histogram of that object's
 stable-pose ids over the selected set. (SceneReplica's script took the entropy of the pose id
 values themselves, which rewards large ids rather than many distinct poses; this counts poses.)
-Optimiser: greedy construction from several random starts, then best-improvement local search
+Optimiser: greedy construction from several random starts (alternately keeping the object
+counts level and taking the largest entropy gain outright), then best-improvement local search
 (one selected scene for one unselected, over the whole pool) while the score rises and the counts
 stay in range. Random valid selections are drawn for comparison.
 
@@ -158,32 +159,44 @@ def _local_search(pool: PoolIndex, chosen: list[int], lo: int, hi: int, banned=N
         chosen = [best[2] if x == best[1] else x for x in chosen]
 
 
+RESTART_BUDGET = 2_000_000  # pool scenes x selected scenes x starts of the default optimiser
+
+
 def select_scenes(object_ids: list[list[str]], pose_ids: list[list[int]], universe: list[str], n: int = 20,
-                  count_range: tuple[int, int] = (5, 7), seed: int = 0, restarts: int = 20, random_draws: int = 200) -> Selection:
-    """Choose ``n`` of the candidate scenes (each a list of object ids and stable-pose ids)."""
+                  count_range: tuple[int, int] = (5, 7), seed: int = 0, restarts: int | None = None, random_draws: int = 200) -> Selection:
+    """Choose ``n`` of the candidate scenes (each a list of object ids and stable-pose ids).
+    ``restarts``: greedy starts, by default a fixed budget of pool scenes x selected scenes
+    (``RESTART_BUDGET``) between 20 and 400 starts: a 20-of-5,000 selection gets 20, a small pool
+    the many starts its rugged score needs (3 of 102: 400)."""
     lo, hi = count_range
     m = len(object_ids)
+    if restarts is None:
+        restarts = int(np.clip(RESTART_BUDGET // max(1, m * n), 20, 400))
     if m < n:
         raise SrMjxError(f"need at least {n} candidate scenes to select from, got {m}")
     rng = np.random.default_rng(seed)
     pool = PoolIndex(object_ids, pose_ids, universe)
     sc = pool.scene_counts
     best = None
-    for _ in range(restarts):
+    for start in range(restarts):
         chosen, c = [], np.zeros(len(universe), int)
         taken = np.zeros(m, bool)
         tiebreak = rng.permutation(m)  # this start's order among equals
+        level = start % 2 == 0  # starts alternate: counts kept level, or the largest gain outright
         for _step in range(n):
-            # greedy: the scene that most helps under-filled objects, then the least-used objects
-            # (keeps counts level), then the largest entropy gain among the 64 best so far
+            # greedy: the scene that most helps under-filled objects, then (level starts) the
+            # least-used objects, then the largest entropy gain among the 64 best so far (all of
+            # them in the other starts, which find sets where objects recur in distinct poses)
             ok = ~taken & _fits_above(pool.scene_mask, c, hi)
             if not ok.any():
                 break
             need = sc @ (np.maximum(lo - c, 0) > 0)
             need = np.where(ok, need, -1)
             cand = np.flatnonzero(need == need.max())
-            load = sc[cand] @ c
-            top = cand[np.lexsort((tiebreak[cand], load))][:64]
+            if level:
+                top = cand[np.lexsort((tiebreak[cand], sc[cand] @ c))][:64]
+            else:
+                top = cand[np.argsort(tiebreak[cand], kind="stable")]
             g = pool.gains(pool.histogram(chosen))[top] if chosen else np.zeros(len(top))
             pick = int(top[int(np.argmax(g))])
             chosen.append(pick)

@@ -66,3 +66,22 @@ def test_best_swaps_keep_counts_and_rank_by_score():
     for b in cands:
         c = counts(objs, rest + [b], UNIVERSE)
         assert np.all((c >= 4) & (c <= 6))
+
+
+@pytest.mark.parametrize("pool_seed", [0, 1, 3])
+def test_small_selections_reach_the_exhaustive_optimum(pool_seed):
+    """3 of 60 random scenes (16 objects, 3 poses each): the selector's score equals the best of
+    all 34,220 triples that keep the counts in range (the previous 20-start, count-levelling
+    greedy stopped below it on pools 0 and 1)."""
+    import itertools
+
+    from sr_mjx.scenes.select import PoolIndex
+
+    universe = [f"o{i}" for i in range(16)]
+    rng = np.random.default_rng(pool_seed)
+    objs = [list(rng.choice(universe, 5, replace=False)) for _ in range(60)]
+    poses = [list(rng.integers(0, 3, 5)) for _ in range(60)]
+    pool = PoolIndex(objs, poses, universe)
+    best = max(PoolIndex.score(pool.histogram(c)) for c in itertools.combinations(range(60), 3)
+               if pool.scene_counts[list(c)].sum(axis=0).max() <= 3)
+    assert select_scenes(objs, poses, universe, 3, (0, 3), seed=0).score == pytest.approx(best, abs=1e-9)
