@@ -42,16 +42,23 @@ def table_free_batch(tw, poses, n: int, seed: int = 0):
     return subset(b, free[:n])
 
 
+def sugar_box_trials(n: int):
+    """The benchmark's workload: the sugar-box proxy as a 32-vertex hull in its stable pose with
+    the most table-feasible grasps, the Fetch gripper, ``n`` table-free trials of its 100 grasps.
+    Returns (object, stable pose index, trial world, trials)."""
+    obj = load_object("004_sugar_box", "proxy")
+    gs = generate_grasp_set(obj, FETCH_GRIPPER, count=100, seed=0)
+    pose = int(np.argmax(tabletop_feasible(gs.poses, obj, FETCH_GRIPPER).sum(axis=0)))
+    tw = build_trial_world(FETCH_GRIPPER, obj, pose, geometry="hull")
+    return obj, pose, tw, table_free_batch(tw, gs.poses, n)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--mjx-batches", type=int, nargs="+", default=[64, 256])
     ap.add_argument("--database", action="store_true", help="also score 16 objects x 100 grasps x 10 perturbations natively")
     args = ap.parse_args()
-    obj = load_object("004_sugar_box", "proxy")
-    gs = generate_grasp_set(obj, FETCH_GRIPPER, count=100, seed=0)
-    pose = int(np.argmax(tabletop_feasible(gs.poses, obj, FETCH_GRIPPER).sum(axis=0)))
-    tw = build_trial_world(FETCH_GRIPPER, obj, pose, geometry="hull")
-    batch = table_free_batch(tw, gs.poses, 512)
+    obj, pose, tw, batch = sugar_box_trials(512)
     out = {"benchmark": "trials", "machine": {"cpus": os.cpu_count()}, "object": obj.object_id, "stable_pose": pose,
            "geometry": "32-vertex hull (same model on both backends)", "steps_per_trial": int(batch.ctrl.shape[1]),
            "timestep_s": float(tw.model.opt.timestep), "note": "every trial here is simulated (table-collision trials are decided geometrically and never simulated)",

@@ -27,17 +27,9 @@ CHILD = r"""
 import json, sys, time
 import numpy as np
 sys.path.insert(0, sys.argv[1])
-from bench_trials import table_free_batch
-from sr_mjx.assets.gripper import FETCH_GRIPPER
-from sr_mjx.assets.objects import load_object
-from sr_mjx.grasps.sampling import generate_grasp_set, tabletop_feasible
-from sr_mjx.grasps.trial_world import build_trial_world
-from sr_mjx.grasps.trials import classify, run_mjx, run_native, subset
-obj = load_object("004_sugar_box", "proxy")
-gs = generate_grasp_set(obj, FETCH_GRIPPER, count=100, seed=0)
-pose = int(np.argmax(tabletop_feasible(gs.poses, obj, FETCH_GRIPPER).sum(axis=0)))
-tw = build_trial_world(FETCH_GRIPPER, obj, pose, geometry="hull")
-batch = subset(table_free_batch(tw, gs.poses, 64), np.arange(64))
+from bench_trials import sugar_box_trials
+from sr_mjx.grasps.trials import classify, run_mjx, run_native
+_, _, tw, batch = sugar_box_trials(64)
 t0 = time.perf_counter(); run_mjx(tw, batch); first = time.perf_counter() - t0
 t0 = time.perf_counter(); states = run_mjx(tw, batch); dt = time.perf_counter() - t0
 mjx_out, native_out = classify(tw, batch, states), classify(tw, batch, run_native(tw, batch))
