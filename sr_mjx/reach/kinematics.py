@@ -227,7 +227,8 @@ def solve_ik(chain: Chain, target_pos, target_rot, q_init, iterations: int = 60,
     """Damped least squares from each row of ``q_init`` (R, n); joint limits (``chain``'s) by clipping.
     ``kinematics``: the FK / Jacobian backend (default ``ChainKinematics(chain)``).
 
-    Returns the converged solution closest to the first seed's posture (or the smallest error).
+    Returns the solution with the smallest error (pos_err / pos_tol + rot_err / rot_tol), a
+    converged one when any seed converged; among converged seeds float noise can decide which.
     """
     lower, upper = jnp.asarray(chain.lower), jnp.asarray(chain.upper)
     kin = ChainKinematics(chain) if kinematics is None else kinematics
@@ -288,7 +289,8 @@ def wrist_bound(chain: Chain, samples: int = 20000, seed: int = 0) -> WristBound
     under 0.1 mm over random configurations), and how far it can be from the first arm joint: the
     largest distance seen over the same configurations + 1 cm, never more than the sum of the link
     offsets between them when only hinges lie between (the straight-arm bound, which no
-    configuration exceeds)."""
+    configuration exceeds), plus the offset's float32 spread over the samples (an infinite radius
+    when the first arm joint is a slide, whose travel moves the centre)."""
     first = min(k for k in range(len(chain.names)) if chain.arm_index[k] >= 0)
     qs = np.random.default_rng(seed).uniform(chain.lower, chain.upper, size=(samples, len(chain.lower)))
     fk = jax.jit(jax.vmap(lambda q: forward_kinematics(chain, q)))(jnp.asarray(qs, jnp.float32))
@@ -296,12 +298,16 @@ def wrist_bound(chain: Chain, samples: int = 20000, seed: int = 0) -> WristBound
     offsets = np.einsum("nji,nkj->nki", ee_rot, body_pos - ee_pos[:, None])  # (samples, K, 3) in the ee frame
     fixed = [k for k in range(first, len(chain.names)) if offsets[:, k].std(axis=0).max() < 1e-4]
     k = fixed[0]
+    offset = offsets[:, k].mean(axis=0)
+    spread = float(np.max(np.linalg.norm(offsets[:, k] - offset, axis=1)))  # float32 noise: added to the radius
     centre = body_pos[0, first]
+    if chain.joint_kind[first] == 2:  # a slide first joint moves the centre: no bound
+        return WristBound(k, offset, centre, float("inf"))
     seen = float(np.max(np.linalg.norm(body_pos[:, k] - centre, axis=1)))
     radius = seen + 0.01
     if not any(chain.joint_kind[j] == 2 for j in range(first, k + 1)):  # the link sum bounds a chain of hinges only
-        radius = min(radius, float(sum(np.linalg.norm(chain.body_pos[j]) for j in range(first + 1, k + 1))) + 1e-6)
-    return WristBound(k, offsets[:, k].mean(axis=0), centre, radius)
+        radius = min(radius, float(sum(np.linalg.norm(chain.body_pos[j]) for j in range(first + 1, k + 1))))
+    return WristBound(k, offset, centre, radius + spread)
 
 
 def top_down_wrist_reachable(bound: WristBound, target_pos: np.ndarray, pos_tol: float, rot_tol: float) -> np.ndarray:

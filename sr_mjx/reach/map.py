@@ -236,7 +236,8 @@ def compute_reach_map(robot_name: str, table: TableSpec = TableSpec(), config: R
     else:
         valid, t_first = np.zeros_like(ok), 0.0
     # Repair (and the whole of "restarts"): every target left unreachable in an item next to
-    # reachable ones, from random restarts; the first collision-free converged seed is kept.
+    # reachable ones, from random restarts, in rounds; per target the best-manipulability
+    # collision-free converged seed of the first round that has one is kept.
     todo = np.nonzero(_fallback_items(ok & valid, inside, (nx, ny, nh), config.strategy != "warm")[:, None] & ~(ok & valid))
     n_repair = len(todo[0])
     if n_repair:

@@ -4,8 +4,8 @@ diversity.
 Score = sum over objects of the Shannon entropy (nats) of the histogram of that object's
 stable-pose ids over the selected set. (SceneReplica's script took the entropy of the pose id
 values themselves, which rewards large ids rather than many distinct poses; this counts poses.)
-Optimiser: greedy construction from several random starts (alternately keeping the object
-counts level and taking the largest entropy gain outright), then best-improvement local search
+Optimiser: greedy construction from several random starts (their number a work budget, so a
+small pool gets many), then best-improvement local search
 (one selected scene for one unselected, over the whole pool) while the score rises and the counts
 stay in range. Random valid selections are drawn for comparison.
 
@@ -178,25 +178,21 @@ def select_scenes(object_ids: list[list[str]], pose_ids: list[list[int]], univer
     pool = PoolIndex(object_ids, pose_ids, universe)
     sc = pool.scene_counts
     best = None
-    for start in range(restarts):
+    for _ in range(restarts):
         chosen, c = [], np.zeros(len(universe), int)
         taken = np.zeros(m, bool)
         tiebreak = rng.permutation(m)  # this start's order among equals
-        level = start % 2 == 0  # starts alternate: counts kept level, or the largest gain outright
         for _step in range(n):
-            # greedy: the scene that most helps under-filled objects, then (level starts) the
-            # least-used objects, then the largest entropy gain among the 64 best so far (all of
-            # them in the other starts, which find sets where objects recur in distinct poses)
+            # greedy: the scene that most helps under-filled objects, then the least-used objects
+            # (keeps counts level), then the largest entropy gain among the 64 best so far
             ok = ~taken & _fits_above(pool.scene_mask, c, hi)
             if not ok.any():
                 break
             need = sc @ (np.maximum(lo - c, 0) > 0)
             need = np.where(ok, need, -1)
             cand = np.flatnonzero(need == need.max())
-            if level:
-                top = cand[np.lexsort((tiebreak[cand], sc[cand] @ c))][:64]
-            else:
-                top = cand[np.argsort(tiebreak[cand], kind="stable")]
+            load = sc[cand] @ c
+            top = cand[np.lexsort((tiebreak[cand], load))][:64]
             g = pool.gains(pool.histogram(chosen))[top] if chosen else np.zeros(len(top))
             pick = int(top[int(np.argmax(g))])
             chosen.append(pick)

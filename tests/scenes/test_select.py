@@ -68,11 +68,8 @@ def test_best_swaps_keep_counts_and_rank_by_score():
         assert np.all((c >= 4) & (c <= 6))
 
 
-@pytest.mark.parametrize("pool_seed", [0, 1, 3])
-def test_small_selections_reach_the_exhaustive_optimum(pool_seed):
-    """3 of 60 random scenes (16 objects, 3 poses each): the selector's score equals the best of
-    all 34,220 triples that keep the counts in range (the previous 20-start, count-levelling
-    greedy stopped below it on pools 0 and 1)."""
+def _small_pool(pool_seed):
+    """3-of-60 selection problems (16 objects, 3 poses each) and their exhaustive optimum."""
     import itertools
 
     from sr_mjx.scenes.select import PoolIndex
@@ -84,4 +81,20 @@ def test_small_selections_reach_the_exhaustive_optimum(pool_seed):
     pool = PoolIndex(objs, poses, universe)
     best = max(PoolIndex.score(pool.histogram(c)) for c in itertools.combinations(range(60), 3)
                if pool.scene_counts[list(c)].sum(axis=0).max() <= 3)
+    return objs, poses, universe, best
+
+
+@pytest.mark.parametrize("pool_seed", [0, 1, 3])
+def test_small_selections_reach_the_exhaustive_optimum(pool_seed):
+    """3 of 60 random scenes: the selector's score (its default number of starts, a budget that
+    gives a small pool 400) equals the best of all 34,220 triples that keep the counts in range."""
+    objs, poses, universe, best = _small_pool(pool_seed)
     assert select_scenes(objs, poses, universe, 3, (0, 3), seed=0).score == pytest.approx(best, abs=1e-9)
+
+
+@pytest.mark.parametrize("pool_seed", [0, 1])
+def test_twenty_starts_stop_below_the_optimum_of_small_pools(pool_seed):
+    """Why small pools get more starts: with the 20 starts every pool used to get, the selector
+    stops below the exhaustive optimum on these pools."""
+    objs, poses, universe, best = _small_pool(pool_seed)
+    assert select_scenes(objs, poses, universe, 3, (0, 3), seed=0, restarts=20).score < best - 1e-6
