@@ -185,8 +185,9 @@ def _gram(J):
 
 def _spd_solve(A, b):
     """x with A x = b for a small symmetric positive-definite A (m, m): Cholesky, then forward and
-    back substitution, unrolled into elementwise operations (1.4x faster under vmap on CPU than
-    ``jax.scipy.linalg.cho_solve``, which runs one small LAPACK call per batch element)."""
+    back substitution, unrolled into elementwise operations (under vmap on CPU a whole IK step ran
+    1.3-1.5x faster with it than with ``jax.scipy.linalg.cho_solve``, which runs one small LAPACK
+    call per batch element)."""
     m = A.shape[0]
     L = [[None] * m for _ in range(m)]
     for j in range(m):
@@ -260,15 +261,26 @@ def top_down_rotation(yaw):
     return jnp.stack([x, y, jnp.cross(x, y)], axis=1)
 
 
-def reach_sphere(chain: Chain, samples: int = 20000, seed: int = 0) -> tuple[np.ndarray, float]:
-    """(centre, radius): the first arm joint's world position and the largest distance from it to
-    the end effector over random configurations (+1 cm). Targets outside cannot be reached."""
-    first = min(k for k in range(len(chain.names)) if chain.arm_index[k] >= 0)
+def sampled_fk(chain: Chain, samples: int = 20000, seed: int = 0) -> FkResult:
+    """``forward_kinematics`` of ``samples`` uniformly random configurations within the joint
+    limits (numpy arrays with a leading samples axis): what ``reach_sphere`` and ``wrist_bound``
+    measure their radii on."""
     qs = np.random.default_rng(seed).uniform(chain.lower, chain.upper, size=(samples, len(chain.lower)))
     fk = jax.jit(jax.vmap(lambda q: forward_kinematics(chain, q)))(jnp.asarray(qs, jnp.float32))
-    centre = np.asarray(fk.body_pos[0, first])
-    radius = float(np.max(np.linalg.norm(np.asarray(fk.ee_pos) - centre, axis=1))) + 0.01
-    return centre, radius
+    return FkResult(*(np.asarray(x) for x in fk))
+
+
+def _first_arm_body(chain: Chain) -> int:
+    return min(k for k in range(len(chain.names)) if chain.arm_index[k] >= 0)
+
+
+def reach_sphere(chain: Chain, samples: int = 20000, seed: int = 0, fk: FkResult | None = None) -> tuple[np.ndarray, float]:
+    """(centre, radius): the first arm joint's world position and the largest distance from it to
+    the end effector over random configurations (+1 cm). Targets outside cannot be reached.
+    ``fk``: ``sampled_fk`` already computed (else sampled here)."""
+    fk = sampled_fk(chain, samples, seed) if fk is None else fk
+    centre = fk.body_pos[0, _first_arm_body(chain)]
+    return centre, float(np.max(np.linalg.norm(fk.ee_pos - centre, axis=1))) + 0.01
 
 
 class WristBound(NamedTuple):
@@ -284,20 +296,19 @@ class WristBound(NamedTuple):
     radius: float  # m
 
 
-def wrist_bound(chain: Chain, samples: int = 20000, seed: int = 0) -> WristBound:
+def wrist_bound(chain: Chain, samples: int = 20000, seed: int = 0, fk: FkResult | None = None) -> WristBound:
     """The chain body farthest from the end effector whose origin is fixed in the ee frame (spread
     under 0.1 mm over random configurations), and how far it can be from the first arm joint: the
     largest distance seen over the same configurations + 1 cm, never more than the sum of the link
     offsets between them when only hinges lie between (the straight-arm bound, which no
     configuration exceeds), plus the offset's float32 spread over the samples (an infinite radius
-    when the first arm joint is a slide, whose travel moves the centre)."""
-    first = min(k for k in range(len(chain.names)) if chain.arm_index[k] >= 0)
-    qs = np.random.default_rng(seed).uniform(chain.lower, chain.upper, size=(samples, len(chain.lower)))
-    fk = jax.jit(jax.vmap(lambda q: forward_kinematics(chain, q)))(jnp.asarray(qs, jnp.float32))
-    body_pos, ee_pos, ee_rot = np.asarray(fk.body_pos), np.asarray(fk.ee_pos), np.asarray(fk.ee_rot)
+    when the first arm joint is a slide, whose travel moves the centre). ``fk``: ``sampled_fk``
+    already computed (else sampled here)."""
+    first = _first_arm_body(chain)
+    fk = sampled_fk(chain, samples, seed) if fk is None else fk
+    body_pos, ee_pos, ee_rot = fk.body_pos, fk.ee_pos, fk.ee_rot
     offsets = np.einsum("nji,nkj->nki", ee_rot, body_pos - ee_pos[:, None])  # (samples, K, 3) in the ee frame
-    fixed = [k for k in range(first, len(chain.names)) if offsets[:, k].std(axis=0).max() < 1e-4]
-    k = fixed[0]
+    k = next(k for k in range(first, len(chain.names)) if offsets[:, k].std(axis=0).max() < 1e-4)
     offset = offsets[:, k].mean(axis=0)
     spread = float(np.max(np.linalg.norm(offsets[:, k] - offset, axis=1)))  # float32 noise: added to the radius
     centre = body_pos[0, first]

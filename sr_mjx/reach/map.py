@@ -275,7 +275,7 @@ def compute_reach_map(robot_name: str, table: TableSpec = TableSpec(), config: R
             "collision_check_s": round(t_check, 3), "total_s": round(time.perf_counter() - t0, 3),
             "ik_converged": float(ok.mean()), "in_collision": float((ok & ~valid).mean()), "reachable": float(reachable.mean()),
             "reach_sphere": {"centre": np.round(centre, 4).tolist(), "radius_m": round(radius, 4)},
-            "wrist_bound": {"body": robot_chain(robot.name)[1].names[wrist.body], "offset_in_ee_m": np.round(wrist.offset, 4).tolist(),
+            "wrist_bound": {"body": chain.names[wrist.body], "offset_in_ee_m": np.round(wrist.offset, 4).tolist(),
                             "centre": np.round(wrist.centre, 4).tolist(), "radius_m": round(wrist.radius, 4)}}
     return ReachMap(robot.name, table, config, xs, ys, reachable, best_q, best_m, best_h, best_w, meta)
 

@@ -26,6 +26,7 @@ from .kinematics import (
     build_chain,
     manipulability,
     reach_sphere,
+    sampled_fk,
     solve_ik,
     top_down_rotation,
     wrist_bound,
@@ -121,15 +122,21 @@ def warm_solver(robot_name: str, key: SolverKey):
 
 
 @lru_cache(maxsize=4)
+def _robot_sampled_fk(robot_name: str):
+    """``kinematics.sampled_fk`` of the robot's arm, shared by the two bounds below."""
+    return sampled_fk(robot_chain(robot_name)[1])
+
+
+@lru_cache(maxsize=4)
 def robot_reach_sphere(robot_name: str) -> tuple[np.ndarray, float]:
     """(centre, radius m) of the sphere the arm's end effector never leaves."""
-    return reach_sphere(robot_chain(robot_name)[1])
+    return reach_sphere(robot_chain(robot_name)[1], fk=_robot_sampled_fk(robot_name))
 
 
 @lru_cache(maxsize=4)
 def robot_wrist_bound(robot_name: str):
     """``kinematics.WristBound`` of the robot's arm (computed once per robot)."""
-    return wrist_bound(robot_chain(robot_name)[1])
+    return wrist_bound(robot_chain(robot_name)[1], fk=_robot_sampled_fk(robot_name))
 
 
 def run_chunks(solver, inputs: list[np.ndarray], n: int, chunk: int, bar=None) -> tuple[list[np.ndarray], float]:

@@ -126,6 +126,15 @@ def add_dropoff_bin(spec: mujoco.MjSpec, bin) -> None:
         mjcf.set_static_collision(g)
 
 
+def _massless_geom(spec: mujoco.MjSpec, body: str, kind: str):
+    """A new geom ``<body>:<kind>`` on ``body`` that adds no mass (the link keeps its inertia)."""
+    g = spec.body(body).add_geom()
+    g.name = f"{body}:{kind}"
+    g.mass = 0.0
+    g.density = 0.0
+    return g
+
+
 def _capsulise_robot(spec: mujoco.MjSpec, robot: RobotSpec, hand: str = "capsules") -> None:
     """Replace every mesh geom of the robot by the capsule fitted to its body's meshes; with
     ``hand="boxes"`` the hand bodies' meshes by their oriented bounding boxes instead."""
@@ -139,19 +148,15 @@ def _capsulise_robot(spec: mujoco.MjSpec, robot: RobotSpec, hand: str = "capsule
     boxed = set()
     if hand == "boxes":
         for box in hand_boxes(robot.name):
-            g = spec.body(box.body).add_geom()
-            g.name = f"{box.body}:box"
+            g = _massless_geom(spec, box.body, "box")
             g.type = mujoco.mjtGeom.mjGEOM_BOX
             g.pos, g.quat, g.size = box.pos, box.quat_wxyz, box.half_size
-            g.mass = 0.0
-            g.density = 0.0
             mjcf.set_robot_collision(g)
             boxed.add(box.body)
     for cap in link_capsules(robot.name):
         if cap.body in boxed:
             continue
-        g = spec.body(cap.body).add_geom()
-        g.name = f"{cap.body}:capsule"
+        g = _massless_geom(spec, cap.body, "capsule")
         if np.linalg.norm(cap.p1 - cap.p0) < 1e-4:
             g.type = mujoco.mjtGeom.mjGEOM_SPHERE
             g.pos = 0.5 * (cap.p0 + cap.p1)
@@ -159,8 +164,6 @@ def _capsulise_robot(spec: mujoco.MjSpec, robot: RobotSpec, hand: str = "capsule
             g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
             g.fromto = np.concatenate([cap.p0, cap.p1])
         g.size = np.array([cap.radius, 0.0, 0.0])
-        g.mass = 0.0
-        g.density = 0.0
         if cap.body in robot.hand_bodies:
             mjcf.set_robot_collision(g)
         else:
