@@ -135,11 +135,32 @@ def _massless_geom(spec: mujoco.MjSpec, body: str, kind: str):
     return g
 
 
+def _freeze_mesh_inertia(spec: mujoco.MjSpec) -> None:
+    """Give every body whose mass MuJoCo infers from its geoms (no ``<inertial>``: the gym Panda's
+    links, whose mass and inertia come from their meshes) the explicit mass, centre of mass and
+    principal inertia the compiled model has, so deleting its meshes leaves its dynamics as they
+    were (a moving massless body does not compile). Bodies with an explicit inertial (every
+    moving Fetch link) and massless ones are left alone."""
+    model = spec.compile()
+    for body in spec.bodies:
+        if body.explicitinertial or not body.name:
+            continue
+        i = model.body(body.name).id
+        if model.body_mass[i] <= 0.0:
+            continue
+        body.explicitinertial = True
+        body.mass = float(model.body_mass[i])
+        body.ipos = model.body_ipos[i].copy()
+        body.iquat = model.body_iquat[i].copy()
+        body.inertia = model.body_inertia[i].copy()
+
+
 def _capsulise_robot(spec: mujoco.MjSpec, robot: RobotSpec, hand: str = "capsules") -> None:
     """Replace every mesh geom of the robot by the capsule fitted to its body's meshes; with
     ``hand="boxes"`` the hand bodies' meshes by their oriented bounding boxes instead."""
     if hand not in MJX_HANDS:
         raise WorldError(f"mjx_hand must be one of {MJX_HANDS}, got {hand!r}")
+    _freeze_mesh_inertia(spec)
     for g in list(spec.geoms):
         if g.type == mujoco.mjtGeom.mjGEOM_MESH:
             spec.delete(g)

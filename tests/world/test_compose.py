@@ -54,6 +54,22 @@ def test_mjx_world_is_mjx_ready(five_placed, table):
     assert put_mjx(w) is not None
 
 
+@pytest.mark.parametrize("robot", ["fetch", "panda"])
+def test_mjx_robot_keeps_the_native_link_masses(robot, table):
+    """Capsules replace the links' meshes but not their dynamics: every body of the MJX world has
+    the native world's mass, centre of mass and inertia (the gym Panda's links take theirs from
+    their meshes; before they were frozen, its MJX world did not compile: massless moving links)."""
+    from sr_mjx.assets.robots import get_robot
+
+    native = compose_world(get_robot(robot), table=table).model
+    twin = compose_world(get_robot(robot), table=table, variant="mjx").model
+    for i in range(native.nbody):
+        j = twin.body(native.body(i).name).id
+        assert twin.body_mass[j] == pytest.approx(native.body_mass[i], abs=1e-12), native.body(i).name
+        np.testing.assert_allclose(twin.body_ipos[j], native.body_ipos[i], atol=1e-12)
+        np.testing.assert_allclose(twin.body_inertia[j], native.body_inertia[i], atol=1e-12)
+
+
 def test_native_world_is_rejected_by_mjx(five_placed, table):
     """Putting a native (mesh-robot) world on MJX gives a WorldError that says what to do."""
     w = compose_world(FETCH, five_placed, table, variant="native")
