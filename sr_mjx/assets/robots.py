@@ -267,6 +267,41 @@ def _build_fetch(robot: RobotSpec) -> mujoco.MjSpec:
     return spec
 
 
+def _flat_finger_pads(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
+    """Replace the capsules that stand in for each finger's collision shape by the grasp-trial
+    world's flat pad (``GripperSpec.boxes``: the same box at the same place relative to the ee
+    site), so the robot's fingers meet an object as the trials' do. The gym Panda's fingers are
+    a V of capsules per finger along a tapered inner face: on a flat side only the fingertip
+    capsule touched, one point per finger, and a box held at its end pivoted out of the hand
+    during the lift where the trials' pads held it (README, "one contact model"). The Fetch's
+    fingers are already boxes of the trial pad's size. The finger's base box, behind the pad, is
+    kept. Finger masses are explicit, so the dynamics are unchanged."""
+    boxes = get_gripper(robot.name).boxes(robot.gripper_max_opening)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    for j in robot.gripper_joints:
+        data.qpos[model.jnt_qposadr[model.joint(j).id]] = robot.gripper_open_q
+    mujoco.mj_kinematics(model, data)
+    site = model.site(EE_SITE).id
+    R_ee, p_ee = data.site_xmat[site].reshape(3, 3), data.site_xpos[site]
+    for j in robot.gripper_joints:
+        body = spec.joint(j).parent
+        b = model.body(body.name).id
+        R_b, p_b = data.xmat[b].reshape(3, 3), data.xpos[b]
+        centre, half = boxes[0 if (R_ee.T @ (p_b - p_ee))[1] > 0 else 1]  # the +y finger first
+        for g in list(body.geoms):
+            if (g.contype or g.conaffinity) and g.type == mujoco.mjtGeom.mjGEOM_CAPSULE:
+                spec.delete(g)
+        pad = body.add_geom()
+        pad.name = f"sr_mjx:pad:{body.name}"
+        pad.type = mujoco.mjtGeom.mjGEOM_BOX
+        pad.size = np.asarray(half, dtype=np.float64)
+        pad.pos = R_b.T @ (p_ee + R_ee @ centre - p_b)
+        pad.quat = quat_wxyz_from_matrix(R_b.T @ R_ee)
+        pad.rgba = np.array([0.3, 0.3, 0.3, 1.0])
+        mjcf.set_robot_collision(pad)
+
+
 def _build_panda(robot: RobotSpec) -> mujoco.MjSpec:
     fr = os.path.join(gym_assets_dir(), "kitchen_franka")
     xml = f"""<mujoco><include file="{fr}/franka_assets/assets.xml"/>
@@ -292,6 +327,7 @@ def _build_panda(robot: RobotSpec) -> mujoco.MjSpec:
     approach = np.array([0.0, 0.0, 1.0])
     rot = np.stack([approach, closing, np.cross(approach, closing)], axis=1)
     _add_ee_site(spec.body("panda0_link7"), [0.0, 0.0, 0.2104], rot)
+    _flat_finger_pads(spec, robot)
     for name in robot.arm_joints:
         _add_position_actuator(spec, name, kp=robot.arm_kp, ctrlrange=_joint_range(spec, name, robot.unlimited_range))
     _finger_drive(spec, robot)

@@ -126,3 +126,38 @@ def test_pads_and_palm_contact_as_in_the_trial_world(name):
     for g in palms:
         for field in ("geom_solimp", "geom_margin", "geom_solref"):
             np.testing.assert_allclose(getattr(m, field)[g], getattr(t, field)[palm], err_msg=field)
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+@pytest.mark.parametrize("q", [0.04, 0.02])
+def test_each_finger_carries_the_trial_worlds_flat_pad(name, q):
+    """Each finger has a box of the trial gripper's pad size at the trial pad's place relative to
+    the ee site, opened to ``2 q`` (``GripperSpec.boxes``; the Fetch's own finger boxes are that
+    pad, 0.9 mm further out along the closing axis than its joint value says; the Panda's capsules
+    were replaced by it), and nothing of the finger reaches further in: on a flat side the robot's
+    fingers touch where the trials' do."""
+    from sr_mjx.assets.gripper import get_gripper
+
+    spec, m = get_robot(name), robot_model(name)
+    d = mujoco.MjData(m)
+    for j in spec.gripper_joints:
+        d.qpos[m.jnt_qposadr[m.joint(j).id]] = q
+    mujoco.mj_kinematics(m, d)
+    site = m.site(EE_SITE).id
+    R, p = d.site_xmat[site].reshape(3, 3), d.site_xpos[site]
+    width = 2 * q * spec.gripper_max_opening / (2 * spec.gripper_open_q)
+    trial = get_gripper(name).boxes(width)[:2]
+    for j in spec.gripper_joints:
+        b = m.joint(j).bodyid[0]
+        boxes = [g for g in range(m.ngeom) if m.geom_bodyid[g] == b and (m.geom_contype[g] or m.geom_conaffinity[g])]
+        centres = {g: R.T @ (d.geom_xpos[g] - p) for g in boxes}
+        side = 1.0 if np.mean([c[1] for c in centres.values()]) > 0 else -1.0
+        centre, half = trial[0 if side > 0 else 1]
+        pads = [g for g in boxes if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX and np.allclose(centres[g], centre, atol=1e-3)
+                and np.allclose(np.sort(m.geom_size[g]), np.sort(half), atol=5e-4)]
+        assert len(pads) == 1, (m.body(b).name, {m.geom(g).name: np.round(centres[g], 4) for g in boxes})
+        for g in boxes:  # inner extent along the closing axis: no geom reaches past the pad's inner face
+            corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * m.geom_size[g]
+            inner = (R.T @ d.geom_xmat[g].reshape(3, 3) @ corners.T).T + centres[g]
+            radius = m.geom_size[g][0] if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX else 0.0
+            assert side * inner[:, 1].min() - radius >= width / 2 - 1e-4, m.geom(g).name
