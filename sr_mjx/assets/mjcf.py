@@ -159,3 +159,18 @@ def add_textured_mesh(spec: mujoco.MjSpec, name: str, texture) -> str:
     mat.specular = 0.2
     mat.shininess = 0.2
     return name
+
+
+def add_position_actuator(spec: mujoco.MjSpec, joint: str, kp: float, ctrlrange, forcerange=None, kv: float = 0.0) -> None:
+    """A position servo on ``joint`` named ``act:<joint>`` (gain ``kp`` N/m or Nm/rad, damping
+    ``kv``), limited to ``ctrlrange`` and, when given, ``forcerange``."""
+    act = spec.add_actuator()
+    act.name = f"act:{joint}"
+    act.target = joint
+    act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+    act.set_to_position(kp=kp, kv=kv)
+    act.ctrlrange = np.asarray(ctrlrange, dtype=np.float64)
+    act.ctrllimited = 1
+    if forcerange is not None:
+        act.forcerange = np.asarray(forcerange, dtype=np.float64)
+        act.forcelimited = 1

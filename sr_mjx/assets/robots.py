@@ -24,21 +24,7 @@ import numpy as np
 
 from ..common.errors import UnknownRobotError
 from ..common.poses import quat_wxyz_from_matrix
-from . import mjcf
-from .gripper import (
-    FINGER_ARMATURE,
-    FINGER_DAMPING,
-    FINGER_KP,
-    FINGER_KV,
-    GRIP_FORCE_SHARE,
-    HAND_MARGIN,
-    HAND_SOLIMP,
-    HAND_SOLREF,
-    PAD_CONDIM,
-    PAD_FRICTION,
-    SQUEEZE_TARGET,
-    get_gripper,
-)
+from . import hand, mjcf
 
 EE_SITE = "sr_mjx:ee"
 TIMESTEP = 0.002  # s: the worlds' physics step (``world.compose``)
@@ -118,19 +104,6 @@ class RobotSpec:
         return out
 
 
-def _add_position_actuator(spec: mujoco.MjSpec, joint: str, kp: float, ctrlrange, forcerange=None, kv: float = 0.0) -> None:
-    act = spec.add_actuator()
-    act.name = f"act:{joint}"
-    act.target = joint
-    act.trntype = mujoco.mjtTrn.mjTRN_JOINT
-    act.set_to_position(kp=kp, kv=kv)
-    act.ctrlrange = np.asarray(ctrlrange, dtype=np.float64)
-    act.ctrllimited = 1
-    if forcerange is not None:
-        act.forcerange = np.asarray(forcerange, dtype=np.float64)
-        act.forcelimited = 1
-
-
 def _servos_only(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
     """Remove joint springs from the arm: the position servos alone hold it. The gym Fetch's
     ``forearm_roll_joint`` carries a 10 Nm/rad spring to 0 rad, which held that joint 10 q / kp
@@ -140,41 +113,6 @@ def _servos_only(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
         j = spec.joint(name)
         j.stiffness = np.zeros(3)
         j.springref = 0.0
-
-
-def _finger_drive(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
-    """The fingers as the grasp-trial world has them (``gripper``): drive armature and damping,
-    stiff joint limits, pads with torsional and rolling friction and the trial world's contact
-    impedance (``HAND_SOLIMP``, ``HAND_MARGIN``; the hand body carrying the fingers too, as the
-    trial world's palm), and a position servo whose target may go past the closed stop
-    (``SQUEEZE_TARGET``) so a closed finger squeezes with ``GRIP_FORCE_SHARE`` of the rated force."""
-    force = GRIP_FORCE_SHARE * get_gripper(robot.name).finger_force
-    for name in robot.gripper_joints:
-        j = spec.joint(name)
-        j.armature = FINGER_ARMATURE
-        j.damping = np.array([FINGER_DAMPING, 0.0, 0.0])
-        j.solref_limit = np.array([2 * TIMESTEP, 1.0])
-        body = j.parent
-        for g in body.geoms:
-            if g.contype or g.conaffinity:
-                g.condim = PAD_CONDIM
-                g.friction = np.array(PAD_FRICTION)
-                g.solref = np.array([2 * TIMESTEP, 1.0])
-                g.solimp, g.margin = np.array(HAND_SOLIMP), HAND_MARGIN
-        _add_position_actuator(spec, name, kp=FINGER_KP, kv=FINGER_KV, ctrlrange=(SQUEEZE_TARGET, robot.gripper_open_q),
-                               forcerange=(-force, force))
-    for g in spec.joint(robot.gripper_joints[0]).parent.parent.geoms:  # the hand (palm) carrying the fingers
-        if g.contype or g.conaffinity:
-            g.solref, g.solimp, g.margin = np.array(HAND_SOLREF), np.array(HAND_SOLIMP), HAND_MARGIN
-    # Both grippers move their fingers together (one motor on the Fetch; the Panda's fingers mimic
-    # each other): a held object cannot drift along the closing axis with a floating finger pair.
-    eq = spec.add_equality()
-    eq.name = "sr_mjx:finger_coupling"
-    eq.type = mujoco.mjtEq.mjEQ_JOINT
-    eq.objtype = mujoco.mjtObj.mjOBJ_JOINT
-    eq.name1, eq.name2 = robot.gripper_joints
-    eq.data[:5] = [0.0, 1.0, 0.0, 0.0, 0.0]
-    eq.solref = np.array([2 * TIMESTEP, 1.0])
 
 
 _VELOCITY_GAINS: dict[tuple, np.ndarray] = {}  # (robot name, kp, home) -> kv per arm joint
@@ -247,7 +185,7 @@ def _build_fetch(robot: RobotSpec) -> mujoco.MjSpec:
     base = spec.body("robot0:base_link")
     base.pos = np.asarray(robot.base_pos, dtype=np.float64)
     # Fingers: the gym model's 4 kg fingers with armature 100 and damping 1000 are tuned for its
-    # mocap tasks; a real Fetch finger weighs ~0.1 kg (the drive: ``_finger_drive``).
+    # mocap tasks; a real Fetch finger weighs ~0.1 kg (the drive: ``hand.finger_drive``).
     for side in ("r", "l"):
         finger = spec.body(f"robot0:{side}_gripper_finger_link")
         finger.mass = 0.1
@@ -259,47 +197,12 @@ def _build_fetch(robot: RobotSpec) -> mujoco.MjSpec:
     _servos_only(spec, robot)
     _add_ee_site(spec.body("robot0:gripper_link"), [0.0, 0.0, 0.0], np.eye(3))
     for name, value in robot.fixed_joints.items():
-        _add_position_actuator(spec, name, kp=1e5 if "torso" in name else 500.0, ctrlrange=_joint_range(spec, name, np.pi), kv=0.0)
+        mjcf.add_position_actuator(spec, name, kp=1e5 if "torso" in name else 500.0, ctrlrange=_joint_range(spec, name, np.pi), kv=0.0)
     for name in robot.arm_joints:
-        _add_position_actuator(spec, name, kp=robot.arm_kp, ctrlrange=_joint_range(spec, name, robot.unlimited_range))
-    _finger_drive(spec, robot)
+        mjcf.add_position_actuator(spec, name, kp=robot.arm_kp, ctrlrange=_joint_range(spec, name, robot.unlimited_range))
+    hand.finger_drive(spec, robot, TIMESTEP)
     _arm_velocity_feedforward(spec, robot)
     return spec
-
-
-def _flat_finger_pads(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
-    """Replace the capsules that stand in for each finger's collision shape by the grasp-trial
-    world's flat pad (``GripperSpec.boxes``: the same box at the same place relative to the ee
-    site), so the robot's fingers meet an object as the trials' do. The gym Panda's fingers are
-    a V of capsules per finger along a tapered inner face: on a flat side only the fingertip
-    capsule touched, one point per finger, and a box held at its end pivoted out of the hand
-    during the lift where the trials' pads held it (README, "one contact model"). The Fetch's
-    fingers are already boxes of the trial pad's size. The finger's base box, behind the pad, is
-    kept. Finger masses are explicit, so the dynamics are unchanged."""
-    boxes = get_gripper(robot.name).boxes(robot.gripper_max_opening)
-    model = spec.compile()
-    data = mujoco.MjData(model)
-    for j in robot.gripper_joints:
-        data.qpos[model.jnt_qposadr[model.joint(j).id]] = robot.gripper_open_q
-    mujoco.mj_kinematics(model, data)
-    site = model.site(EE_SITE).id
-    R_ee, p_ee = data.site_xmat[site].reshape(3, 3), data.site_xpos[site]
-    for j in robot.gripper_joints:
-        body = spec.joint(j).parent
-        b = model.body(body.name).id
-        R_b, p_b = data.xmat[b].reshape(3, 3), data.xpos[b]
-        centre, half = boxes[0 if (R_ee.T @ (p_b - p_ee))[1] > 0 else 1]  # the +y finger first
-        for g in list(body.geoms):
-            if (g.contype or g.conaffinity) and g.type == mujoco.mjtGeom.mjGEOM_CAPSULE:
-                spec.delete(g)
-        pad = body.add_geom()
-        pad.name = f"sr_mjx:pad:{body.name}"
-        pad.type = mujoco.mjtGeom.mjGEOM_BOX
-        pad.size = np.asarray(half, dtype=np.float64)
-        pad.pos = R_b.T @ (p_ee + R_ee @ centre - p_b)
-        pad.quat = quat_wxyz_from_matrix(R_b.T @ R_ee)
-        pad.rgba = np.array([0.3, 0.3, 0.3, 1.0])
-        mjcf.set_robot_collision(pad)
 
 
 def _build_panda(robot: RobotSpec) -> mujoco.MjSpec:
@@ -327,10 +230,10 @@ def _build_panda(robot: RobotSpec) -> mujoco.MjSpec:
     approach = np.array([0.0, 0.0, 1.0])
     rot = np.stack([approach, closing, np.cross(approach, closing)], axis=1)
     _add_ee_site(spec.body("panda0_link7"), [0.0, 0.0, 0.2104], rot)
-    _flat_finger_pads(spec, robot)
+    hand.flat_finger_pads(spec, robot)
     for name in robot.arm_joints:
-        _add_position_actuator(spec, name, kp=robot.arm_kp, ctrlrange=_joint_range(spec, name, robot.unlimited_range))
-    _finger_drive(spec, robot)
+        mjcf.add_position_actuator(spec, name, kp=robot.arm_kp, ctrlrange=_joint_range(spec, name, robot.unlimited_range))
+    hand.finger_drive(spec, robot, TIMESTEP)
     _arm_velocity_feedforward(spec, robot)
     return spec
 

@@ -90,7 +90,7 @@ def reach_cache_key(robot: str, table: TableSpec, config: ReachConfig) -> str:
     from ..common import cache
 
     src = Path(__file__).resolve().parents[1]
-    files = sorted((src / "reach").glob("*.py")) + [src / "assets" / f for f in ("robots.py", "capsules.py", "gripper.py", "mjcf.py")] + \
+    files = sorted((src / "reach").glob("*.py")) + [src / "assets" / f for f in ("robots.py", "hand.py", "capsules.py", "gripper.py", "mjcf.py")] + \
         [src / "world" / "collision_policy.py", src / "world" / "compose.py"]
     versions = [metadata.version(p) for p in ("mujoco", "gymnasium-robotics", "jax")]
     return cache.cache_key(robot, repr(table.to_dict()), repr(config), __version__, *versions, *(f.read_bytes() for f in files))

@@ -1,0 +1,94 @@
+"""The robots' hands as the grasp-trial world has them (``gripper``): the finger drive, the
+coupling of the two fingers and, where a robot's own model differs, the trial gripper's flat pads.
+Applied to a robot's MjSpec by its builder (``robots``); ``robot`` is a ``robots.RobotSpec``."""
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from ..common.poses import quat_wxyz_from_matrix
+from . import mjcf
+from .gripper import (
+    FINGER_ARMATURE,
+    FINGER_DAMPING,
+    FINGER_KP,
+    FINGER_KV,
+    GRIP_FORCE_SHARE,
+    HAND_MARGIN,
+    HAND_SOLIMP,
+    HAND_SOLREF,
+    PAD_CONDIM,
+    PAD_FRICTION,
+    SQUEEZE_TARGET,
+    get_gripper,
+)
+
+
+def finger_drive(spec: mujoco.MjSpec, robot, timestep: float) -> None:
+    """The fingers as the grasp-trial world has them (``gripper``): drive armature and damping,
+    stiff joint limits, pads with torsional and rolling friction and the trial world's contact
+    impedance (``HAND_SOLIMP``, ``HAND_MARGIN``; the hand body carrying the fingers too, as the
+    trial world's palm), and a position servo whose target may go past the closed stop
+    (``SQUEEZE_TARGET``) so a closed finger squeezes with ``GRIP_FORCE_SHARE`` of the rated force."""
+    force = GRIP_FORCE_SHARE * get_gripper(robot.name).finger_force
+    for name in robot.gripper_joints:
+        j = spec.joint(name)
+        j.armature = FINGER_ARMATURE
+        j.damping = np.array([FINGER_DAMPING, 0.0, 0.0])
+        j.solref_limit = np.array([2 * timestep, 1.0])
+        body = j.parent
+        for g in body.geoms:
+            if g.contype or g.conaffinity:
+                g.condim = PAD_CONDIM
+                g.friction = np.array(PAD_FRICTION)
+                g.solref = np.array([2 * timestep, 1.0])
+                g.solimp, g.margin = np.array(HAND_SOLIMP), HAND_MARGIN
+        mjcf.add_position_actuator(spec, name, kp=FINGER_KP, kv=FINGER_KV, ctrlrange=(SQUEEZE_TARGET, robot.gripper_open_q),
+                               forcerange=(-force, force))
+    for g in spec.joint(robot.gripper_joints[0]).parent.parent.geoms:  # the hand (palm) carrying the fingers
+        if g.contype or g.conaffinity:
+            g.solref, g.solimp, g.margin = np.array(HAND_SOLREF), np.array(HAND_SOLIMP), HAND_MARGIN
+    # Both grippers move their fingers together (one motor on the Fetch; the Panda's fingers mimic
+    # each other): a held object cannot drift along the closing axis with a floating finger pair.
+    eq = spec.add_equality()
+    eq.name = "sr_mjx:finger_coupling"
+    eq.type = mujoco.mjtEq.mjEQ_JOINT
+    eq.objtype = mujoco.mjtObj.mjOBJ_JOINT
+    eq.name1, eq.name2 = robot.gripper_joints
+    eq.data[:5] = [0.0, 1.0, 0.0, 0.0, 0.0]
+    eq.solref = np.array([2 * timestep, 1.0])
+
+
+def flat_finger_pads(spec: mujoco.MjSpec, robot) -> None:
+    """Replace the capsules that stand in for each finger's collision shape by the grasp-trial
+    world's flat pad (``GripperSpec.boxes``: the same box at the same place relative to the ee
+    site), so the robot's fingers meet an object as the trials' do. The gym Panda's fingers are
+    a V of capsules per finger along a tapered inner face: on a flat side only the fingertip
+    capsule touched, one point per finger, and a box held at its end pivoted out of the hand
+    during the lift where the trials' pads held it (README, "one contact model"). The Fetch's
+    fingers are already boxes of the trial pad's size. The finger's base box, behind the pad, is
+    kept. Finger masses are explicit, so the dynamics are unchanged."""
+    boxes = get_gripper(robot.name).boxes(robot.gripper_max_opening)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    for j in robot.gripper_joints:
+        data.qpos[model.jnt_qposadr[model.joint(j).id]] = robot.gripper_open_q
+    mujoco.mj_kinematics(model, data)
+    site = model.site(robot.ee_site).id
+    R_ee, p_ee = data.site_xmat[site].reshape(3, 3), data.site_xpos[site]
+    for j in robot.gripper_joints:
+        body = spec.joint(j).parent
+        b = model.body(body.name).id
+        R_b, p_b = data.xmat[b].reshape(3, 3), data.xpos[b]
+        centre, half = boxes[0 if (R_ee.T @ (p_b - p_ee))[1] > 0 else 1]  # the +y finger first
+        for g in list(body.geoms):
+            if (g.contype or g.conaffinity) and g.type == mujoco.mjtGeom.mjGEOM_CAPSULE:
+                spec.delete(g)
+        pad = body.add_geom()
+        pad.name = f"sr_mjx:pad:{body.name}"
+        pad.type = mujoco.mjtGeom.mjGEOM_BOX
+        pad.size = np.asarray(half, dtype=np.float64)
+        pad.pos = R_b.T @ (p_ee + R_ee @ centre - p_b)
+        pad.quat = quat_wxyz_from_matrix(R_b.T @ R_ee)
+        pad.rgba = np.array([0.3, 0.3, 0.3, 1.0])
+        mjcf.set_robot_collision(pad)
