@@ -36,10 +36,12 @@ at rest when the fingers close (the triple's robot timeline): the robot's contac
 fingers, coupling, the box around Fetch's palm mesh, and the robot's hand (its operational-space
 mass / inertia and servo stiffness at the grasp, ``robot_hand_at_grasp``).
 
-Every condition is judged two ways: ``trial`` (as ``trials.classify``: the object rose >= 80 % of
-the 25 cm lift at the end of the 0.2 s hold and touches a finger; a miss at the close fails) and
-``bench`` (as ``bench.taxonomy.lifted``: rose >= 12.5 cm at the end of the lift, its distance to
-the hand changed <= 5 cm since the close, touches a finger).
+Every condition is judged two ways, both by ``common.lift_rule.held_through_lift`` (risen >= 12.5
+cm from rest, its distance to the hand changed <= 5 cm since the close, touching a finger):
+``trial`` (as ``trials.classify``: at the end of the 0.2 s hold; a miss at the close fails) and
+``bench`` (as ``bench.taxonomy.lifted``: at the end of the lift). The results of protocols 3-6 in
+``results/`` were judged ``trial`` by those protocols' rule: risen >= 80 % of the lift from the
+start (2 mm above rest) and touching.
 
 Resumable: per-triple results go to ``--partial`` (JSON lines); a call stops starting triples after
 ``--budget-s`` and the next call goes on; the summary is rewritten after every call.
@@ -66,13 +68,14 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from sr_mjx.common.lift_rule import held_through_lift
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 REPORT = HERE / "results" / "reports" / "selected_model_based_trial_noise"
 GRASPS = str(ROOT / "assets" / "grasps" / "proxy")
 POS_NOISE, YAW_NOISE = 0.005, np.radians(3.0)  # the database's trial noise (= pipeline model_based_trial_noise)
 BINS = [(0.0, 0.2), (0.2, 0.4), (0.4, 0.6), (0.6, 0.8), (0.8, 1.0001)]
-BENCH_RISE, BENCH_SLIP = 0.125, 0.05  # taxonomy.LIFT_SHARE * 0.25 m, taxonomy.HELD_SLIP
 TRIAL_TIMELINE = {"PREGRASP_BACK": 0.06, "APPROACH_S": 0.12, "DWELL_S": 0.04, "CLOSE_S": 0.15, "LIFT_S": 0.35, "HOLD_S": 0.2}
 FAST_ROBOT = {"approach": 0.12, "close": 0.19, "lift": 0.35}  # the trial's approach, dwell + close, lift durations
 
@@ -158,7 +161,7 @@ def timeline(**kw):
 
 
 def coupled_trial_world(gripper, obj, k: int):
-    """The trial world with the whole robot's finger coupling (``assets.robots._finger_drive``:
+    """The trial world with the whole robot's finger coupling (``assets.hand.finger_drive``:
     joint equality q_left = q_right, solref 2 steps); the spec is captured while the package builds it."""
     from sr_mjx.grasps import trial_world as TW
 
@@ -280,7 +283,6 @@ def trial_condition(tw, grasp_obj: np.ndarray, n: int, seed: int, noise: bool = 
             d = mujoco.MjData(m)
             a = tw.object_qadr
             fg, og = set(tw.finger_geoms.tolist()), set(tw.object_geoms.tolist())
-            z0 = sub.qpos0[:, a + 2]
             for j, i in enumerate(free):
                 qe, ve = st["end"][0][j], st["end"][1][j]
                 if not (np.all(np.isfinite(qe)) and np.all(np.isfinite(ve))):
@@ -291,15 +293,18 @@ def trial_condition(tw, grasp_obj: np.ndarray, n: int, seed: int, noise: bool = 
                     continue  # missed
                 d.qpos[:] = qe
                 mujoco.mj_forward(m, d)
-                trial_ok[i] = (np.linalg.norm(ve[tw.model.jnt_dofadr[tw.model.joint("object:free").id]:][:3]) <= 5.0
-                               and qe[a + 2] - z0[j] >= 0.8 * T.LIFT_M and _touch(m, d, fg, og))
-                # benchmark's judge at the end of the lift: rise, distance to the hand kept, touching
                 ql, qc = st["lift"][0][j], st["closed"][0][j]
                 hand = tw.hand_qadr[:3]
-                slip = abs(np.linalg.norm(ql[a:a + 3] - ql[hand]) - np.linalg.norm(qc[a:a + 3] - qc[hand]))
+                to_hand = lambda q: np.linalg.norm(q[a:a + 3] - q[hand])  # noqa: E731
+                rest_z = st["approached"][0][j][a + 2]
+                # the trials' judge (protocol 7: the benchmark's lift rule at the end of the hold)
+                trial_ok[i] = (np.linalg.norm(ve[tw.model.jnt_dofadr[tw.model.joint("object:free").id]:][:3]) <= 5.0
+                               and held_through_lift(qe[a + 2] - rest_z, T.LIFT_M, abs(to_hand(qe) - to_hand(qc)), int(_touch(m, d, fg, og))))
+                # benchmark's judge at the end of the lift: rise, distance to the hand kept, touching
+                slip = abs(to_hand(ql) - to_hand(qc))
                 d.qpos[:] = ql
                 mujoco.mj_forward(m, d)
-                bench_ok[i] = ql[a + 2] - z0[j] >= BENCH_RISE and slip <= BENCH_SLIP and _touch(m, d, fg, og)
+                bench_ok[i] = held_through_lift(ql[a + 2] - rest_z, T.LIFT_M, slip, int(_touch(m, d, fg, og)))
             if check_classify:  # our trial judge is the package's
                 ref = T.classify(tw, sub, st) == 0
                 assert np.array_equal(ref, trial_ok[free]), (ref, trial_ok[free])
@@ -393,11 +398,13 @@ def robot_condition(ew, t: dict, stages: dict, qpos_list: list, coupled: bool = 
         z0 = q0[sl][2]
         rise_l, rise_e = ql[sl][2] - z0, qe[sl][2] - z0
         slip = abs(np.linalg.norm(ql[sl][:3] - ee(ql)) - np.linalg.norm(qc[sl][:3] - ee(qc)))
+        slip_end = abs(np.linalg.norm(qe[sl][:3] - ee(qe)) - np.linalg.norm(qc[sl][:3] - ee(qc)))
         touch_close = finger_contact(ew, S[marks["close"] - 1], t["object"], d)[0]
         touch_lift = finger_contact(ew, S[marks["lift"] - 1], t["object"], d)[0]
         touch_end = finger_contact(ew, S[marks["end"] - 1], t["object"], d)[0]
-        res["bench"].append(bool(rise_l >= BENCH_RISE and slip <= BENCH_SLIP and touch_lift >= 1))
-        res["trial"].append(bool(touch_close >= 1 and rise_e >= 0.8 * 0.25 and touch_end >= 1))
+        res["bench"].append(held_through_lift(rise_l, 0.25, slip, touch_lift))
+        # the trials' way (protocol 7): the same rule at the end of the trials' hold
+        res["trial"].append(bool(touch_close >= 1 and held_through_lift(rise_e, 0.25, slip_end, touch_end)))
         res["rise_lift_m"].append(round(float(rise_l), 4))
     return res
 

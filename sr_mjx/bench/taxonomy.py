@@ -25,12 +25,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..common.lift_rule import HELD_SLIP, LIFT_SHARE, held_through_lift  # noqa: F401  (HELD_SLIP, LIFT_SHARE: re-exported)
+
 TYPES = ("S", "PEF", "PLF", "EF", "SIM")
 PHASES = ("pre", "during", "post")
 DEFAULT_THRESHOLD = 0.02  # m ADD-S: the usual "pose correct" threshold (PROTOCOL_NOTES)
 HIT_DISTANCE = 0.01  # m: an obstacle moved this much was hit
-HELD_SLIP = 0.05  # m: an object whose distance to the hand changed less than this moved with it
-LIFT_SHARE = 0.5  # of the planned lift the object must rise to count as lifted
 
 
 @dataclass(frozen=True)
@@ -66,10 +66,9 @@ class Verdict:
 
 
 def lifted(f: PickFacts) -> bool:
-    """The object rose with the hand (``LIFT_SHARE`` of the lift, its distance to the ee site
-    changed by at most ``HELD_SLIP`` since the close) and touches a finger after the lift."""
-    return (f.rise is not None and f.rise >= LIFT_SHARE * f.planned_lift and f.slip_after_lift is not None
-            and f.slip_after_lift <= HELD_SLIP and f.touching_fingers >= 1)
+    """The object rose with the hand and touches a finger after the lift: the rule the grasp trials
+    judge by too (``common.lift_rule.held_through_lift``)."""
+    return held_through_lift(f.rise, f.planned_lift, f.slip_after_lift, f.touching_fingers)
 
 
 def judge(f: PickFacts, threshold: float = DEFAULT_THRESHOLD) -> Verdict:

@@ -22,7 +22,10 @@ close (the gripper's full stroke at its finger speed, ``GripperSpec.stroke_time`
 ``CLOSE_SETTLE_S`` for the squeeze to build; ``CLOSE_S`` overrides it) -> lift ``LIFT_M`` m in
 ``LIFT_S`` (minimum-jerk) -> hold ``HOLD_S`` (optionally shaking +-2 cm along y at 2 Hz).
 
-Protocol 6 (this one) references every grasp to the object at rest (``trial_world.settled_object_pose``):
+Protocol 7 (this one) judges a trial by the benchmark's lift rule (``common.lift_rule``):
+protocols 1-6 asked for 80 % of the lift from the object's start, so a box that slid 5-6 cm down
+between the fingers and stayed held failed the trials and passed the benchmark (README, "one
+lift rule"). Protocol 6 references every grasp to the object at rest (``trial_world.settled_object_pose``):
 protocols 1-5 referenced the pose the object starts in, 2 mm above contact, so every trial grasped
 2 mm higher on the object than its grasp said, while the benchmark's robot grasps settled scenes
 (README, "one contact model and the object at rest"). Protocol 5 lifts in 1.0 s, as the benchmark's robot does (its toppra-timed 25 cm lift
@@ -34,8 +37,10 @@ finger target and closed in 0.15 s: the fingers struck at 1-2 m/s, sank ~6 mm in
 within two steps, MuJoCo pushed the hand out of the overlap and shallow grasps were lost, unless
 the hand was still overshooting its approach when the fingers struck.
 
-Outcomes (``OUTCOMES``): success (object lifted >= 80 % of the lift and between the fingers),
-slipped (touched when closed, not held at the end), missed (no finger-object contact when
+Outcomes (``OUTCOMES``): success (held through the lift by the benchmark's own rule,
+``common.lift_rule.held_through_lift``: risen from rest >= half the lift, slid <= 5 cm in the hand
+since the close, a finger touching at the end of the hold), slipped (touched when closed, not
+held at the end), missed (no finger-object contact when
 closed), table_collision (the open gripper at the commanded grasp pose reaches more than 1 mm
 below the table top, a geometric test independent of the backend),
 unstable (non-finite state or object speed > 5 m/s). Table-collision trials are decided
@@ -57,13 +62,14 @@ import numpy as np
 from ..assets.gripper import SQUEEZE_TARGET, GripperSpec, finger_reference, gripper_below_table
 from ..assets.objects import ObjectModel
 from ..common.errors import SrMjxError
+from ..common.lift_rule import held_through_lift
 from ..world.sim import full_physics_states, mjx_rollout_states, native_rollout_states, split_state
 from .trial_world import TIMESTEP, TrialWorld, object_world_pose, trial_world, zyx_euler
 
 OUTCOMES = ("success", "slipped", "missed", "table_collision", "unstable")
 
 
-PROTOCOL = 6  # trial protocol version stored with scores; bump when the model, control or timeline changes
+PROTOCOL = 7  # trial protocol version stored with scores; bump when the model, control or timeline changes
 
 
 PREGRASP_BACK = 0.06
@@ -181,7 +187,6 @@ def classify(tw: TrialWorld, batch: TrialBatch, states: dict[str, tuple[np.ndarr
     a = tw.object_qadr
     va = int(m.jnt_dofadr[m.joint("object:free").id])  # object's linear velocity: qvel[va:va+3]
     out = np.zeros(len(batch.qpos0), np.int32)
-    z0 = batch.qpos0[:, a + 2]
     for i in range(len(out)):
         q_end, v_end = states["end"][0][i], states["end"][1][i]
         if not (np.all(np.isfinite(q_end)) and np.all(np.isfinite(v_end))) or np.linalg.norm(v_end[va : va + 3]) > 5.0:
@@ -195,12 +200,21 @@ def classify(tw: TrialWorld, batch: TrialBatch, states: dict[str, tuple[np.ndarr
         if not _contacts(m, d, tw.finger_geoms, tw.object_geoms):
             out[i] = OUTCOMES.index("missed")
             continue
+        q_closed = states["closed"][0][i]
         d.qpos[:] = q_end
         mujoco.mj_forward(m, d)
-        lifted = q_end[a + 2] - z0[i] >= 0.8 * LIFT_M
-        held = _contacts(m, d, tw.finger_geoms, tw.object_geoms)
-        out[i] = OUTCOMES.index("success") if lifted and held else OUTCOMES.index("slipped")
+        rise = q_end[a + 2] - states["approached"][0][i][a + 2]  # from rest: the object settled before the close
+        slip = abs(_to_hand(tw, q_end) - _to_hand(tw, q_closed))
+        touching = int(_contacts(m, d, tw.finger_geoms, tw.object_geoms))
+        out[i] = OUTCOMES.index("success") if held_through_lift(rise, LIFT_M, slip, touching) else OUTCOMES.index("slipped")
     return out
+
+
+def _to_hand(tw: TrialWorld, qpos: np.ndarray) -> float:
+    """m from the object's frame origin to the hand's grasp point (its slides' position: the
+    commanded grasp frame's origin, where the robot's ee site goes), world frame."""
+    a = tw.object_qadr
+    return float(np.linalg.norm(qpos[a : a + 3] - qpos[tw.hand_qadr[:3]]))
 
 
 def run_native(tw: TrialWorld, batch: TrialBatch, threads: int | None = None) -> dict:

@@ -209,3 +209,23 @@ def test_exact_scores_store_each_grasps_unperturbed_outcome_and_survive_a_reload
     assert gs.meta["scoring"]["exact_trials"] == 8
     back = GraspSet.load(gs.save(tmp_path / "s.json"))
     assert np.array_equal(back.scores[f"exact_success_pose{k}"], v)
+
+
+def test_a_box_that_slides_down_in_the_fingers_but_stays_held_is_a_success(ycb_root):
+    """Protocol 7 judges trials by the benchmark's lift rule: the YCB sugar box standing, offline
+    grasp 64 (a side grasp 9 cm below its centre) slides ~6 cm down between the fingers during
+    the 25 cm lift and stays held. Protocols 1-6 asked for 80 % of the lift and called it slipped,
+    while the benchmark's robot lifted it in every replica pick."""
+    from sr_mjx.common.lift_rule import LIFT_SHARE
+    from sr_mjx.grasps.trials import LIFT_M, run_native
+    from sr_mjx.scenes.grasp_pool import grasp_set_poses
+    from sr_mjx.grasps.database import BUILTIN_DIR
+
+    obj = load_object("004_sugar_box", "ycb", ycb_root)
+    tw = build_trial_world(FETCH_GRIPPER, obj, 0)
+    batch = make_trials(tw, grasp_set_poses(str(BUILTIN_DIR / "ycb"), "fetch", "004_sugar_box", 0)[0][64][None])
+    states = run_native(tw, batch, threads=1)
+    a = tw.object_qadr
+    rise = states["end"][0][0][a + 2] - states["approached"][0][0][a + 2]
+    assert LIFT_SHARE * LIFT_M <= rise < 0.8 * LIFT_M
+    assert OUTCOMES[run_trials(tw, batch)[0]] == "success"
