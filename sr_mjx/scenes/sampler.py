@@ -101,10 +101,10 @@ def build_tables(models: list[ObjectModel], reach_map: ReachMap, cfg: SamplerCon
         raise SrMjxError(f"only {n - len(excluded)} objects have an allowed stable pose (excluded: {names}); a scene needs {N_OBJECTS}")
     object_logits = np.zeros(n, np.float32)
     object_logits[excluded] = -np.inf
-    # The lowest target height with any reachable cell: 5 cm for the Fetch; the Panda, mounted at
-    # table-top height, reaches no top-down target 5 cm above the top under the mesh collision
-    # policy (measured, 4 cm grid; the scene job failed with "no reachable cell"), and 10 cm at
-    # 70 % of the cells.
+    # The lowest target height with any reachable cell: 5 cm for both robots. (With the gym
+    # Panda's capsule fingers, whose tips ended 49.5 mm beyond the grasp point, the Panda reached
+    # no top-down target 5 cm above the top and this fell back to 10 cm; its fingers now carry the
+    # trial gripper's pads, ending at 42 mm.)
     fractions = reach_map.fraction()
     level = next((h for h in range(fractions.shape[-1]) if np.any(fractions[..., h] >= cfg.min_reach_fraction)), 0)
     frac = fractions[..., level].astype(np.float32)
