@@ -171,7 +171,8 @@ def main() -> None:
                             f"the trial-noise report {args.report or C.REPORT}"),
            "command": " ".join(["python", *sys.argv]), "machine": {"cpu": platform.machine(), "threads": 1, "mujoco": mujoco.__version__},
            "noise": {"pos_sigma_m_per_axis": C.POS_NOISE, "yaw_sigma_deg": float(np.degrees(C.YAW_NOISE))}, "draws_per_triple": args.draws,
-           "judge": "rose >= 0.2 m at the end of the 0.2 s hold after the lift, touching a finger (trials and robot alike)",
+           "judge": ("the benchmark's lift rule (common.lift_rule) at the end of the 0.2 s hold after the lift, trials and robot alike"
+                     if PROTOCOL >= 7 else "rose >= 0.2 m at the end of the 0.2 s hold after the lift, touching a finger (trials and robot alike)"),
            "before_protocol3": {"stored": before["predicted_stored"], "trial": before["trial_A"], "robot": before["robot_D_trial_noise"],
                                 "source": "results/execution_calibration.json"},
            "summary": summarise(rows), "triples": rows, "wall_s": round(time.perf_counter() - t0, 1)}
