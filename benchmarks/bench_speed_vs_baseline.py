@@ -16,7 +16,9 @@ the parent compares the two revisions' outputs. Stages:
 
     python benchmarks/bench_speed_vs_baseline.py [--baseline d689310] [--stages reach,sampler] [--robots fetch,panda]
 
-Writes ``benchmarks/results/speed_vs_baseline.json``.
+Writes ``benchmarks/results/speed_vs_baseline.json`` (``--out``: another file; the Panda's finger
+pads were timed with ``--baseline 80e2a2c --stages reach --robots panda --out
+benchmarks/results/reach_panda_pads.json``).
 """
 from __future__ import annotations
 
@@ -121,11 +123,12 @@ def main() -> None:
     ap.add_argument("--baseline", default="d689310", help="git revision to compare with (default: the code before this speed work)")
     ap.add_argument("--stages", default="reach,sampler")
     ap.add_argument("--robots", default="fetch,panda", help="robots of the reach stage")
+    ap.add_argument("--out", default=str(RESULTS / "speed_vs_baseline.json"), help="result file (updated in place)")
     args = ap.parse_args()
     stages = args.stages.split(",")
     head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip()
     dirty = bool(subprocess.run(["git", "status", "--porcelain", "sr_mjx"], cwd=ROOT, capture_output=True, text=True).stdout.strip())
-    path = RESULTS / "speed_vs_baseline.json"
+    path = Path(args.out)
     result = json.loads(path.read_text()) if path.exists() else {}
     result.update({"benchmark": "speed_vs_baseline", "date": time.strftime("%Y-%m-%d"), "cpus": os.cpu_count(), "backend": "JAX on CPU (float32)",
                    "baseline": args.baseline, "current": head + ("+uncommitted" if dirty else "")})
