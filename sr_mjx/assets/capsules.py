@@ -78,16 +78,23 @@ class LinkBox:
 
 @lru_cache(maxsize=8)
 def hand_boxes(robot_name: str) -> tuple[LinkBox, ...]:
-    """One oriented bounding box per hand body (``RobotSpec.hand_bodies``) that has mesh collision
-    geoms, containing every vertex: for the MJX execution twin, whose hand meets objects and the
-    table, where a capsule fitted to a palm mesh bulges centimetres past its faces."""
+    """One oriented bounding box per collision mesh of the hand bodies (``RobotSpec.hand_bodies``),
+    containing its every vertex: for the MJX execution twin, whose hand meets objects and the
+    table, where a capsule fitted to a palm mesh bulges centimetres past its faces. Per mesh, not
+    per body: the gym Panda's link7 carries the wrist and the hand as two meshes, and one box
+    around both stopped the twin's hand 12 mm short of grasps the native hand reached
+    (README, "MJX execution")."""
     import trimesh
 
     from ..common.poses import quat_wxyz_from_matrix
     from .robots import get_robot, robot_model
 
+    model = robot_model(robot_name)
+    hand = set(get_robot(robot_name).hand_bodies)
+    meshes = [(model.body(int(model.geom_bodyid[g])).name, geom_vertices_in_body(model, g)) for g in range(model.ngeom)
+              if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and model.geom_contype[g] and model.body(int(model.geom_bodyid[g])).name in hand]
     out = []
-    for body, pts in mesh_vertices_by_body(robot_model(robot_name), set(get_robot(robot_name).hand_bodies)).items():
+    for body, pts in meshes:
         to_origin, extents = trimesh.bounds.oriented_bounds(pts)
         box_in_body = np.linalg.inv(to_origin)
         out.append(LinkBox(body, box_in_body[:3, 3].copy(), np.asarray(quat_wxyz_from_matrix(box_in_body[:3, :3])), np.asarray(extents, float) / 2))

@@ -166,10 +166,12 @@ def _capsulise_robot(spec: mujoco.MjSpec, robot: RobotSpec, hand: str = "capsule
             spec.delete(g)
     for mesh in list(spec.meshes):
         spec.delete(mesh)
-    boxed = set()
+    boxed, boxed_names = set(), []
     if hand == "boxes":
-        for box in hand_boxes(robot.name):
-            g = _massless_geom(spec, box.body, "box")
+        for box in hand_boxes(robot.name):  # one per mesh: "<body>:box", then "<body>:box1", ...
+            n = sum(1 for b in boxed_names if b == box.body)
+            boxed_names.append(box.body)
+            g = _massless_geom(spec, box.body, f"box{n}" if n else "box")
             g.type = mujoco.mjtGeom.mjGEOM_BOX
             g.pos, g.quat, g.size = box.pos, box.quat_wxyz, box.half_size
             mjcf.set_robot_collision(g)

@@ -28,9 +28,10 @@ def test_every_arm_link_has_a_capsule():
 
 @pytest.mark.parametrize("robot", ["fetch", "panda"])
 def test_hand_boxes_contain_the_hand_meshes_and_stay_behind_the_grasp_point(robot):
-    """Each hand body's bounding box holds every vertex of its collision meshes, and no box
-    reaches the ee site (the grasp point between the fingers), where the palm's fitted capsule
-    of the Fetch bulges 1.9 cm past it."""
+    """Each collision mesh of the hand bodies has a bounding box that holds every vertex of it (one
+    box per mesh: the Panda's link7 carries the wrist and the hand), and no box reaches the ee site
+    (the grasp point between the fingers), where the palm's fitted capsule of the Fetch bulges
+    1.9 cm past it."""
     import mujoco
 
     from sr_mjx.assets.capsules import geom_vertices_in_body, hand_boxes
@@ -42,16 +43,23 @@ def test_hand_boxes_contain_the_hand_meshes_and_stay_behind_the_grasp_point(robo
     mujoco.mj_kinematics(m, d)
     boxes = hand_boxes(robot)
     assert boxes
-    for box in boxes:
-        b = m.body(box.body).id
-        pts = np.vstack([geom_vertices_in_body(m, g) for g in range(m.ngeom)
-                         if m.geom_bodyid[g] == b and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and m.geom_contype[g]])
+
+    def local(box, pts):
         R = np.zeros(9)
         mujoco.mju_quat2Mat(R, box.quat_wxyz)
-        local = (pts - box.pos) @ R.reshape(3, 3)
-        assert np.all(np.abs(local) <= box.half_size + 1e-6)
+        return (pts - box.pos) @ R.reshape(3, 3)
+
+    hand = {m.body(b).id for b in get_robot(robot).hand_bodies}
+    meshes = [g for g in range(m.ngeom) if m.geom_bodyid[g] in hand and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and m.geom_contype[g]]
+    assert len(meshes) == len(boxes)
+    for g in meshes:
+        pts = geom_vertices_in_body(m, g)
+        own = [box for box in boxes if m.body(box.body).id == m.geom_bodyid[g]]
+        assert any(np.all(np.abs(local(box, pts)) <= box.half_size + 1e-6) for box in own), m.geom(g).name
+    for box in boxes:
+        b = m.body(box.body).id
         ee_in_body = d.xmat[b].reshape(3, 3).T @ (d.site(EE_SITE).xpos - d.xpos[b])
-        assert np.any(np.abs((ee_in_body - box.pos) @ R.reshape(3, 3)) > box.half_size)
+        assert np.any(np.abs(local(box, ee_in_body[None])[0]) > box.half_size)
     if robot == "fetch":
         cap = next(c for c in link_capsules("fetch") if c.body == "robot0:gripper_link")
         assert max(cap.p0[0], cap.p1[0]) + cap.radius > 0.01  # the capsule palm reaches past the ee origin
