@@ -44,7 +44,7 @@ def finger_drive(spec: mujoco.MjSpec, robot, timestep: float) -> None:
                 g.solref = np.array([2 * timestep, 1.0])
                 g.solimp, g.margin = np.array(HAND_SOLIMP), HAND_MARGIN
         mjcf.add_position_actuator(spec, name, kp=FINGER_KP, kv=FINGER_KV, ctrlrange=(SQUEEZE_TARGET, robot.gripper_open_q),
-                               forcerange=(-force, force))
+                                   forcerange=(-force, force))
     for g in spec.joint(robot.gripper_joints[0]).parent.parent.geoms:  # the hand (palm) carrying the fingers
         if g.contype or g.conaffinity:
             g.solref, g.solimp, g.margin = np.array(HAND_SOLREF), np.array(HAND_SOLIMP), HAND_MARGIN
@@ -65,7 +65,7 @@ def flat_finger_pads(spec: mujoco.MjSpec, robot) -> None:
     site), so the robot's fingers meet an object as the trials' do. The gym Panda's fingers are
     a V of capsules per finger along a tapered inner face: on a flat side only the fingertip
     capsule touched, one point per finger, and a box held at its end pivoted out of the hand
-    during the lift where the trials' pads held it (README, "one contact model"). The Fetch's
+    during the lift where the trials' pads held it (README, "one lift rule and the Panda's pads"). The Fetch's
     fingers are already boxes of the trial pad's size. The finger's base box, behind the pad, is
     kept. Finger masses are explicit, so the dynamics are unchanged."""
     boxes = get_gripper(robot.name).boxes(robot.gripper_max_opening)
