@@ -166,16 +166,15 @@ def _capsulise_robot(spec: mujoco.MjSpec, robot: RobotSpec, hand: str = "capsule
             spec.delete(g)
     for mesh in list(spec.meshes):
         spec.delete(mesh)
-    boxed, boxed_names = set(), []
+    boxed: list[str] = []  # the body of each box added, in order
     if hand == "boxes":
         for box in hand_boxes(robot.name):  # one per mesh: "<body>:box", then "<body>:box1", ...
-            n = sum(1 for b in boxed_names if b == box.body)
-            boxed_names.append(box.body)
+            n = boxed.count(box.body)
             g = _massless_geom(spec, box.body, f"box{n}" if n else "box")
             g.type = mujoco.mjtGeom.mjGEOM_BOX
             g.pos, g.quat, g.size = box.pos, box.quat_wxyz, box.half_size
             mjcf.set_robot_collision(g)
-            boxed.add(box.body)
+            boxed.append(box.body)
     for cap in link_capsules(robot.name):
         if cap.body in boxed:
             continue
