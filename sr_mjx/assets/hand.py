@@ -1,7 +1,9 @@
 """The robots' hands as the grasp-trial world has them (``gripper``): the finger drive, the
 coupling of the two fingers and, where a robot's own model differs, the trial gripper's flat pads.
-Applied to a robot's MjSpec by its builder (``robots``); ``robot`` is a ``robots.RobotSpec``."""
+Applied to a robot's MjSpec by its builder (``robots``)."""
 from __future__ import annotations
+
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -23,8 +25,11 @@ from .gripper import (
     get_gripper,
 )
 
+if TYPE_CHECKING:
+    from .robots import RobotSpec
 
-def finger_drive(spec: mujoco.MjSpec, robot, timestep: float) -> None:
+
+def finger_drive(spec: mujoco.MjSpec, robot: RobotSpec, timestep: float) -> None:
     """The fingers as the grasp-trial world has them (``gripper``): drive armature and damping,
     stiff joint limits, pads with torsional and rolling friction and the trial world's contact
     impedance (``HAND_SOLIMP``, ``HAND_MARGIN``; the hand body carrying the fingers too, as the
@@ -59,7 +64,7 @@ def finger_drive(spec: mujoco.MjSpec, robot, timestep: float) -> None:
     eq.solref = np.array([2 * timestep, 1.0])
 
 
-def flat_finger_pads(spec: mujoco.MjSpec, robot) -> None:
+def flat_finger_pads(spec: mujoco.MjSpec, robot: RobotSpec) -> None:
     """Replace the capsules that stand in for each finger's collision shape by the grasp-trial
     world's flat pad (``GripperSpec.boxes``: the same box at the same place relative to the ee
     site), so the robot's fingers meet an object as the trials' do. The gym Panda's fingers are
@@ -69,6 +74,10 @@ def flat_finger_pads(spec: mujoco.MjSpec, robot) -> None:
     fingers are already boxes of the trial pad's size. The finger's base box, behind the pad, is
     kept. Finger masses are explicit, so the dynamics are unchanged."""
     boxes = get_gripper(robot.name).boxes(robot.gripper_max_opening)
+    for j in robot.gripper_joints:  # delete before compiling: a delete after a compile costs ~5 ms each
+        for g in list(spec.joint(j).parent.geoms):
+            if (g.contype or g.conaffinity) and g.type == mujoco.mjtGeom.mjGEOM_CAPSULE:
+                spec.delete(g)
     model = spec.compile()
     data = mujoco.MjData(model)
     for j in robot.gripper_joints:
@@ -81,9 +90,6 @@ def flat_finger_pads(spec: mujoco.MjSpec, robot) -> None:
         b = model.body(body.name).id
         R_b, p_b = data.xmat[b].reshape(3, 3), data.xpos[b]
         centre, half = boxes[0 if (R_ee.T @ (p_b - p_ee))[1] > 0 else 1]  # the +y finger first
-        for g in list(body.geoms):
-            if (g.contype or g.conaffinity) and g.type == mujoco.mjtGeom.mjGEOM_CAPSULE:
-                spec.delete(g)
         pad = body.add_geom()
         pad.name = f"sr_mjx:pad:{body.name}"
         pad.type = mujoco.mjtGeom.mjGEOM_BOX

@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..common.lift_rule import HELD_SLIP, LIFT_SHARE, held_through_lift  # noqa: F401  (HELD_SLIP, LIFT_SHARE: re-exported)
+from ..common.lift_rule import HELD_SLIP, held_through_lift
 
 TYPES = ("S", "PEF", "PLF", "EF", "SIM")
 PHASES = ("pre", "during", "post")

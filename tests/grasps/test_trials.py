@@ -213,9 +213,9 @@ def test_exact_scores_store_each_grasps_unperturbed_outcome_and_survive_a_reload
 
 def test_a_box_that_slides_down_in_the_fingers_but_stays_held_is_a_success(ycb_root):
     """Protocol 7 judges trials by the benchmark's lift rule: the YCB sugar box standing, offline
-    grasp 64 (a side grasp 9 cm below its centre) slides ~6 cm down between the fingers during
-    the 25 cm lift and stays held. Protocols 1-6 asked for 80 % of the lift and called it slipped,
-    while the benchmark's robot lifted it in every replica pick."""
+    grasp 64, slides ~6 cm down between the fingers during the 25 cm lift and stays held.
+    Protocols 1-6 asked for 80 % of the lift and called it slipped, while the benchmark's robot
+    lifted it in both of protocol 6's replica picks."""
     from sr_mjx.common.lift_rule import LIFT_SHARE
     from sr_mjx.grasps.trials import LIFT_M, run_native
     from sr_mjx.scenes.grasp_pool import grasp_set_poses
