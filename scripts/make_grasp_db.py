@@ -47,6 +47,8 @@ def main() -> None:
     ap.add_argument("--figures-only", action="store_true", help="only draw the pictures of the sets already in the output directory")
     ap.add_argument("--add-exact", action="store_true",
                     help="only add the unperturbed trials (exact_success_pose<k>) to the sets already in the output directory")
+    ap.add_argument("--confirm-only", action="store_true",
+                    help="only re-decide the stage-2 graspability verdicts of the sets already in the output directory")
     args = ap.parse_args()
     out_dir = Path(args.out) if args.out else BUILTIN_DIR / args.source
     ids = object_ids() if args.objects == "all" else args.objects.split(",")
@@ -64,6 +66,9 @@ def main() -> None:
     if args.add_exact:
         add_exact(args, out_dir, ids)
         return
+    if args.confirm_only:
+        confirm_only(args, out_dir, ids)
+        return
     summary = {"benchmark": "grasp_db", "machine": {"cpus": os.cpu_count()}, "source": args.source, "gripper": args.gripper,
                "count": args.count, "perturb": args.perturb, "backend": "native", "objects": {}}
     t_all = time.perf_counter()
@@ -76,7 +81,6 @@ def main() -> None:
         t_build = time.perf_counter() - t0
         gs.save(out_dir / set_filename(args.gripper, oid))
         sc = gs.meta["scoring"]
-        mask = graspable_poses(gs, len(model.stable_poses))
         row = {"grasps": len(gs), "stable_poses": len(model.stable_poses), "trials": sc["trials"], "trials_simulated": sc["trials_simulated"],
                "load_s": round(t_load, 2), "generate_and_score_s": round(t_build, 2),
                "mean_success_rate": round(float(np.mean(gs.scores["success_rate"])), 3) if len(gs) else None,
@@ -85,9 +89,7 @@ def main() -> None:
                "surface_p95_mm": model.fidelity.get("p95_mm") if model.fidelity else None,
                "contact_pairs_antipodal": gs.meta.get("contact_pairs_antipodal"),
                "contact_pairs_on_collision_geometry": gs.meta.get("contact_pairs_on_collision_geometry"),
-               "unstable_rate": round(float(np.sum(gs.scores.get("n_unstable", 0)) / max(1, sc["trials_simulated"])), 4),
-               "stage2": [{k: p[k] for k in ("graspable", "candidate", "successes", "trials", "lower_bound")} for p in gs.meta["graspability"]["poses"]],
-               "graspable_poses": mask.astype(int).tolist(), "graspable_probability": round(float(model.stable_poses.probabilities[mask].sum()), 3)}
+               "unstable_rate": round(float(np.sum(gs.scores.get("n_unstable", 0)) / max(1, sc["trials_simulated"])), 4)} | _stage2_row(gs, model)
         summary["objects"][oid] = row
         print(oid, row, flush=True)
         if args.figures and len(gs):
@@ -109,6 +111,43 @@ def main() -> None:
                 summary["previous"] = old["previous"]
         atomic_write_json(path, summary)
     print(json.dumps(summary["total"]))
+
+
+def _stage2_row(gs, model) -> dict:
+    mask = graspable_poses(gs, len(model.stable_poses))
+    return {"stage2": [{k: p[k] for k in ("graspable", "candidate", "successes", "trials", "lower_bound")} for p in gs.meta["graspability"]["poses"]],
+            "graspable_poses": mask.astype(int).tolist(), "graspable_probability": round(float(model.stable_poses.probabilities[mask].sum()), 3)}
+
+
+def confirm_only(args, out_dir: Path, ids: list[str]) -> None:
+    """Re-run stage 2 (``graspability.confirm_graspable``, seed 0 as the build) on the saved sets and
+    save them; the new verdicts replace the stage-2 fields of the results JSON's rows, and the
+    pass's time goes there under ``confirm_pass``."""
+    from sr_mjx.assets.gripper import get_gripper
+    from sr_mjx.grasps.graspability import confirm_graspable
+    from sr_mjx.grasps.grasp_set import GraspSet
+
+    path = RESULTS / f"grasp_db_{args.source}_{args.gripper}.json"
+    summary = json.loads(path.read_text()) if args.objects == "all" and args.out is None and path.is_file() else None
+    t0, changed = time.perf_counter(), []
+    for oid in ids:
+        set_path = out_dir / set_filename(args.gripper, oid)
+        gs = GraspSet.load(set_path)
+        model = load_object(oid, args.source, args.ycb_root)
+        before = graspable_poses(gs, len(model.stable_poses)).tolist() if "graspability" in gs.meta else None
+        confirm_graspable(gs, model, get_gripper(args.gripper))
+        gs.save(set_path)
+        row = _stage2_row(gs, model)
+        if before != [bool(v) for v in row["graspable_poses"]]:
+            changed.append(oid)
+        if summary is not None:
+            summary["objects"][oid].update(row)
+        print(oid, row, flush=True)
+    seconds = round(time.perf_counter() - t0, 1)
+    if summary is not None:
+        summary["confirm_pass"] = {"seconds": seconds, "verdicts_changed": changed, "note": "stage 2 re-decided by --confirm-only"}
+        atomic_write_json(path, summary)
+    print(json.dumps({"seconds": seconds, "verdicts_changed": changed}))
 
 
 def add_exact(args, out_dir: Path, ids: list[str]) -> None:

@@ -74,3 +74,29 @@ def test_the_graspable_set_of_every_proxy_is_the_same_with_another_seed():
         if before != after:
             changed.append((oid, before, after))
     assert not changed
+
+
+
+def test_a_candidate_whose_interval_straddles_the_threshold_gets_more_rounds(sugar_grasps, monkeypatch):
+    """Stage 2's rounds, with the trial outcomes scripted per call: 22 of 60 (Wilson 0.26-0.49)
+    straddles 0.3, so the candidate gets 60 more and 50 of 120 (0.33-0.51) makes the pose
+    graspable; 18 of 60 in every round stays across 0.3 and stops undecided at 240 trials; 0 of
+    60 (at most 0.06) is decided at once."""
+    import sr_mjx.grasps.graspability as G
+
+    model = load_object("004_sugar_box", "proxy")
+    assert len(model.stable_poses) == 3
+    gs = _set_with(model, sugar_grasps.poses[:1], [[0.9]] * 3)
+    monkeypatch.setattr(G, "_topdown_in_object_frame", lambda *a: None)  # grasp 0 is each pose's one candidate
+    script = iter([22, 28, 18, 18, 18, 18, 0])
+    calls = []
+
+    def scripted(tw, batch, backend, threads):
+        calls.append(len(batch.qpos0))
+        return np.where(np.arange(len(batch.qpos0)) < next(script), 0, 1)
+
+    monkeypatch.setattr(G, "run_trials", scripted)
+    poses = G.confirm_graspable(gs, model, FETCH_GRIPPER)["poses"]
+    assert calls == [60] * 7
+    assert [(p["graspable"], p["undecided"], p["successes"], p["trials"], p["rounds"]) for p in poses] == [
+        (True, False, 50, 120, 2), (False, True, 72, 240, 4), (False, False, 0, 60, 1)]
