@@ -25,7 +25,7 @@ from sr_mjx.assets.objects import load_object
 from sr_mjx.common.files import atomic_write_json, read_json
 from sr_mjx.grasps.sampling import generate_grasp_set
 from sr_mjx.grasps.trial_world import TrialPhysics, trial_world
-from sr_mjx.grasps.trials import OUTCOMES, make_trials, run_trials, subset
+from sr_mjx.grasps.trials import OUTCOMES, PROTOCOL, make_trials, run_trials, subset
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -68,8 +68,8 @@ def main() -> None:
     source = "ycb" if args.ycb_root else "proxy"
     out_path = Path(args.out or RESULTS / f"mjx_agreement_{source}.json")
     out = read_json(out_path) if out_path.is_file() else {}
-    if out.get("physics") != repr(TrialPhysics()) or out.get("trials_requested") != args.trials:
-        out = {"source": source, "physics": repr(TrialPhysics()), "trials_requested": args.trials, "objects": {}}
+    if out.get("physics") != repr(TrialPhysics()) or out.get("trials_requested") != args.trials or out.get("protocol") != PROTOCOL:
+        out = {"source": source, "protocol": PROTOCOL, "physics": repr(TrialPhysics()), "trials_requested": args.trials, "objects": {}}
     for oid in args.objects:
         if oid in out["objects"]:
             continue
@@ -79,7 +79,7 @@ def main() -> None:
             row = {"parts": n_parts, "trials": 0, "note": f"not run: {n_parts} convex parts exceed --max-parts {args.max_parts} (MJX CPU cost)"}
         else:
             row = {"parts": n_parts} | object_agreement(model, args.grasps, args.trials)
-        out["objects"][oid] = row
+        out["objects"][oid] = row | {"date": time.strftime("%Y-%m-%d")}
         print(oid, row, flush=True)
         run = [r for r in out["objects"].values() if r.get("trials")]
         out["overall_agreement"] = round(sum(r["agreement"] * r["trials"] for r in run) / max(1, sum(r["trials"] for r in run)), 3)

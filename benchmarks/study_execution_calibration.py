@@ -357,6 +357,7 @@ def robot_condition(ew, t: dict, stages: dict, qpos_list: list, coupled: bool = 
     from mujoco import rollout
 
     from sr_mjx.bench.execution import finger_contact, pick_controls
+    from sr_mjx.grasps import trials as T
 
     world = ew.world
     model = world.model
@@ -403,8 +404,12 @@ def robot_condition(ew, t: dict, stages: dict, qpos_list: list, coupled: bool = 
         touch_lift = finger_contact(ew, S[marks["lift"] - 1], t["object"], d)[0]
         touch_end = finger_contact(ew, S[marks["end"] - 1], t["object"], d)[0]
         res["bench"].append(held_through_lift(rise_l, 0.25, slip, touch_lift))
-        # the trials' way (protocol 7): the same rule at the end of the trials' hold
-        res["trial"].append(bool(touch_close >= 1 and held_through_lift(rise_e, 0.25, slip_end, touch_end)))
+        # the trials' way: protocol 8 judges at the end of the lift, as the benchmark (a miss at the
+        # close fails); protocols 3-7 judged the same rule 0.2 s later, after a hold
+        if T.PROTOCOL >= 8:
+            res["trial"].append(bool(touch_close >= 1 and held_through_lift(rise_l, 0.25, slip, touch_lift)))
+        else:
+            res["trial"].append(bool(touch_close >= 1 and held_through_lift(rise_e, 0.25, slip_end, touch_end)))
         res["rise_lift_m"].append(round(float(rise_l), 4))
     return res
 

@@ -14,7 +14,8 @@ exactly that study's 39 triples and noise draws (from its report, kept in
 ``results/calibration_protocol3/``), otherwise those of the current trial-noise report. Per triple:
 ``n`` trials of the package's own protocol (``grasps.trials``) and the whole robot executing the
 planned pick (standoff, approach, close, lift and a 0.2 s hold) with the object displaced by the
-same draws, judged the trials' way (>= 20 cm risen at the end, touching a finger) and the
+same draws, judged the trials' way (protocol 8: the lift rule at the end of the lift, as the benchmark judges;
+protocols 3-6: >= 20 cm risen at the end of a 0.2 s hold, touching a finger) and the
 benchmark's way. It reports the stored database score next to both, overall, per object and per
 score bin. One thread, on the CPU this runs on.
 
@@ -171,7 +172,8 @@ def main() -> None:
                             f"the trial-noise report {args.report or C.REPORT}"),
            "command": " ".join(["python", *sys.argv]), "machine": {"cpu": platform.machine(), "threads": 1, "mujoco": mujoco.__version__},
            "noise": {"pos_sigma_m_per_axis": C.POS_NOISE, "yaw_sigma_deg": float(np.degrees(C.YAW_NOISE))}, "draws_per_triple": args.draws,
-           "judge": ("the benchmark's lift rule (common.lift_rule) at the end of the 0.2 s hold after the lift, trials and robot alike"
+           "judge": ("the benchmark's lift rule (common.lift_rule) at the end of the lift, trials and robot alike" if PROTOCOL >= 8 else
+                     "the benchmark's lift rule (common.lift_rule) at the end of the 0.2 s hold after the lift, trials and robot alike"
                      if PROTOCOL >= 7 else "rose >= 0.2 m at the end of the 0.2 s hold after the lift, touching a finger (trials and robot alike)"),
            "before_protocol3": {"stored": before["predicted_stored"], "trial": before["trial_A"], "robot": before["robot_D_trial_noise"],
                                 "source": "results/execution_calibration.json"},

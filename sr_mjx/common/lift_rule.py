@@ -5,7 +5,9 @@ are the same measurement. Pure function of plain numbers, metres.
 
 Held: the object rose at least ``LIFT_SHARE`` of the planned lift, its distance to the hand's
 grasp point (the robot's ee site; the trial gripper's grasp frame origin) changed by at most
-``HELD_SLIP`` since the fingers closed, and at least one finger touches it at the end.
+``HELD_SLIP`` since the fingers closed, and at least one finger touches it at the end. Both
+apply it at the same moment, the end of the lift (grasp protocol 8; protocols 1-7 judged the
+trials 0.2 s later, after a hold, README "one moment for the judge").
 
 Grasp protocols 1-6 judged trials by a rule of their own (>= 80 % of the lift from the object's
 start, 2 mm above rest, and a finger touching): a sugar box or cracker box that slid 5-6 cm down

@@ -16,13 +16,20 @@ MuJoCo's soft constraints are mass-scaled, and a bare 50 g finger pushed by 60 N
 centimetres into its stop or the object. Grasp pose, pre-grasp and lift are all joint targets, so
 one compiled model serves every grasp.
 
-Timeline (2 ms steps; Fetch 1,280 in all, Panda 1,180): open at the pre-grasp pose ``PREGRASP_BACK``
+Timeline (2 ms steps; Fetch 1,180 in all, Panda 1,080): open at the pre-grasp pose ``PREGRASP_BACK``
 m back along the approach -> approach in ``APPROACH_S`` (minimum-jerk) -> dwell ``DWELL_S`` ->
 close (the gripper's full stroke at its finger speed, ``GripperSpec.stroke_time``, plus
 ``CLOSE_SETTLE_S`` for the squeeze to build; ``CLOSE_S`` overrides it) -> lift ``LIFT_M`` m in
-``LIFT_S`` (minimum-jerk) -> hold ``HOLD_S`` (optionally shaking +-2 cm along y at 2 Hz).
+``LIFT_S`` (minimum-jerk), judged there; ``make_trials(shake=True)`` adds ``SHAKE_S`` of shaking
++-2 cm along y at 2 Hz before the judge.
 
-Protocol 7 (this one) judges a trial by the benchmark's lift rule (``common.lift_rule``):
+Protocol 8 (this one) judges a trial at the end of the lift, the moment the benchmark judges its
+robot's lift (``bench.taxonomy.lifted``): protocols 1-7 judged 0.2 s later, after a hold, so a
+grasp that loses the object within a few tenths of a second of the lift failed the trials while
+the robot lifted it and lost it on the way to the drop-off (the YCB drill's grasp 18: the same
+slide and turn in both worlds through the lift, lost 0.1 s after it in the trials, 0.4 s after
+it on the robot; README, "one moment for the judge").
+Protocol 7 judges a trial by the benchmark's lift rule (``common.lift_rule``):
 protocols 1-6 asked for 80 % of the lift from the object's start, so a box that slid 5-6 cm down
 between the fingers and stayed held failed the trials and passed the benchmark (README, "one
 lift rule"). Protocol 6 references every grasp to the object at rest (``trial_world.settled_object_pose``):
@@ -39,8 +46,8 @@ the hand was still overshooting its approach when the fingers struck.
 
 Outcomes (``OUTCOMES``): success (held through the lift by the benchmark's own rule,
 ``common.lift_rule.held_through_lift``: risen from rest >= half the lift, slid <= 5 cm in the hand
-since the close, a finger touching at the end of the hold), slipped (touched when closed, not
-held at the end), missed (no finger-object contact when
+since the close, a finger touching at the end of the lift), slipped (touched when closed, not
+held at the end of the lift), missed (no finger-object contact when
 closed), table_collision (the open gripper at the commanded grasp pose reaches more than 1 mm
 below the table top, a geometric test independent of the backend),
 unstable (non-finite state or object speed > 5 m/s). Table-collision trials are decided
@@ -69,13 +76,16 @@ from .trial_world import TIMESTEP, TrialWorld, object_world_pose, trial_world, z
 OUTCOMES = ("success", "slipped", "missed", "table_collision", "unstable")
 
 
-PROTOCOL = 7  # trial protocol version stored with scores; bump when the model, control or timeline changes
+PROTOCOL = 8  # trial protocol version stored with scores; bump when the model, control or timeline changes
 
 
 PREGRASP_BACK = 0.06
 
 
-APPROACH_S, DWELL_S, LIFT_S, HOLD_S = 0.12, 0.04, 1.0, 0.2  # s; LIFT_S as the robot's lift (protocol 5; 0.35 s before)
+APPROACH_S, DWELL_S, LIFT_S = 0.12, 0.04, 1.0  # s; LIFT_S as the robot's lift (protocol 5; 0.35 s before)
+
+
+SHAKE_S = 0.5  # s of shaking after the lift with make_trials(shake=True), one 2 Hz cycle per 0.5 s (protocols 1-7: a 0.2 s hold before every judge)
 
 
 CLOSE_SETTLE_S = 0.2  # s after a full stroke: the squeeze builds up (0.12 s at kp * speed) and settles
@@ -148,7 +158,7 @@ def make_trials(tw: TrialWorld, grasps_obj: np.ndarray, pos_noise: float = 0.0, 
         qpos0[:, a + 5] = c * v[:, 1] + sz * v[:, 0]
         qpos0[:, a + 6] = c * v[:, 2] + sz * w
     close_s = close_duration(tw.gripper)
-    n_app, n_dwell, n_close, n_lift, n_hold = (int(round(s / TIMESTEP)) for s in (APPROACH_S, DWELL_S, close_s, LIFT_S, HOLD_S))
+    n_app, n_dwell, n_close, n_lift, n_hold = (int(round(s / TIMESTEP)) for s in (APPROACH_S, DWELL_S, close_s, LIFT_S, SHAKE_S if shake else 0.0))
     n_rest = n_dwell + n_close + n_lift + n_hold
     T = n_app + n_rest
     ctrl = np.zeros((B, T, m.nu))

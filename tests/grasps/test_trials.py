@@ -229,3 +229,40 @@ def test_a_box_that_slides_down_in_the_fingers_but_stays_held_is_a_success(ycb_r
     rise = states["end"][0][0][a + 2] - states["approached"][0][0][a + 2]
     assert LIFT_SHARE * LIFT_M <= rise < 0.8 * LIFT_M
     assert OUTCOMES[run_trials(tw, batch)[0]] == "success"
+
+
+def test_a_trial_is_judged_at_the_end_of_its_lift(sugar):
+    """Protocol 8: the last simulated step is the lift's last, where the benchmark judges its
+    robot's lift; shaking adds ``SHAKE_S`` after it."""
+    from sr_mjx.grasps.trials import APPROACH_S, DWELL_S, LIFT_S, SHAKE_S, TIMESTEP, close_duration
+
+    obj, k, tw = sugar
+    G, _ = _topdown_obj(tw, obj)
+    lift_end = sum(round(s / TIMESTEP) for s in (APPROACH_S, DWELL_S, close_duration(tw.gripper), LIFT_S)) - 1
+    batch = make_trials(tw, G[None])
+    assert batch.marks["end"] == lift_end == batch.ctrl.shape[1] - 1
+    assert np.allclose(batch.ctrl[0, -1, 2] - batch.ctrl[0, batch.marks["closed"], 2], 0.25)  # the hand is at the lift's top
+    assert make_trials(tw, G[None], shake=True).marks["end"] == lift_end + round(SHAKE_S / TIMESTEP)
+
+
+def test_a_grasp_that_loses_the_object_after_the_lift_succeeds(ycb_root):
+    """The YCB drill standing, offline grasp 18: it turns and slides in the fingers through the
+    lift and is held at its top (the benchmark's robot lifts it in every replica pick, then loses
+    it on the way to the drop-off); 0.2 s later, where protocols 1-7 judged, the trial has lost it."""
+    from sr_mjx.common.lift_rule import held_through_lift
+    from sr_mjx.grasps.database import BUILTIN_DIR
+    from sr_mjx.grasps.trials import LIFT_M, TIMESTEP, _to_hand
+    from sr_mjx.scenes.grasp_pool import grasp_set_poses
+    from sr_mjx.world.sim import full_physics_states, native_rollout_states, split_state
+
+    obj = load_object("035_power_drill", "ycb", ycb_root)
+    tw = build_trial_world(FETCH_GRIPPER, obj, 0)
+    batch = make_trials(tw, grasp_set_poses(str(BUILTIN_DIR / "ycb"), "fetch", "035_power_drill", 0)[0][18][None])
+    assert OUTCOMES[run_trials(tw, batch)[0]] == "success"
+    hold = round(0.2 / TIMESTEP)  # protocols 1-7: hold the lift's top this long, then judge
+    ctrl = np.concatenate([batch.ctrl, np.repeat(batch.ctrl[:, -1:], hold, axis=1)], axis=1)
+    m = tw.model
+    q = split_state(m, native_rollout_states(m, full_physics_states(m, batch.qpos0), ctrl, 1)[0])[0]
+    a, mk = tw.object_qadr, batch.marks
+    slip = abs(_to_hand(tw, q[-1]) - _to_hand(tw, q[mk["closed"]]))
+    assert not held_through_lift(q[-1][a + 2] - q[mk["approached"]][a + 2], LIFT_M, slip, 2)
