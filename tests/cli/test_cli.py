@@ -28,9 +28,11 @@ def test_bad_ycb_root_exits_with_message(capsys, tmp_path):
     assert "nope" in capsys.readouterr().err
 
 
-def test_grasps_generate_then_plot(capsys, tmp_path):
+def test_grasps_generate_then_plot(capsys, tmp_path, monkeypatch):
     """`sr-mjx grasps generate` writes a set under OUT/<source>/ and `plot` draws its PNG; plotting
-    a set that does not exist exits 2 naming the file."""
+    a set that does not exist exits 2 naming the file. The default source is the proxies unless
+    SR_MJX_YCB_ROOT is set (which the suite may be run with), so it is unset here."""
+    monkeypatch.delenv("SR_MJX_YCB_ROOT", raising=False)
     args = ["--objects", "009_gelatin_box", "--out", str(tmp_path), "--json"]
     assert main(["grasps", "generate", *args, "--count", "5"]) == 0
     assert (tmp_path / "proxy" / "fetch_gripper-009_gelatin_box.json").is_file()
