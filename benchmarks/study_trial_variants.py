@@ -14,7 +14,12 @@ the judge (protocols 1-7: 0.2; protocol 8: 0, the moment the benchmark judges it
 ``coupled`` -- the fingers tied by the whole robot's equality constraint (both real grippers move
 their fingers together; the trials' two finger servos are independent); ``close_s`` -- the close
 lasting the robot's 2 s (``PickConfig.close_time``, SceneReplica's wait) instead of the
-gripper's stroke plus 0.2 s (Fetch 1.2 s, Panda 1.0 s).
+gripper's stroke plus 0.2 s (Fetch 1.2 s, Panda 1.0 s); ``hand`` -- the trial hand given the
+whole Fetch's hand dynamics at one planned grasp (``ROBOT_HAND``, from
+``study_execution_calibration.robot_hand_at_grasp`` on the YCB drill's grasp 18 in replica scene
+39: operational-space mass 11 kg and inertia 0.93 kg m^2, servo stiffness 11.8 kN/m and 895
+Nm/rad, where the trial hand's servos have 2 kN/m and 300 Nm/rad; the Fetch's values on the
+Panda's rows too, so those rows say little).
 
 The picks are read from report directories (``--reports``) and stored in the output, so a later
 run can re-use them (``--picks-from``) after the reports are re-run; grasp poses do not change
@@ -37,16 +42,21 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-# name: (coupled fingers, close seconds or None for the trials' own, hold seconds before the judge)
+ROBOT_HAND = {"mass": 10.95, "inertia": 0.927, "kp_lin": 11765.0, "kp_rot": 894.5}  # kg, kg m^2, N/m, Nm/rad (docstring)
+
+# name: (coupled fingers, close seconds or None for the trials' own, hold seconds before the judge, the robot's hand)
 VARIANTS = {
-    "protocol 7 (hold 0.2 s, uncoupled, own close)": (False, None, 0.2),
-    "protocol 8: judged at the lift's end": (False, None, 0.0),
-    "coupled fingers": (True, None, 0.2),
-    "2 s close": (False, 2.0, 0.2),
-    "coupled + 2 s close": (True, 2.0, 0.2),
-    "judged at the lift's end + coupled": (True, None, 0.0),
-    "judged at the lift's end + 2 s close": (False, 2.0, 0.0),
-    "judged at the lift's end + coupled + 2 s close": (True, 2.0, 0.0),
+    "protocol 7 (hold 0.2 s, uncoupled, own close)": (False, None, 0.2, False),
+    "protocol 8: judged at the lift's end": (False, None, 0.0, False),
+    "coupled fingers": (True, None, 0.2, False),
+    "2 s close": (False, 2.0, 0.2, False),
+    "coupled + 2 s close": (True, 2.0, 0.2, False),
+    "judged at the lift's end + coupled": (True, None, 0.0, False),
+    "judged at the lift's end + 2 s close": (False, 2.0, 0.0, False),
+    "judged at the lift's end + coupled + 2 s close": (True, 2.0, 0.0, False),
+    "judged at the lift's end + the Fetch's hand": (False, None, 0.0, True),
+    "judged at the lift's end + coupled + the Fetch's hand": (True, None, 0.0, True),
+    "judged at the lift's end + coupled + 2 s close + the Fetch's hand": (True, 2.0, 0.0, True),
 }
 
 
@@ -64,7 +74,8 @@ def report_picks(report: Path) -> dict:
     return {"report": report.name, "pipeline": run["pipeline"]["name"], "source": first["source"], "robot": first["robot"], "picks": picks}
 
 
-def trial_verdicts(source: str, robot: str, oid: str, k: int, grasps: list[int], coupled: bool, close_s, hold_s: float) -> dict:
+def trial_verdicts(source: str, robot: str, oid: str, k: int, grasps: list[int], coupled: bool, close_s, hold_s: float,
+                   robot_hand: bool = False) -> dict:
     """{grasp: held} for unperturbed trials of ``grasps`` of ``oid`` in stable pose ``k``."""
     import study_execution_calibration as C
 
@@ -80,6 +91,8 @@ def trial_verdicts(source: str, robot: str, oid: str, k: int, grasps: list[int],
     obj = load_object(oid, source)
     poses, _ = grasp_set_poses(str(BUILTIN_DIR / source), robot, oid, k)
     tw = C.coupled_trial_world(gripper, obj, k) if coupled else trial_world(gripper, obj, k)
+    if robot_hand:
+        tw = C.hand_variant(tw, **ROBOT_HAND)
     with C.timeline(CLOSE_S=close_s):
         batch = T.make_trials(tw, poses[grasps])
     hold = int(round(hold_s / T.TIMESTEP))
@@ -98,10 +111,10 @@ def study(sets: list[dict]) -> dict:
         for oid, k, g, *_ in s["picks"]:
             worlds[(oid, k)].add(g)
         rows = {}
-        for name, (coupled, close_s, hold_s) in VARIANTS.items():
+        for name, (coupled, close_s, hold_s, hand) in VARIANTS.items():
             verdict = {}
             for (oid, k), gs in sorted(worlds.items()):
-                for g, ok in trial_verdicts(s["source"], s["robot"], oid, k, sorted(gs), coupled, close_s, hold_s).items():
+                for g, ok in trial_verdicts(s["source"], s["robot"], oid, k, sorted(gs), coupled, close_s, hold_s, hand).items():
                     verdict[(oid, k, g)] = ok
             dis, per = Counter(), defaultdict(lambda: [0, 0, 0])
             for oid, k, g, lifted, _ in s["picks"]:
@@ -138,7 +151,8 @@ def main() -> None:
     t0 = time.perf_counter()
     out = {"study": "trial_variants", "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "shipped_protocol": PROTOCOL,
            "machine": {"cpus": __import__("os").cpu_count(), "platform": platform.platform()},
-           "variants": {k: {"coupled": c, "close_s": cs, "hold_s": h} for k, (c, cs, h) in VARIANTS.items()}}
+           "variants": {k: {"coupled": c, "close_s": cs, "hold_s": h, "robot_hand": ROBOT_HAND if rh else None}
+                        for k, (c, cs, h, rh) in VARIANTS.items()}}
     out |= study(sets)
     out["wall_s"] = round(time.perf_counter() - t0, 1)
     out["pick_sets"] = sets
