@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import sys
 import time
@@ -150,7 +151,7 @@ def main() -> None:
 
     t0 = time.perf_counter()
     out = {"study": "trial_variants", "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "shipped_protocol": PROTOCOL,
-           "machine": {"cpus": __import__("os").cpu_count(), "platform": platform.platform()},
+           "machine": {"cpus": os.cpu_count(), "platform": platform.platform()},
            "variants": {k: {"coupled": c, "close_s": cs, "hold_s": h, "robot_hand": ROBOT_HAND if rh else None}
                         for k, (c, cs, h, rh) in VARIANTS.items()}}
     out |= study(sets)

@@ -29,6 +29,29 @@ if TYPE_CHECKING:
     from .robots import RobotSpec
 
 
+def set_finger_joint(joint, timestep: float) -> None:
+    """A finger's slide joint as both worlds drive it: reflected drive inertia (armature), damping
+    and a stiff limit (a 2-step time constant, ``timestep`` s). MuJoCo's soft constraints are
+    mass-scaled: without these a light finger pushed by 60 N sinks centimetres into its stop."""
+    joint.armature = FINGER_ARMATURE
+    joint.damping = np.array([FINGER_DAMPING, 0.0, 0.0])
+    joint.solref_limit = np.array([2 * timestep, 1.0])
+
+
+def set_pad_contact(geom, timeconst: float, condim: int = PAD_CONDIM) -> None:
+    """A finger pad's contact in both worlds: torsional and rolling friction (``condim``), a stiff
+    time constant ``timeconst`` (s) and the trial world's impedance and margin."""
+    geom.condim = condim
+    geom.friction = np.array(PAD_FRICTION)
+    geom.solref = np.array([timeconst, 1.0])
+    geom.solimp, geom.margin = np.array(HAND_SOLIMP), HAND_MARGIN
+
+
+def set_palm_contact(geom) -> None:
+    """The palm's contact in both worlds (``HAND_SOLREF``, ``HAND_SOLIMP``, ``HAND_MARGIN``)."""
+    geom.solref, geom.solimp, geom.margin = np.array(HAND_SOLREF), np.array(HAND_SOLIMP), HAND_MARGIN
+
+
 def finger_drive(spec: mujoco.MjSpec, robot: RobotSpec, timestep: float) -> None:
     """The fingers as the grasp-trial world has them (``gripper``): drive armature and damping,
     stiff joint limits, pads with torsional and rolling friction and the trial world's contact
@@ -38,21 +61,15 @@ def finger_drive(spec: mujoco.MjSpec, robot: RobotSpec, timestep: float) -> None
     force = GRIP_FORCE_SHARE * get_gripper(robot.name).finger_force
     for name in robot.gripper_joints:
         j = spec.joint(name)
-        j.armature = FINGER_ARMATURE
-        j.damping = np.array([FINGER_DAMPING, 0.0, 0.0])
-        j.solref_limit = np.array([2 * timestep, 1.0])
-        body = j.parent
-        for g in body.geoms:
+        set_finger_joint(j, timestep)
+        for g in j.parent.geoms:
             if g.contype or g.conaffinity:
-                g.condim = PAD_CONDIM
-                g.friction = np.array(PAD_FRICTION)
-                g.solref = np.array([2 * timestep, 1.0])
-                g.solimp, g.margin = np.array(HAND_SOLIMP), HAND_MARGIN
+                set_pad_contact(g, 2 * timestep)
         mjcf.add_position_actuator(spec, name, kp=FINGER_KP, kv=FINGER_KV, ctrlrange=(SQUEEZE_TARGET, robot.gripper_open_q),
                                    forcerange=(-force, force))
     for g in spec.joint(robot.gripper_joints[0]).parent.parent.geoms:  # the hand (palm) carrying the fingers
         if g.contype or g.conaffinity:
-            g.solref, g.solimp, g.margin = np.array(HAND_SOLREF), np.array(HAND_SOLIMP), HAND_MARGIN
+            set_palm_contact(g)
     # Both grippers move their fingers together (one motor on the Fetch; the Panda's fingers mimic
     # each other): a held object cannot drift along the closing axis with a floating finger pair.
     eq = spec.add_equality()

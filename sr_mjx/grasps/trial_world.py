@@ -19,19 +19,8 @@ import mujoco
 import numpy as np
 
 from ..assets import mjcf
-from ..assets.gripper import (
-    FINGER_ARMATURE,
-    FINGER_DAMPING,
-    FINGER_KP,
-    FINGER_KV,
-    GRIP_FORCE_SHARE,
-    HAND_MARGIN,
-    HAND_SOLIMP,
-    HAND_SOLREF,
-    PAD_CONDIM,
-    PAD_FRICTION,
-    GripperSpec,
-)
+from ..assets.gripper import FINGER_KP, FINGER_KV, GRIP_FORCE_SHARE, PAD_CONDIM, GripperSpec
+from ..assets.hand import set_finger_joint, set_pad_contact, set_palm_contact
 from ..assets.objects import ObjectModel
 from ..common.errors import SrMjxError
 from ..world.compose import resting_pose
@@ -136,7 +125,7 @@ def build_trial_world(gripper: GripperSpec, obj: ObjectModel, stable_pose: int =
         g.name = "gripper:palm"
         g.type = mujoco.mjtGeom.mjGEOM_BOX
         g.pos, g.size = centre, half
-        g.solref, g.solimp, g.margin = np.array(HAND_SOLREF), np.array(HAND_SOLIMP), HAND_MARGIN
+        set_palm_contact(g)
         g.mass = 0.0
         mjcf.set_robot_collision(g)
     for side, sgn in (("left", 1.0), ("right", -1.0)):
@@ -151,21 +140,13 @@ def build_trial_world(gripper: GripperSpec, obj: ObjectModel, stable_pose: int =
         j.axis = np.array([0.0, sgn, 0.0])
         j.range = np.array([0.0, gripper.max_opening / 2])
         j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
-        # MuJoCo's soft constraints are mass-scaled: a light finger pushed by 60 N sinks centimetres
-        # into its joint stop and into the object. A reflected rotor inertia (armature) and stiff
-        # contact / limit time constants (2 steps) keep both to about a millimetre.
-        j.armature = FINGER_ARMATURE
-        j.damping = np.array([FINGER_DAMPING, 0.0, 0.0])
-        j.solref_limit = np.array([2 * TIMESTEP, 1.0])
+        set_finger_joint(j, TIMESTEP)  # armature and stiff limit: a light finger would sink into its stop
         g = f.add_geom()
         g.name = f"gripper:{side}_pad"
         g.type = mujoco.mjtGeom.mjGEOM_BOX
         g.pos = np.array([gripper.finger_offset, sgn * gripper.finger_thickness / 2, 0.0])
         g.size = np.array([gripper.finger_length / 2, gripper.finger_thickness / 2, gripper.finger_height / 2])
-        g.friction = np.array(PAD_FRICTION)
-        g.condim = physics.pad_condim
-        g.solref = np.array([physics.pad_timeconst, 1.0])
-        g.solimp, g.margin = np.array(HAND_SOLIMP), HAND_MARGIN
+        set_pad_contact(g, physics.pad_timeconst, physics.pad_condim)
         g.mass = 0.0
         mjcf.set_robot_collision(g)
     # hand servo: PD with velocity feed-forward (position actuator kp, velocity actuator kv on the

@@ -158,24 +158,24 @@ def make_trials(tw: TrialWorld, grasps_obj: np.ndarray, pos_noise: float = 0.0, 
         qpos0[:, a + 5] = c * v[:, 1] + sz * v[:, 0]
         qpos0[:, a + 6] = c * v[:, 2] + sz * w
     close_s = close_duration(tw.gripper)
-    n_app, n_dwell, n_close, n_lift, n_hold = (int(round(s / TIMESTEP)) for s in (APPROACH_S, DWELL_S, close_s, LIFT_S, SHAKE_S if shake else 0.0))
-    n_rest = n_dwell + n_close + n_lift + n_hold
+    n_app, n_dwell, n_close, n_lift, n_shake = (int(round(s / TIMESTEP)) for s in (APPROACH_S, DWELL_S, close_s, LIFT_S, SHAKE_S if shake else 0.0))
+    n_rest = n_dwell + n_close + n_lift + n_shake
     T = n_app + n_rest
     ctrl = np.zeros((B, T, m.nu))
     t = np.concatenate([min_jerk(n_app), np.ones(n_rest)])
-    lift = np.concatenate([np.zeros(n_app + n_dwell + n_close), min_jerk(n_lift), np.ones(n_hold)])
+    lift = np.concatenate([np.zeros(n_app + n_dwell + n_close), min_jerk(n_lift), np.ones(n_shake)])
     pos = pre[:, None] + t[None, :, None] * (G[:, None, :3, 3] - pre[:, None])
     pos[:, :, 2] += LIFT_M * lift[None]
     if shake:
-        tt = np.arange(n_hold) * TIMESTEP
-        pos[:, -n_hold:, 1] += 0.02 * np.sin(2 * np.pi * 2.0 * tt)[None]
+        tt = np.arange(n_shake) * TIMESTEP
+        pos[:, -n_shake:, 1] += 0.02 * np.sin(2 * np.pi * 2.0 * tt)[None]
     ctrl[:, :, 0:3] = pos
     ctrl[:, :, 3:6] = ang[:, None]
     ctrl[:, :, 8:11] = np.gradient(pos, TIMESTEP, axis=1)  # reference velocity of the hand slides
     # closing target past the closed stop: the force limit, not the target, sets the grip force
     opened = tw.gripper.max_opening / 2
     fingers = np.concatenate([np.full(n_app + n_dwell, opened),
-                              finger_reference(opened, FINGER_CLOSE_TARGET, n_close + n_lift + n_hold, TIMESTEP, tw.gripper.finger_speed)])
+                              finger_reference(opened, FINGER_CLOSE_TARGET, n_close + n_lift + n_shake, TIMESTEP, tw.gripper.finger_speed)])
     ctrl[:, :, 6:8] = fingers[None, :, None]
     n_app += n_dwell  # "approached": the end of the dwell, when the fingers start to close
     marks = {"approached": n_app - 1, "closed": n_app + n_close - 1, "end": T - 1}
