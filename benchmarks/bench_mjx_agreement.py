@@ -7,9 +7,14 @@ For each object: ``--grasps`` grasps (Fetch gripper) are sampled, and up to ``--
 table-free perturbed trials spread over its stable poses are run on both backends. Objects with
 more than ``--max-parts`` convex parts are recorded as not run with the reason (MJX's convex
 collision cost grows with the part pairs: on this 2-core CPU 64 trials of the 48-part mug did not
-finish in 13 minutes). Results are written after every object; a rerun resumes.
+finish in 13 minutes). Results are written after every object; a rerun resumes. MJX runs with
+sr_mjx's convex-collision fix (``common.mjx_convex_fix``) unless ``SR_MJX_MJX_CONVEX=upstream``;
+the file records which (``mjx_convex``). Beside each object's agreement: native against native
+on the same trials with the object's start moved 10 nm (``native_vs_native_shifted_10nm``), the
+agreement the outcomes' own sensitivity leaves to any second backend (``--floor-only`` adds it
+to objects already measured).
 
-    python benchmarks/bench_mjx_agreement.py [--ycb-root ../shared/ycb] [--trials 48]
+    python benchmarks/bench_mjx_agreement.py [--ycb-root ../shared/ycb] [--trials 48] [--out FILE]
 """
 from __future__ import annotations
 
@@ -23,37 +28,67 @@ from sr_mjx.assets.catalogue import object_ids
 from sr_mjx.assets.gripper import FETCH_GRIPPER
 from sr_mjx.assets.objects import load_object
 from sr_mjx.common.files import atomic_write_json, read_json
+from sr_mjx.common.mjx_convex_fix import wanted as convex_fix_wanted
 from sr_mjx.grasps.sampling import generate_grasp_set
 from sr_mjx.grasps.trial_world import TrialPhysics, trial_world
-from sr_mjx.grasps.trials import OUTCOMES, PROTOCOL, make_trials, run_trials, subset
+from sr_mjx.grasps.trials import OUTCOMES, PROTOCOL, TrialBatch, make_trials, run_trials, subset
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
-def object_agreement(model, n_grasps: int, n_trials: int, seed: int = 0) -> dict:
+FLOOR_SHIFT_M = 1e-8  # the native sensitivity floor's object shift: 10 nm, about float32's resolution at 1 m
+
+
+def pose_batches(model, n_grasps: int, n_trials: int, seed: int = 0) -> list:
+    """(trial world, table-free perturbed trials) per stable pose: ``n_grasps`` Fetch grasps, up to
+    ``n_trials`` trials spread over the poses, two perturbations per grasp."""
     gs = generate_grasp_set(model, FETCH_GRIPPER, count=n_grasps, seed=seed)
-    rows = {"native": [], "mjx": []}
-    seconds = {"native": 0.0, "mjx": 0.0}
     per_pose = max(1, n_trials // len(model.stable_poses))
+    out = []
     for k in range(len(model.stable_poses)):
         tw = trial_world(FETCH_GRIPPER, model, k, "parts")
         batch = make_trials(tw, gs.poses, 0.005, np.radians(3.0), 2, seed=seed + k)
         free = np.flatnonzero(~batch.table_hit)[:per_pose]
-        if not len(free):
-            continue
-        batch = subset(batch, free)
+        if len(free):
+            out.append((tw, subset(batch, free)))
+    return out
+
+
+def shifted(tw, batch: TrialBatch, shift: float, seed: int) -> TrialBatch:
+    """``batch`` with every trial's object start moved ``shift`` m in a random direction."""
+    d = np.random.default_rng(seed).normal(size=(len(batch.qpos0), 3))
+    q = batch.qpos0.copy()
+    q[:, tw.object_qadr : tw.object_qadr + 3] += shift * d / np.linalg.norm(d, axis=1, keepdims=True)
+    return TrialBatch(q, batch.ctrl, batch.marks, batch.grasp_world, batch.table_hit)
+
+
+def native_floor(batches: list, seed: int = 0) -> dict:
+    """Native against native on the same trials with the object shifted ``FLOOR_SHIFT_M``: the
+    agreement the outcomes' own sensitivity allows any second backend."""
+    ref = np.concatenate([run_trials(tw, b, "native") for tw, b in batches])
+    moved = np.concatenate([run_trials(tw, shifted(tw, b, FLOOR_SHIFT_M, seed + i), "native") for i, (tw, b) in enumerate(batches)])
+    return {"native_vs_native_shifted_10nm": round(float((ref == moved).mean()), 3)}
+
+
+def object_agreement(model, n_grasps: int, n_trials: int, seed: int = 0) -> dict:
+    batches = pose_batches(model, n_grasps, n_trials, seed)
+    if not batches:
+        return {"trials": 0, "note": "no table-free trial in any stable pose"}
+    rows = {"native": [], "mjx": []}
+    seconds = {"native": 0.0, "mjx": 0.0}
+    for tw, batch in batches:
         for backend in ("native", "mjx"):
             t0 = time.perf_counter()
             rows[backend].append(run_trials(tw, batch, backend))
             seconds[backend] += time.perf_counter() - t0
-    if not rows["native"]:
-        return {"trials": 0, "note": "no table-free trial in any stable pose"}
     nat, mjx = np.concatenate(rows["native"]), np.concatenate(rows["mjx"])
     confusion = {f"{OUTCOMES[a]}->{OUTCOMES[b]}": int(((nat == a) & (mjx == b)).sum())
                  for a in range(len(OUTCOMES)) for b in range(len(OUTCOMES)) if a != b and ((nat == a) & (mjx == b)).any()}
     return {"trials": int(len(nat)), "agreement": round(float((nat == mjx).mean()), 3),
+            "success_agreement": round(float(((nat == 0) == (mjx == 0)).mean()), 3),
             "success_native": round(float((nat == 0).mean()), 3), "success_mjx": round(float((mjx == 0).mean()), 3),
-            "disagreements": confusion, "seconds_native": round(seconds["native"], 2), "seconds_mjx_incl_compile": round(seconds["mjx"], 1)}
+            "disagreements": confusion, "seconds_native": round(seconds["native"], 2), "seconds_mjx_incl_compile": round(seconds["mjx"], 1),
+            **native_floor(batches, seed)}
 
 
 def main() -> None:
@@ -64,13 +99,24 @@ def main() -> None:
     ap.add_argument("--max-parts", type=int, default=8)
     ap.add_argument("--objects", nargs="*", default=object_ids())
     ap.add_argument("--out", default=None)
+    ap.add_argument("--floor-only", action="store_true", help="only add the native sensitivity floor to objects already measured")
     args = ap.parse_args()
     source = "ycb" if args.ycb_root else "proxy"
     out_path = Path(args.out or RESULTS / f"mjx_agreement_{source}.json")
     out = read_json(out_path) if out_path.is_file() else {}
-    if out.get("physics") != repr(TrialPhysics()) or out.get("trials_requested") != args.trials or out.get("protocol") != PROTOCOL:
-        out = {"source": source, "protocol": PROTOCOL, "physics": repr(TrialPhysics()), "trials_requested": args.trials, "objects": {}}
+    convex = "fixed" if convex_fix_wanted() else "upstream"
+    if (out.get("physics") != repr(TrialPhysics()) or out.get("trials_requested") != args.trials or out.get("protocol") != PROTOCOL
+            or out.get("mjx_convex", "upstream") != convex):
+        out = {"source": source, "protocol": PROTOCOL, "physics": repr(TrialPhysics()), "trials_requested": args.trials,
+               "mjx_convex": convex, "objects": {}}
     for oid in args.objects:
+        if args.floor_only:
+            row = out["objects"].get(oid)
+            if row and row.get("trials") and "native_vs_native_shifted_10nm" not in row:
+                row.update(native_floor(pose_batches(load_object(oid, source, args.ycb_root), args.grasps, args.trials)))
+                print(oid, row, flush=True)
+                atomic_write_json(out_path, out)
+            continue
         if oid in out["objects"]:
             continue
         model = load_object(oid, source, args.ycb_root)

@@ -1,0 +1,113 @@
+"""MJX's collision distances against native MuJoCo's for one box (a gripper pad) pressed onto one
+convex hull (an object's collision part), over many placements: the check behind
+``common.mjx_convex_fix`` (``benchmarks/bench_mjx_convex_fix.py``, ``tests/common``).
+
+Frames and units: metres; the hull is re-centred on its centroid at the world origin (the hull's
+own frame, unrotated); each placement puts the box's thin (closing, local y) axis along the inward
+normal of a point sampled uniformly on the hull's surface, spun at random about that normal and
+tilted by a few degrees, its face pressed 0 to ``max_depth`` into the hull.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import trimesh
+
+
+@dataclass(frozen=True)
+class Placements:
+    """Box poses against one hull: ``pos`` (N, 3) world, ``quat`` (N, 4) wxyz world, and native
+    MuJoCo's deepest box-hull distance per pose (``native_dist``, m; negative = penetrating)."""
+
+    model: mujoco.MjModel
+    pos: np.ndarray
+    quat: np.ndarray
+    native_dist: np.ndarray
+
+
+def box_hull_model(hull: trimesh.Trimesh, box_half: np.ndarray) -> mujoco.MjModel:
+    """A free-floating mesh hull at the origin and a mocap box (half-sizes ``box_half``, m)."""
+    verts = np.asarray(hull.vertices) - hull.centroid
+    spec = mujoco.MjSpec()
+    spec.add_mesh(name="hull", uservert=verts.ravel().tolist())
+    body = spec.worldbody.add_body(name="object")
+    body.add_freejoint()
+    body.add_geom(name="hull", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="hull")
+    box = spec.worldbody.add_body(name="box", mocap=True)
+    box.add_geom(name="box", type=mujoco.mjtGeom.mjGEOM_BOX, size=np.asarray(box_half, float).tolist())
+    return spec.compile()
+
+
+def _quat_wxyz(R: np.ndarray) -> np.ndarray:
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R).ravel())
+    return q
+
+
+def _rotvec(v: np.ndarray) -> np.ndarray:
+    angle = float(np.linalg.norm(v))
+    if angle < 1e-12:
+        return np.eye(3)
+    return trimesh.transformations.rotation_matrix(angle, v / angle)[:3, :3]
+
+
+def sample_placements(hull: trimesh.Trimesh, box_half: np.ndarray, n: int, seed: int = 0, max_depth: float = 0.001,
+                      tilt_deg: float = 2.0) -> Placements:
+    """``n`` box placements pressed into ``hull`` (see the module docstring), with native MuJoCo's
+    distance for each."""
+    rng = np.random.default_rng(seed)
+    model = box_hull_model(hull, box_half)
+    centred = hull.copy()
+    centred.apply_translation(-hull.centroid)
+    points, faces = trimesh.sample.sample_surface(centred, n, seed=seed)
+    half = np.asarray(box_half, float)
+    data = mujoco.MjData(model)
+    pos, quat, dist = np.zeros((n, 3)), np.zeros((n, 4)), np.zeros(n)
+    for i in range(n):
+        normal = centred.face_normals[faces[i]]
+        side = np.cross(normal, [0.0, 0.0, 1.0])
+        side = side if np.linalg.norm(side) > 1e-3 else np.cross(normal, [1.0, 0.0, 0.0])
+        side /= np.linalg.norm(side)
+        frame = np.c_[side, normal, np.cross(side, normal)]  # box y along the outward normal
+        spin = _rotvec(normal * rng.uniform(-np.pi, np.pi))
+        tilt = _rotvec(rng.normal(0.0, np.radians(tilt_deg), 3))
+        R = tilt @ spin @ frame
+        pos[i] = points[i] + normal * (half[1] - rng.uniform(0.0, max_depth))
+        quat[i] = _quat_wxyz(R)
+        data.qpos[:] = [0, 0, 0, 1, 0, 0, 0]
+        data.mocap_pos[0], data.mocap_quat[0] = pos[i], quat[i]
+        mujoco.mj_forward(model, data)
+        dist[i] = min((float(c.dist) for c in data.contact[: data.ncon]), default=np.inf)
+    return Placements(model, pos, quat, dist)
+
+
+def mjx_distances(placements: Placements) -> np.ndarray:
+    """MJX's deepest box-hull distance (m) per placement, one ``jit(vmap(mjx.forward))`` traced
+    here, so it uses whichever convex code is installed at the call (``mjx_convex_fix``)."""
+    import jax
+    import jax.numpy as jnp
+
+    from .mjx import mjx
+
+    m = placements.model
+    mx, d0 = mjx.put_model(m), mjx.make_data(m)
+
+    def deepest(p, q):
+        d = mjx.forward(mx, d0.replace(mocap_pos=p[None], mocap_quat=q[None]))
+        return d._impl.contact.dist.min()
+
+    f = jax.jit(jax.vmap(deepest))
+    return np.asarray(f(jnp.asarray(placements.pos, jnp.float32), jnp.asarray(placements.quat, jnp.float32)), np.float64)
+
+
+def census(placements: Placements, mjx_dist: np.ndarray, min_depth: float = 1e-4) -> dict:
+    """Placements native MuJoCo sees penetrating by more than ``min_depth`` (m); of those, how many
+    MJX reports separated (``false_separation``), and MJX's depth error (mm) on them."""
+    pen = placements.native_dist < -min_depth
+    err = np.abs(mjx_dist[pen] - placements.native_dist[pen]) * 1000.0
+    return {"placements": int(len(pen)), "penetrating": int(pen.sum()), "false_separation": int((mjx_dist[pen] > 0).sum()),
+            "depth_error_mm_p50": round(float(np.percentile(err, 50)), 4) if len(err) else None,
+            "depth_error_mm_p99": round(float(np.percentile(err, 99)), 3) if len(err) else None,
+            "depth_error_over_1mm": int((err > 1.0).sum())}
