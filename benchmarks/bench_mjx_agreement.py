@@ -36,7 +36,7 @@ from sr_mjx.grasps.trials import OUTCOMES, PROTOCOL, TrialBatch, make_trials, ru
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
-FLOOR_SHIFT_M = 1e-8  # the native sensitivity floor's object shift: 10 nm, about float32's resolution at 1 m
+FLOOR_SHIFT_M = 1e-8  # the native sensitivity floor's object shift: 10 nm, below float32's resolution at 1 m (~0.1 um)
 
 
 def pose_batches(model, n_grasps: int, n_trials: int, seed: int = 0) -> list:

@@ -7,7 +7,8 @@ import trimesh
 
 from sr_mjx.assets.gripper import FETCH_GRIPPER
 from sr_mjx.common.mjx_collision_check import census, mjx_distances, sample_placements
-from sr_mjx.common.mjx_convex_fix import installed, upstream_code
+from sr_mjx.common.errors import SrMjxError
+from sr_mjx.common.mjx_convex_fix import ENV, installed, upstream_code, wanted
 
 
 @pytest.fixture(scope="module")
@@ -23,6 +24,12 @@ def test_importing_mjx_installs_the_fix():
     from sr_mjx.common.mjx import mjx  # noqa: F401
 
     assert installed()
+
+
+def test_an_unknown_convex_code_setting_is_refused_naming_the_variable(monkeypatch):
+    monkeypatch.setenv(ENV, "sometimes")
+    with pytest.raises(SrMjxError, match=ENV):
+        wanted()
 
 
 def test_fixed_mjx_never_reports_a_penetrating_pad_separated(placements):
