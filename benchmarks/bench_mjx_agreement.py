@@ -62,10 +62,12 @@ def shifted(tw, batch: TrialBatch, shift: float, seed: int) -> TrialBatch:
     return TrialBatch(q, batch.ctrl, batch.marks, batch.grasp_world, batch.table_hit)
 
 
-def native_floor(batches: list, seed: int = 0) -> dict:
+def native_floor(batches: list, seed: int = 0, ref: np.ndarray | None = None) -> dict:
     """Native against native on the same trials with the object shifted ``FLOOR_SHIFT_M``: the
-    agreement the outcomes' own sensitivity allows any second backend."""
-    ref = np.concatenate([run_trials(tw, b, "native") for tw, b in batches])
+    agreement the outcomes' own sensitivity allows any second backend. ``ref``: native's
+    outcomes on the unshifted ``batches`` when already run."""
+    if ref is None:
+        ref = np.concatenate([run_trials(tw, b, "native") for tw, b in batches])
     moved = np.concatenate([run_trials(tw, shifted(tw, b, FLOOR_SHIFT_M, seed + i), "native") for i, (tw, b) in enumerate(batches)])
     return {"native_vs_native_shifted_10nm": round(float((ref == moved).mean()), 3)}
 
@@ -88,7 +90,7 @@ def object_agreement(model, n_grasps: int, n_trials: int, seed: int = 0) -> dict
             "success_agreement": round(float(((nat == 0) == (mjx == 0)).mean()), 3),
             "success_native": round(float((nat == 0).mean()), 3), "success_mjx": round(float((mjx == 0).mean()), 3),
             "disagreements": confusion, "seconds_native": round(seconds["native"], 2), "seconds_mjx_incl_compile": round(seconds["mjx"], 1),
-            **native_floor(batches, seed)}
+            **native_floor(batches, seed, ref=nat)}
 
 
 def main() -> None:

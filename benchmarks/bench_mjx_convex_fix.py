@@ -21,8 +21,6 @@ import argparse
 import time
 from pathlib import Path
 
-import numpy as np
-
 from sr_mjx.assets.catalogue import object_ids
 from sr_mjx.assets.gripper import FETCH_GRIPPER
 from sr_mjx.assets.objects import load_object
@@ -93,5 +91,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    np.set_printoptions(precision=3)
     main()

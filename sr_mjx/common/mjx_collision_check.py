@@ -14,6 +14,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 import trimesh
+from scipy.spatial.transform import Rotation
+
+from .poses import quat_wxyz_from_matrix
 
 
 @dataclass(frozen=True)
@@ -28,10 +31,10 @@ class Placements:
 
 
 def box_hull_model(hull: trimesh.Trimesh, box_half: np.ndarray) -> mujoco.MjModel:
-    """A free-floating mesh hull at the origin and a mocap box (half-sizes ``box_half``, m)."""
-    verts = np.asarray(hull.vertices) - hull.centroid
+    """A free-floating mesh hull (its vertices as given, world frame at rest) and a mocap box
+    (half-sizes ``box_half``, m)."""
     spec = mujoco.MjSpec()
-    spec.add_mesh(name="hull", uservert=verts.ravel().tolist())
+    spec.add_mesh(name="hull", uservert=np.asarray(hull.vertices).ravel().tolist())
     body = spec.worldbody.add_body(name="object")
     body.add_freejoint()
     body.add_geom(name="hull", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="hull")
@@ -40,27 +43,14 @@ def box_hull_model(hull: trimesh.Trimesh, box_half: np.ndarray) -> mujoco.MjMode
     return spec.compile()
 
 
-def _quat_wxyz(R: np.ndarray) -> np.ndarray:
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R).ravel())
-    return q
-
-
-def _rotvec(v: np.ndarray) -> np.ndarray:
-    angle = float(np.linalg.norm(v))
-    if angle < 1e-12:
-        return np.eye(3)
-    return trimesh.transformations.rotation_matrix(angle, v / angle)[:3, :3]
-
-
 def sample_placements(hull: trimesh.Trimesh, box_half: np.ndarray, n: int, seed: int = 0, max_depth: float = 0.001,
                       tilt_deg: float = 2.0) -> Placements:
     """``n`` box placements pressed into ``hull`` (see the module docstring), with native MuJoCo's
     distance for each."""
     rng = np.random.default_rng(seed)
-    model = box_hull_model(hull, box_half)
     centred = hull.copy()
     centred.apply_translation(-hull.centroid)
+    model = box_hull_model(centred, box_half)
     points, faces = trimesh.sample.sample_surface(centred, n, seed=seed)
     half = np.asarray(box_half, float)
     data = mujoco.MjData(model)
@@ -71,11 +61,11 @@ def sample_placements(hull: trimesh.Trimesh, box_half: np.ndarray, n: int, seed:
         side = side if np.linalg.norm(side) > 1e-3 else np.cross(normal, [1.0, 0.0, 0.0])
         side /= np.linalg.norm(side)
         frame = np.c_[side, normal, np.cross(side, normal)]  # box y along the outward normal
-        spin = _rotvec(normal * rng.uniform(-np.pi, np.pi))
-        tilt = _rotvec(rng.normal(0.0, np.radians(tilt_deg), 3))
+        spin = Rotation.from_rotvec(normal * rng.uniform(-np.pi, np.pi)).as_matrix()
+        tilt = Rotation.from_rotvec(rng.normal(0.0, np.radians(tilt_deg), 3)).as_matrix()
         R = tilt @ spin @ frame
         pos[i] = points[i] + normal * (half[1] - rng.uniform(0.0, max_depth))
-        quat[i] = _quat_wxyz(R)
+        quat[i] = quat_wxyz_from_matrix(R)
         data.qpos[:] = [0, 0, 0, 1, 0, 0, 0]
         data.mocap_pos[0], data.mocap_quat[0] = pos[i], quat[i]
         mujoco.mj_forward(model, data)

@@ -8,15 +8,17 @@ best edge-edge axis among the edge pairs it judges to form a Minkowski face, and
 test passes for a pair that does not support the hulls along that axis (nearly parallel faces, as
 when a gripper pad presses on a face of a scanned object's hull with many small facets), that
 number is not the hulls' separation: MJX reported a pad 7 mm clear of a cracker-box hull that it
-penetrated by 0.06 mm (native MuJoCo, same state), dropped the contact, and the finger sank 7 mm
-into the box within 8 steps and pushed through it. Over random pad placements pressed 0-1 mm into
-a scanned hull, 2.4 % were reported separated.
+penetrated by 0.06 mm (native MuJoCo, same state), dropped the contact, and the finger sank 6.7 mm
+into the box within 8 steps and later pushed through it. Of the Fetch pad pressed 0-1 mm into the
+scans' parts at random, 42 of 17,299 placements were reported separated (the bowl 25 of 2,037,
+the cracker box 8 of 511).
 
 The fix: the chosen edge axis's separation is replaced by ``min(b . n) - max(a . n)`` over the two
 hulls' vertices when that is smaller. For a genuine Minkowski-face pair both are the same number
 (the edge points are the supporting features), so correct edge contacts are unchanged; a false
 one falls back to the face manifold the function already computed. Cost: two matrix-vector
-products over the hulls' vertices per pair.
+products over the hulls' vertices per pair; no step cost was measurable on a cracker-box trial
+world (46-53 against 52-64 ms per batch-64 step, the two codes alternating in one process).
 
 ``install`` rewrites that one statement of the upstream function's source and swaps the module's
 function; ``sr_mjx.common.mjx`` calls it on import, so every MJX path in sr_mjx (trials, settle,
