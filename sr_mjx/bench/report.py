@@ -124,6 +124,34 @@ def calibration(rows: list[dict]) -> list[list]:
     return out
 
 
+def calibration_verdicts(rows: list[dict], prediction: str, band: float = 0.10) -> list[list]:
+    """Per object (and ALL): is the like-for-like prediction within ``band`` of the observed lift
+    rate, judged with the observed rate's Wilson 95 % interval? ``prediction`` names the record
+    field that is like for like: ``predicted_success_exact`` for oracle runs (the unperturbed trial),
+    ``predicted_success`` for runs under the database's own noise. Verdict ``within`` when the whole
+    interval lies inside prediction +- ``band``, ``outside`` when the whole interval lies beyond it,
+    else ``undecided`` (too few picks to tell). Rows pooled from several runs are fine: each record
+    carries its own prediction."""
+    from ..grasps.graspability import wilson_interval
+
+    if prediction not in ("predicted_success", "predicted_success_exact"):
+        raise SrMjxError(f"unknown prediction field {prediction!r}; use predicted_success or predicted_success_exact")
+    rs = [r for r in rows if r.get(prediction) is not None and r["type"] != "SIM"]
+    out = [["object", "executed", "predicted", "observed_lift_rate", "observed_lo95", "observed_hi95", "gap", "verdict"]]
+    for obj in sorted({r["object"] for r in rs}) + ["ALL"]:
+        sel = [r for r in rs if obj == "ALL" or r["object"] == obj]
+        if not sel:
+            continue
+        pred = sum(r[prediction] for r in sel) / len(sel)
+        lifted = sum(bool(r["grasp_success"]) for r in sel)
+        lo, hi = (float(v) for v in wilson_interval(lifted, len(sel), 0.95))
+        inside = pred - band <= lo and hi <= pred + band
+        beyond = hi < pred - band or lo > pred + band
+        out.append([obj, len(sel), round(pred, 3), round(lifted / len(sel), 3), round(lo, 3), round(hi, 3),
+                    round(lifted / len(sel) - pred, 3), "within" if inside else "outside" if beyond else "undecided"])
+    return out
+
+
 SCORE_BINS = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0001)
 
 

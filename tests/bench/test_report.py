@@ -87,3 +87,24 @@ def test_calibration_gives_the_observed_rates_95_percent_interval():
     assert calibration(two)[1][5:] == [0.095, 0.905]
     twelve = [{**_row("b", "random", "S", gs=True), "predicted_success": 0.9}] * 12
     assert calibration(twelve)[1][5:] == [0.758, 1.0]
+
+
+def test_calibration_verdicts_tell_within_outside_and_undecided_by_the_interval():
+    """40 of 40 lifted (interval 0.912-1) against 0.95 predicted: within 10 points; 0 of 40
+    (0-0.088) against 0.95: outside; 1 of 2 against 0.5 (0.095-0.905): undecided."""
+    from sr_mjx.bench.report import calibration_verdicts
+
+    def rows(obj, lifted, n, pred):
+        return [{**_row(obj, "random", "S" if i < lifted else "PLF", gs=i < lifted), "predicted_success_exact": pred} for i in range(n)]
+
+    v = {r[0]: r for r in calibration_verdicts(rows("a", 40, 40, 0.95) + rows("b", 0, 40, 0.95) + rows("c", 1, 2, 0.5),
+                                               "predicted_success_exact")[1:]}
+    assert (v["a"][7], v["b"][7], v["c"][7]) == ("within", "outside", "undecided")
+    assert v["b"][6] == -0.95 and v["ALL"][1] == 82
+
+
+def test_calibration_verdicts_refuse_an_unknown_prediction_field():
+    from sr_mjx.bench.report import calibration_verdicts
+
+    with pytest.raises(SrMjxError, match="unknown prediction field"):
+        calibration_verdicts([], "predicted")
