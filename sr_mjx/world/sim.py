@@ -95,39 +95,69 @@ def _mjx_stepper():
 _MJX_CONTROL_STEPPERS: dict = {}
 
 
-def mjx_control_stepper(model: mujoco.MjModel, settings=None):
+MODEL_AS_ARGUMENT = True
+"""``mjx_control_stepper``'s default: the ``mjx.Model`` goes into the compiled step as an argument
+(its arrays are inputs), not closed over (its arrays baked in as constants). A compiled step then
+serves every model of the same structure (same sizes and static fields): the trial worlds of one
+object's stable poses differ only in numbers, so they share one compile instead of one each.
+Measured in ``benchmarks/study_mjx_model_argument.py`` (``results/mjx_model_argument.json``)."""
+
+
+@lru_cache(maxsize=1)
+def _mjx_control_step_with_model():
+    """jit(vmap(step)) of (mx, dx, ctrl): the model unbatched, each batch row's control set first."""
+    import jax
+
+    from ..common.mjx import mjx
+
+    def step(mx, dx, u):
+        return mjx.step(mx, dx.replace(ctrl=u))
+
+    return jax.jit(jax.vmap(step, in_axes=(None, 0, 0)))
+
+
+def mjx_control_stepper(model: mujoco.MjModel, settings=None, model_as_argument: bool | None = None):
     """(mx, step) for ``model``: ``mx = mjx.put_model`` of the model (at ``settings``, a
     ``common.mjx_settings.MjxSolverSettings``, when given) and ``step(dx, ctrl)``, a
     ``jit(vmap(mjx.step))`` that sets each batch row's control (B, nu) before stepping it. Cached
-    per model and settings (a few models at a time)."""
+    per model and settings (a few models at a time). ``model_as_argument`` (default
+    ``MODEL_AS_ARGUMENT``): pass ``mx`` to one shared compiled step rather than closing over it."""
     import jax
 
     from ..common.cache import enable_jax_compilation_cache
     from ..common.mjx import mjx
 
     enable_jax_compilation_cache()
-    key = (id(model), settings)
+    as_arg = MODEL_AS_ARGUMENT if model_as_argument is None else bool(model_as_argument)
+    key = (id(model), settings, as_arg)
     hit = _MJX_CONTROL_STEPPERS.get(key)
     if hit is None or hit[0] is not model:  # ids of freed models are reused
         if len(_MJX_CONTROL_STEPPERS) > 16:
             _MJX_CONTROL_STEPPERS.clear()
         mx = mjx.put_model(settings.apply(model) if settings is not None else model)
+        if as_arg:
+            shared = _mjx_control_step_with_model()
 
-        def step(dx, u):
-            return mjx.step(mx, dx.replace(ctrl=u))
+            def step(dx, u, mx=mx):
+                return shared(mx, dx, u)
+        else:
+            def one(dx, u, mx=mx):
+                return mjx.step(mx, dx.replace(ctrl=u))
 
-        hit = _MJX_CONTROL_STEPPERS[key] = (model, mx, jax.jit(jax.vmap(step)))
+            step = jax.jit(jax.vmap(one))
+        hit = _MJX_CONTROL_STEPPERS[key] = (model, mx, step)
     return hit[1], hit[2]
 
 
 def mjx_rollout_states(model: mujoco.MjModel, state: np.ndarray, controls: np.ndarray, settings=None,
-                       keep: set[int] | None = None) -> dict[int, np.ndarray]:
+                       keep: set[int] | None = None, model_as_argument: bool | None = None) -> dict[int, np.ndarray]:
     """``native_rollout_states`` on MJX: every batch row from its ``mjSTATE_FULLPHYSICS`` row of
     ``state`` (B, nstate; its qpos and qvel) under ``controls`` (B, T, nu), one ``jit(vmap(mjx.step))``
     call per step (float32 on the device). Returns step index k -> (B, nstate) state after step
     k (float64; time, qpos and qvel from MJX, every other field as in ``state``) for each k in
     ``keep`` (default: every step). The batch is padded to a power of two (at least 8), so one
-    compile serves every batch of a size class."""
+    compile serves every batch of a size class (and, with the model as an argument, every model of
+    the same structure; see ``mjx_control_stepper``)."""
     import jax.numpy as jnp
 
     from ..common.mjx import mjx
@@ -136,7 +166,7 @@ def mjx_rollout_states(model: mujoco.MjModel, state: np.ndarray, controls: np.nd
     n, T = controls.shape[:2]
     if len(state) != n:
         raise SrMjxError(f"{len(state)} initial states for {n} control sequences")
-    mx, step = mjx_control_stepper(model, settings)
+    mx, step = mjx_control_stepper(model, settings, model_as_argument)
     B = max(8, 1 << (n - 1).bit_length())
     pad = np.r_[np.arange(n), np.full(B - n, n - 1)]
     qpos0, qvel0 = split_state(model, state[pad])

@@ -57,3 +57,25 @@ def test_mjx_rollout_states_follows_each_steps_control_as_native_does(small_mjx_
     for s in small_mjx_world.object_qpos_slices():
         q_native, q_mjx = native[:, 39, 1:1 + m.nq][:, s], kept[39][:, 1:1 + m.nq][:, s]
         np.testing.assert_allclose(q_native[:, :3], q_mjx[:, :3], atol=0.002)
+
+
+def test_mjx_models_of_one_structure_share_one_compiled_step(small_mjx_world, batch_states):
+    """With the model as a jit argument (the default), a second model that differs only in numbers
+    (friction here; an object's stable poses in the trials) reuses the first one's compiled step,
+    and the states match the closed-over model's."""
+    import copy
+
+    from sr_mjx.world.sim import _mjx_control_step_with_model, full_physics_states, mjx_rollout_states
+
+    qpos, qvel, ctrl = batch_states
+    m = small_mjx_world.model
+    m2 = copy.copy(m)
+    m2.geom_friction[:, 0] *= 0.9
+    state = full_physics_states(m, qpos, qvel)
+    controls = np.repeat(ctrl[:, None], 5, axis=1)
+    arg = mjx_rollout_states(m, state, controls, keep={4}, model_as_argument=True)[4]
+    compiled = _mjx_control_step_with_model()._cache_size()
+    mjx_rollout_states(m2, state, controls, keep={4}, model_as_argument=True)
+    assert compiled >= 1 and _mjx_control_step_with_model()._cache_size() == compiled
+    closed = mjx_rollout_states(m, state, controls, keep={4}, model_as_argument=False)[4]
+    np.testing.assert_allclose(arg, closed, atol=1e-5)
