@@ -100,7 +100,8 @@ MODEL_AS_ARGUMENT = True
 (its arrays are inputs), not closed over (its arrays baked in as constants). A compiled step then
 serves every model of the same structure (same sizes and static fields): the trial worlds of one
 object's stable poses differ only in numbers, so they share one compile instead of one each.
-Measured in ``benchmarks/study_mjx_model_argument.py`` (``results/mjx_model_argument.json``)."""
+Measured in ``benchmarks/study_mjx_model_argument.py`` (``results/mjx_model_argument_{proxy,ycb}.json``):
+later poses 4-6 s instead of ~28 s each, the warm step 8-20 % slower."""
 
 
 @lru_cache(maxsize=1)
