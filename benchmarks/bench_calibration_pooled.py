@@ -68,12 +68,13 @@ def main() -> None:
     table = calibration_verdicts(rows, field, args.band)
     head, body = table[0], table[1:]
     objects = body[:-1]
+    bins = calibration_bins(rows)
     summary = {"benchmark": "bench_calibration_pooled", "name": args.name, "date": time.strftime("%Y-%m-%d"),
                "prediction": field, "band": args.band, "runs": runs, "picks": len(rows),
                "objects": [dict(zip(head, r)) for r in objects], "all": dict(zip(head, body[-1])),
                "verdicts": {v: sum(r[7] == v for r in objects) for v in ("within", "undecided", "outside")},
                "objects_within_point": sum(abs(r[6]) <= args.band for r in objects),
-               "bins": [dict(zip(calibration_bins(rows)[0], b)) for b in calibration_bins(rows)[1:]]}
+               "bins": [dict(zip(bins[0], b)) for b in bins[1:]]}
     RESULTS.mkdir(parents=True, exist_ok=True)
     atomic_write_json(RESULTS / f"{args.name}.json", summary)
     buf = io.StringIO()

@@ -55,8 +55,8 @@ def one_mode(oid: str, source: str, ycb_root: str | None, n_trials: int, as_argu
     from sr_mjx.common.mjx import mjx
     from sr_mjx.common.mjx_settings import GRASP_TRIALS
 
-    mx, step = sim.mjx_control_stepper(tw.model, GRASP_TRIALS)
-    B = max(8, 1 << (len(batch.qpos0) - 1).bit_length())
+    _, step = sim.mjx_control_stepper(tw.model, GRASP_TRIALS)
+    B = sim.mjx_padded_batch(len(batch.qpos0))  # the size the trials ran at; timed at the model's default state
     dx = sim.jax_broadcast(mjx.make_data(tw.model), B)
     u = jax.numpy.zeros((B, tw.model.nu), jax.numpy.float32)
     dx = step(dx, u)

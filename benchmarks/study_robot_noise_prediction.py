@@ -60,10 +60,12 @@ def main() -> None:
     t0 = time.perf_counter()
     rates: dict[float, dict] = {s: {} for s in args.sigma_mm}
     n_trials = mismatches = 0
+    objects = {oid: (load_object(oid, source, args.ycb_root),
+                     GraspSet.load(ROOT / "assets" / "grasps" / source / set_filename(FETCH_GRIPPER.name, oid)))
+               for oid in sorted({oid for oid, _ in triples})}
     for (oid, k), idx in sorted(triples.items()):
         idx = sorted(set(idx))
-        gs = GraspSet.load(ROOT / "assets" / "grasps" / source / set_filename(FETCH_GRIPPER.name, oid))
-        model = load_object(oid, source, args.ycb_root)
+        model, gs = objects[oid]
         tw = trial_world(FETCH_GRIPPER, model, k, "parts")
         exact = run_trials(tw, make_trials(tw, gs.poses[idx]), "native") == 0
         stored = gs.scores[f"exact_success_pose{k}"][idx] > 0.5
@@ -81,6 +83,8 @@ def main() -> None:
     exact = calibration_verdicts(rows, "predicted_success_exact")
     out["predictions"]["exact_trial"] = [dict(zip(exact[0], r)) for r in exact[1:]]
     for s in args.sigma_mm:
+        # each pick's prediction becomes its grasp's rate at this noise; calibration_verdicts reads it from the
+        # predicted_success field of these copies
         moved = [{**r, "predicted_success": rates[s][(r["object"], int(r["believed_stable_pose"]), int(r["grasp"].split(":")[1]))]}
                  for r in rows]
         table = calibration_verdicts(moved, "predicted_success")

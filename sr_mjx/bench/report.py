@@ -102,25 +102,37 @@ def reasons(rows: list[dict]) -> list[list]:
     return [["order", "type", "phase", "reason", "picks"]] + [[*k, v] for k, v in sorted(c.items())]
 
 
+def _per_object(rs: list[dict]):
+    """(object, its rows) for every object of ``rs`` in name order, then ("ALL", all rows)."""
+    for obj in sorted({r["object"] for r in rs}):
+        yield obj, [r for r in rs if r["object"] == obj]
+    if rs:
+        yield "ALL", rs
+
+
+def _observed_lift(sel: list[dict]) -> tuple[float, float, float]:
+    """(lift rate, Wilson 95 % lower, upper) of the rows' grasping successes."""
+    from ..grasps.graspability import wilson_interval
+
+    lifted = sum(bool(r["grasp_success"]) for r in sel)
+    lo, hi = wilson_interval(lifted, len(sel), 0.95)
+    return lifted / len(sel), float(lo), float(hi)
+
+
 def calibration(rows: list[dict]) -> list[list]:
     """Executed offline grasps with a database prediction, per object: the mean prediction under the
     database's trial noise (5 mm, 3 deg), the mean unperturbed-trial prediction (the oracle's
     like-for-like prediction; empty for rows or sets without it), the observed lift rate and its
     Wilson 95 % interval (with a dozen picks an object's observed rate is uncertain by +-15
     points or more, so a prediction outside 10 points may still lie inside the interval)."""
-    from ..grasps.graspability import wilson_interval
-
     rs = [r for r in rows if r["predicted_success"] is not None and r["type"] != "SIM"]
     out = [["object", "executed", "predicted_mean", "predicted_exact_mean", "observed_lift_rate", "observed_lo95", "observed_hi95"]]
-    for obj in sorted({r["object"] for r in rs}) + ["ALL"]:
-        sel = [r for r in rs if obj == "ALL" or r["object"] == obj]
-        if sel:
-            exact = [r.get("predicted_success_exact") for r in sel]
-            exact_mean = "" if any(e is None for e in exact) else round(sum(exact) / len(sel), 3)
-            lifted = sum(bool(r["grasp_success"]) for r in sel)
-            lo, hi = wilson_interval(lifted, len(sel), 0.95)
-            out.append([obj, len(sel), round(sum(r["predicted_success"] for r in sel) / len(sel), 3), exact_mean,
-                        round(lifted / len(sel), 3), round(float(lo), 3), round(float(hi), 3)])
+    for obj, sel in _per_object(rs):
+        exact = [r.get("predicted_success_exact") for r in sel]
+        exact_mean = "" if any(e is None for e in exact) else round(sum(exact) / len(sel), 3)
+        rate, lo, hi = _observed_lift(sel)
+        out.append([obj, len(sel), round(sum(r["predicted_success"] for r in sel) / len(sel), 3), exact_mean,
+                    round(rate, 3), round(lo, 3), round(hi, 3)])
     return out
 
 
@@ -132,23 +144,17 @@ def calibration_verdicts(rows: list[dict], prediction: str, band: float = 0.10) 
     interval lies inside prediction +- ``band``, ``outside`` when the whole interval lies beyond it,
     else ``undecided`` (too few picks to tell). Rows pooled from several runs are fine: each record
     carries its own prediction."""
-    from ..grasps.graspability import wilson_interval
-
     if prediction not in ("predicted_success", "predicted_success_exact"):
         raise SrMjxError(f"unknown prediction field {prediction!r}; use predicted_success or predicted_success_exact")
     rs = [r for r in rows if r.get(prediction) is not None and r["type"] != "SIM"]
     out = [["object", "executed", "predicted", "observed_lift_rate", "observed_lo95", "observed_hi95", "gap", "verdict"]]
-    for obj in sorted({r["object"] for r in rs}) + ["ALL"]:
-        sel = [r for r in rs if obj == "ALL" or r["object"] == obj]
-        if not sel:
-            continue
+    for obj, sel in _per_object(rs):
         pred = sum(r[prediction] for r in sel) / len(sel)
-        lifted = sum(bool(r["grasp_success"]) for r in sel)
-        lo, hi = (float(v) for v in wilson_interval(lifted, len(sel), 0.95))
+        rate, lo, hi = _observed_lift(sel)
         inside = pred - band <= lo and hi <= pred + band
         beyond = hi < pred - band or lo > pred + band
-        out.append([obj, len(sel), round(pred, 3), round(lifted / len(sel), 3), round(lo, 3), round(hi, 3),
-                    round(lifted / len(sel) - pred, 3), "within" if inside else "outside" if beyond else "undecided"])
+        out.append([obj, len(sel), round(pred, 3), round(rate, 3), round(lo, 3), round(hi, 3),
+                    round(rate - pred, 3), "within" if inside else "outside" if beyond else "undecided"])
     return out
 
 

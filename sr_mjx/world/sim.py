@@ -101,7 +101,7 @@ MODEL_AS_ARGUMENT = True
 serves every model of the same structure (same sizes and static fields): the trial worlds of one
 object's stable poses differ only in numbers, so they share one compile instead of one each.
 Measured in ``benchmarks/study_mjx_model_argument.py`` (``results/mjx_model_argument_{proxy,ycb}.json``):
-later poses 4-6 s instead of ~28 s each, the warm step 8-20 % slower."""
+on single-part objects each later pose took 4-6 s instead of ~28 s; the warm step was 8-20 % slower."""
 
 
 @lru_cache(maxsize=1)
@@ -150,6 +150,11 @@ def mjx_control_stepper(model: mujoco.MjModel, settings=None, model_as_argument:
     return hit[1], hit[2]
 
 
+def mjx_padded_batch(n: int) -> int:
+    """The batch size ``mjx_rollout_states`` compiles for ``n`` rows: the next power of two, at least 8."""
+    return max(8, 1 << (n - 1).bit_length())
+
+
 def mjx_rollout_states(model: mujoco.MjModel, state: np.ndarray, controls: np.ndarray, settings=None,
                        keep: set[int] | None = None, model_as_argument: bool | None = None) -> dict[int, np.ndarray]:
     """``native_rollout_states`` on MJX: every batch row from its ``mjSTATE_FULLPHYSICS`` row of
@@ -168,7 +173,7 @@ def mjx_rollout_states(model: mujoco.MjModel, state: np.ndarray, controls: np.nd
     if len(state) != n:
         raise SrMjxError(f"{len(state)} initial states for {n} control sequences")
     mx, step = mjx_control_stepper(model, settings, model_as_argument)
-    B = max(8, 1 << (n - 1).bit_length())
+    B = mjx_padded_batch(n)
     pad = np.r_[np.arange(n), np.full(B - n, n - 1)]
     qpos0, qvel0 = split_state(model, state[pad])
     dx = mjx.make_data(model)
