@@ -1,4 +1,5 @@
-"""The GPU benchmark script runs on the CPU at a tiny batch, so it cannot rot."""
+"""The benchmark scripts that tests can afford: the GPU benchmark at a tiny batch on the CPU (so it
+cannot rot) and the trial tracer."""
 from __future__ import annotations
 
 import json
@@ -34,3 +35,29 @@ def test_gpu_benchmarks_execution_workload_runs_tiny_on_the_cpu(tmp_path):
     the MJX execution path itself is tested in ``tests/bench/test_execution.py``)."""
     report = _tiny_gpu_run(tmp_path, "execution")
     assert report["execution"]["mjx"]["8"]["env_steps_per_s"] > 0 and report["execution"]["steps_per_pick"] == 3
+
+
+def test_trial_trace_at_the_judge_gives_the_trials_verdict(monkeypatch):
+    """``trace_trial.trace`` measures what ``grasps.trials.classify`` judges: its last row is the end
+    of the lift, and the lift rule on its rise and slip gives the trial's outcome (the proxy
+    cleanser's grasp 87 in pose 0, a hanging grasp the trial fails on both thresholds)."""
+    monkeypatch.syspath_prepend(str(REPO / "benchmarks"))
+    from trace_trial import trace
+
+    from sr_mjx.assets.gripper import FETCH_GRIPPER
+    from sr_mjx.assets.objects import load_object
+    from sr_mjx.common.lift_rule import held_through_lift
+    from sr_mjx.grasps.database import set_filename
+    from sr_mjx.grasps.grasp_set import GraspSet
+    from sr_mjx.grasps.trial_world import trial_world
+    from sr_mjx.grasps.trials import LIFT_M, OUTCOMES, make_trials, run_trials
+
+    oid = "021_bleach_cleanser"
+    gs = GraspSet.load(REPO / "assets" / "grasps" / "proxy" / set_filename(FETCH_GRIPPER.name, oid))
+    tw = trial_world(FETCH_GRIPPER, load_object(oid, "proxy"), 0, "parts")
+    batch = make_trials(tw, gs.poses[[87]])
+    rows = trace(tw, batch, every=200)
+    assert rows[-1]["step"] == batch.marks["end"] and rows[0]["step"] == batch.marks["closed"]
+    outcome = OUTCOMES[int(run_trials(tw, batch, "native")[0])]
+    held = held_through_lift(rows[-1]["object_rise_m"], LIFT_M, rows[-1]["slip_m"], 1)
+    assert outcome == ("success" if held else "slipped") and outcome == "slipped"
