@@ -42,5 +42,17 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def entry() -> int:
+    """The ``sr-mjx`` command: ``main`` on the process's arguments, after asking XLA for one host
+    device per core when a command names ``--backend mjx`` (``common.mjx_devices``: MJX batches are
+    then split over the cores; ``main`` itself, which tests call in-process, leaves XLA alone)."""
+    from ..common.mjx_devices import request_cpu_devices
+
+    argv = sys.argv[1:]
+    if any(a == "--backend=mjx" or (a == "--backend" and b == "mjx") for a, b in zip(argv, argv[1:] + [""])):
+        request_cpu_devices()
+    return main(argv)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(entry())

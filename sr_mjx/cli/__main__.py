@@ -1,6 +1,6 @@
 """``python -m sr_mjx.cli``: the same as the ``sr-mjx`` command."""
 import sys
 
-from . import main
+from . import entry
 
-sys.exit(main())
+sys.exit(entry())

@@ -3,7 +3,9 @@
 - ``"native"``: MuJoCo C with ``mujoco.rollout`` over a thread pool (the CPU default: one to two
   orders of magnitude faster than MJX on this CPU, see ``shared/docs/MEASUREMENTS.md`` and
   ``benchmarks/results/world_step.json``).
-- ``"mjx"``: ``jax.jit(jax.vmap(mjx.step))`` called once per step, unchanged on a GPU.
+- ``"mjx"``: ``jax.jit(jax.vmap(mjx.step))`` called once per step, unchanged on a GPU; with
+  several local devices (GPUs, or a CPU's cores as forced host devices) the batch's rows are split
+  over them (``common.mjx_devices``).
 
 Both take a batch of initial states (qpos, qvel; ``(B, nq)``, ``(B, nv)``) and a constant control
 ``(B, nu)``, step ``nstep`` times and return the final qpos/qvel as numpy arrays. A non-finite
@@ -76,9 +78,10 @@ def rollout_native(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.nd
     return out_qpos, out_qvel
 
 
-@lru_cache(maxsize=1)
-def _mjx_stepper():
-    """jit(vmap(mjx.step)) over the batch axis, compiled once per model shape and batch size.
+@lru_cache(maxsize=4)
+def _mjx_stepper(n_devices: int):
+    """jit(vmap(mjx.step)) over the batch axis, compiled once per model shape and batch size, its
+    rows split over ``n_devices`` devices (``common.mjx_devices``).
 
     Steps are looped in Python: a ``lax.scan`` of 10 steps used 18 GB of host memory while
     compiling the 5-object Fetch world at batch 16 on this CPU (benchmarks/bench_world.py).
@@ -87,9 +90,10 @@ def _mjx_stepper():
 
     from ..common.cache import enable_jax_compilation_cache
     from ..common.mjx import mjx
+    from ..common.mjx_devices import sharded_jit
 
     enable_jax_compilation_cache()
-    return jax.jit(jax.vmap(mjx.step, in_axes=(None, 0)))
+    return sharded_jit(jax.vmap(mjx.step, in_axes=(None, 0)), n_devices, 1, 1)
 
 
 _MJX_CONTROL_STEPPERS: dict = {}
@@ -104,17 +108,29 @@ Measured in ``benchmarks/study_mjx_model_argument.py`` (``results/mjx_model_argu
 on single-part objects each later pose took 4-6 s instead of ~28 s; the warm step was 8-20 % slower."""
 
 
-@lru_cache(maxsize=1)
-def _mjx_control_step_with_model():
-    """jit(vmap(step)) of (mx, dx, ctrl): the model unbatched, each batch row's control set first."""
+@lru_cache(maxsize=4)
+def _mjx_control_step_with_model(n_devices: int):
+    """jit(vmap(step)) of (mx, dx, ctrl): the model unbatched, each batch row's control set first;
+    the rows split over ``n_devices`` devices (``common.mjx_devices``)."""
     import jax
 
     from ..common.mjx import mjx
+    from ..common.mjx_devices import sharded_jit
 
     def step(mx, dx, u):
         return mjx.step(mx, dx.replace(ctrl=u))
 
-    return jax.jit(jax.vmap(step, in_axes=(None, 0, 0)))
+    return sharded_jit(jax.vmap(step, in_axes=(None, 0, 0)), n_devices, 1, 2)
+
+
+def mjx_stepper_devices(model_as_argument: bool | None = None) -> int:
+    """How many devices ``mjx_control_stepper``'s step splits its rows over: every device
+    ``common.mjx_devices.device_count`` allows with the model as an argument, one when the step
+    closes over it."""
+    from ..common.mjx_devices import device_count
+
+    as_arg = MODEL_AS_ARGUMENT if model_as_argument is None else bool(model_as_argument)
+    return device_count() if as_arg else 1
 
 
 def mjx_control_stepper(model: mujoco.MjModel, settings=None, model_as_argument: bool | None = None):
@@ -122,22 +138,27 @@ def mjx_control_stepper(model: mujoco.MjModel, settings=None, model_as_argument:
     ``common.mjx_settings.MjxSolverSettings``, when given) and ``step(dx, ctrl)``, a
     ``jit(vmap(mjx.step))`` that sets each batch row's control (B, nu) before stepping it. Cached
     per model and settings (a few models at a time). ``model_as_argument`` (default
-    ``MODEL_AS_ARGUMENT``): pass ``mx`` to one shared compiled step rather than closing over it."""
+    ``MODEL_AS_ARGUMENT``): pass ``mx`` to one shared compiled step rather than closing over it;
+    that step splits its rows over ``mjx_stepper_devices()`` devices, so ``dx`` and ``ctrl`` must
+    be batches of a multiple of that many rows, placed by ``common.mjx_devices.put_rows``."""
     import jax
 
     from ..common.cache import enable_jax_compilation_cache
     from ..common.mjx import mjx
+    from ..common.mjx_devices import put_whole
 
     enable_jax_compilation_cache()
     as_arg = MODEL_AS_ARGUMENT if model_as_argument is None else bool(model_as_argument)
-    key = (id(model), settings, as_arg)
+    n_devices = mjx_stepper_devices(as_arg)
+    key = (id(model), settings, as_arg, n_devices)
     hit = _MJX_CONTROL_STEPPERS.get(key)
     if hit is None or hit[0] is not model:  # ids of freed models are reused
         if len(_MJX_CONTROL_STEPPERS) > 16:
             _MJX_CONTROL_STEPPERS.clear()
         mx = mjx.put_model(settings.apply(model) if settings is not None else model)
         if as_arg:
-            shared = _mjx_control_step_with_model()
+            mx = put_whole(mx, n_devices)
+            shared = _mjx_control_step_with_model(n_devices)
 
             def step(dx, u, mx=mx):
                 return shared(mx, dx, u)
@@ -150,9 +171,11 @@ def mjx_control_stepper(model: mujoco.MjModel, settings=None, model_as_argument:
     return hit[1], hit[2]
 
 
-def mjx_padded_batch(n: int) -> int:
-    """The batch size ``mjx_rollout_states`` compiles for ``n`` rows: the next power of two, at least 8."""
-    return max(8, 1 << (n - 1).bit_length())
+def mjx_padded_batch(n: int, n_devices: int = 1) -> int:
+    """The batch size ``mjx_rollout_states`` compiles for ``n`` rows: the next power of two, at
+    least 8, rounded up to a multiple of ``n_devices``."""
+    b = max(8, 1 << (n - 1).bit_length())
+    return -(-b // n_devices) * n_devices
 
 
 def mjx_rollout_states(model: mujoco.MjModel, state: np.ndarray, controls: np.ndarray, settings=None,
@@ -163,22 +186,26 @@ def mjx_rollout_states(model: mujoco.MjModel, state: np.ndarray, controls: np.nd
     k (float64; time, qpos and qvel from MJX, every other field as in ``state``) for each k in
     ``keep`` (default: every step). The batch is padded to a power of two (at least 8), so one
     compile serves every batch of a size class (and, with the model as an argument, every model of
-    the same structure; see ``mjx_control_stepper``)."""
+    the same structure; see ``mjx_control_stepper``), and to a multiple of the devices its rows are
+    split over (``common.mjx_devices``)."""
     import jax.numpy as jnp
 
     from ..common.mjx import mjx
+    from ..common.mjx_devices import put_rows
 
     state, controls = np.atleast_2d(state), np.asarray(controls)
     n, T = controls.shape[:2]
     if len(state) != n:
         raise SrMjxError(f"{len(state)} initial states for {n} control sequences")
     mx, step = mjx_control_stepper(model, settings, model_as_argument)
-    B = mjx_padded_batch(n)
+    n_devices = mjx_stepper_devices(model_as_argument)
+    B = mjx_padded_batch(n, n_devices)
     pad = np.r_[np.arange(n), np.full(B - n, n - 1)]
     qpos0, qvel0 = split_state(model, state[pad])
     dx = mjx.make_data(model)
     dx = jax_broadcast(dx, B).replace(qpos=jnp.asarray(qpos0, jnp.float32), qvel=jnp.asarray(qvel0, jnp.float32))
-    ctrl = jnp.asarray(controls[pad], jnp.float32)
+    dx = put_rows(dx, n_devices)
+    ctrl = put_rows(jnp.asarray(controls[pad], jnp.float32), n_devices)
     keep = set(range(T)) if keep is None else set(keep)
     kept = {}
     for k in range(T):
@@ -217,17 +244,22 @@ def mjx_batch(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray
 
 
 def rollout_mjx(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray, nstep: int):
-    """Step every batch row ``nstep`` times with ``jit(vmap(mjx.step))``."""
+    """Step every batch row ``nstep`` times with ``jit(vmap(mjx.step))``, the rows split over the
+    devices ``common.mjx_devices.device_count`` allows."""
     import jax
 
+    from ..common.mjx_devices import device_count, put_rows, put_whole
+
     qpos, qvel, ctrl = map(np.atleast_2d, (qpos, qvel, ctrl))
-    mx, dxb = mjx_batch(world, qpos, qvel, ctrl)
-    step = _mjx_stepper()
-    out = dxb
+    n, n_devices = len(qpos), device_count()
+    pad = np.r_[np.arange(n), np.full(-(-n // n_devices) * n_devices - n, n - 1)]  # a multiple of the devices
+    mx, dxb = mjx_batch(world, qpos[pad], qvel[pad], ctrl[pad])
+    mx, out = put_whole(mx, n_devices), put_rows(dxb, n_devices)
+    step = _mjx_stepper(n_devices)
     for _ in range(int(nstep)):
         out = step(mx, out)
     jax.block_until_ready(out)
-    out_qpos, out_qvel = np.asarray(out.qpos, np.float64), np.asarray(out.qvel, np.float64)
+    out_qpos, out_qvel = np.asarray(out.qpos, np.float64)[:n], np.asarray(out.qvel, np.float64)[:n]
     check_finite(out_qpos, "qpos after MJX rollout")
     return out_qpos, out_qvel
 

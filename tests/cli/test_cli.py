@@ -172,3 +172,20 @@ def test_render_from_a_given_pose_and_intrinsics_writes_that_camera(capsys, tmp_
     cam = json.loads((tmp_path / "img" / "scene_003_camera.json").read_text())
     assert (cam["width"], cam["height"], cam["fx"], cam["fy"], cam["cx"], cam["cy"]) == (320, 240, 300, 310, 160, 120)
     assert cam["camera_to_world"][0][3] == 1.6 and cam["head_pan_tilt_rad"] is None
+
+
+@pytest.mark.parametrize("argv, asked", [(["bench", "run", "--scenes", "{list}", "--backend", "mjx", "--out", "{tmp}/b"], True),
+                                         (["bench", "run", "--scenes", "{list}", "--backend=mjx", "--out", "{tmp}/b"], True),
+                                         (["bench", "run", "--scenes", "{list}", "--out", "{tmp}/b"], False)])
+def test_the_command_asks_for_a_device_per_core_only_for_mjx(argv, asked, monkeypatch, capsys, tmp_path):
+    """``sr-mjx`` (``cli.entry``) asks XLA for one host device per core when a command names
+    ``--backend mjx``, before the command runs, and not otherwise."""
+    import sr_mjx.cli as cli
+    from sr_mjx.common import mjx_devices
+
+    (tmp_path / "list.json").write_text("[1, 2]")
+    calls = []
+    monkeypatch.setattr(mjx_devices, "request_cpu_devices", lambda: calls.append(True))
+    monkeypatch.setattr("sys.argv", ["sr-mjx"] + [a.replace("{list}", str(tmp_path / "list.json")).replace("{tmp}", str(tmp_path)) for a in argv])
+    assert cli.entry() == 2  # the list is not a scene file
+    assert bool(calls) == asked

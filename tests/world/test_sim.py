@@ -65,7 +65,7 @@ def test_mjx_models_of_one_structure_share_one_compiled_step(small_mjx_world, ba
     and the states match the closed-over model's."""
     import copy
 
-    from sr_mjx.world.sim import _mjx_control_step_with_model, full_physics_states, mjx_rollout_states
+    from sr_mjx.world.sim import _mjx_control_step_with_model, full_physics_states, mjx_rollout_states, mjx_stepper_devices
 
     qpos, qvel, ctrl = batch_states
     m = small_mjx_world.model
@@ -74,8 +74,9 @@ def test_mjx_models_of_one_structure_share_one_compiled_step(small_mjx_world, ba
     state = full_physics_states(m, qpos, qvel)
     controls = np.repeat(ctrl[:, None], 5, axis=1)
     arg = mjx_rollout_states(m, state, controls, keep={4}, model_as_argument=True)[4]
-    compiled = _mjx_control_step_with_model()._cache_size()
+    shared = _mjx_control_step_with_model(mjx_stepper_devices())
+    compiled = shared._cache_size()
     mjx_rollout_states(m2, state, controls, keep={4}, model_as_argument=True)
-    assert compiled >= 1 and _mjx_control_step_with_model()._cache_size() == compiled
+    assert compiled >= 1 and shared._cache_size() == compiled
     closed = mjx_rollout_states(m, state, controls, keep={4}, model_as_argument=False)[4]
     np.testing.assert_allclose(arg, closed, atol=1e-5)
