@@ -14,9 +14,9 @@ compared with native MuJoCo's, and the settled states with the one-device run's.
 process also times native MuJoCo (``mujoco.rollout`` on every core) on the same trials and
 candidates (the settle candidates in the native settle world of the same objects).
 
-    python benchmarks/study_mjx_devices.py [--devices 1 2]
+    python benchmarks/study_mjx_devices.py [--devices 1 2] [--tag T]
 
-Writes ``benchmarks/results/mjx_devices.json``.
+Writes ``benchmarks/results/mjx_devices.json`` (``mjx_devices_<T>.json`` with a tag).
 """
 from __future__ import annotations
 
@@ -110,6 +110,7 @@ def run_child(devices: int) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--devices", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--tag", default="", help="writes results/mjx_devices_<tag>.json instead")
     args = ap.parse_args()
     if 1 not in args.devices:
         raise SystemExit("--devices must include 1 (the baseline, and the process that times native MuJoCo)")
@@ -131,7 +132,7 @@ def main() -> None:
            "note": "each configuration in a fresh process; one compile call, then one timed call; cores_used = process CPU time / wall of the timed call",
            "rows": rows}
     RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "mjx_devices.json").write_text(json.dumps(out, indent=1) + "\n")
+    (RESULTS / (f"mjx_devices_{args.tag}.json" if args.tag else "mjx_devices.json")).write_text(json.dumps(out, indent=1) + "\n")
     for r in rows:
         print(r.get("devices"), {w: {k: r[w].get(k) for k in ("env_steps_per_s", "cores_used", "speedup_vs_one_device", "agreement_with_native")}
                                  for w in ("trials", "settle") if w in r})
