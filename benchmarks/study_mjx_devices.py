@@ -10,7 +10,9 @@ Fetch gripper and the sugar-box proxy's 32-vertex hull; 64 table-free trials, th
 ``grasps.trials.run_mjx``) and scene settling (``scenes.settle.SettleWorld`` of 5 proxies, 64
 candidates, 250 steps, ``world.sim.rollout``). Each is called once to compile and once timed; the
 cores used are the process's CPU time over the timed call's wall time. The trials' outcomes are
-compared with native MuJoCo's, and the settled states with the one-device run's. The one-device
+compared with native MuJoCo's, and the settled states with the one-device run's.
+``--execution-steps N`` adds the benchmark's execution stage (``bench_mjx_execution.execution_workload``:
+the default set's first pick on its MJX twin, batch 8, its first N steps). The one-device
 process also times native MuJoCo (``mujoco.rollout`` on every core) on the same trials and
 candidates (the settle candidates in the native settle world of the same objects).
 
@@ -89,17 +91,22 @@ if sys.argv[2] == "native":
     out["settle"]["native"] = {"threads": os.cpu_count(), "sim_s": round(wall, 3), "cores_used": round(cores, 2), "env_steps_per_s": round(64 * 250 / wall),
                                "world": "the native settle world of the same objects"}
 print("settle", {k: v for k, v in out["settle"].items() if k != "q_end"}, file=sys.stderr, flush=True)
+if int(sys.argv[3]):  # the benchmark's execution stage: the default set's first pick, batch 8, its first steps
+    from bench_mjx_execution import execution_workload
+    ex = execution_workload([8], int(sys.argv[3]))
+    out["execution"] = {"picks": 8, "steps": ex["steps_per_pick"], "target": ex["target"], **ex["mjx"]["8"]}
+    print("execution", out["execution"], file=sys.stderr, flush=True)
 print(json.dumps(out))
 """
 
 
-def run_child(devices: int) -> dict:
+def run_child(devices: int, execution_steps: int = 0) -> dict:
     env = dict(os.environ, SR_MJX_MJX_DEVICES=str(devices))
     if devices > 1:
         env["XLA_FLAGS"] = f"{env.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count={devices}".strip()
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-c", CHILD, str(ROOT / "benchmarks"), "native" if devices == 1 else "-"], cwd=ROOT, env=env,
-                          capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-c", CHILD, str(ROOT / "benchmarks"), "native" if devices == 1 else "-", str(execution_steps)],
+                          cwd=ROOT, env=env, capture_output=True, text=True)
     if proc.returncode:
         return {"devices": devices, "error": proc.stderr[-1500:]}
     row = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -111,12 +118,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--devices", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--tag", default="", help="writes results/mjx_devices_<tag>.json instead")
+    ap.add_argument("--execution-steps", type=int, default=0,
+                    help="also time this many steps of the benchmark's execution stage on MJX (the default set's first pick, batch 8)")
     args = ap.parse_args()
     if 1 not in args.devices:
         raise SystemExit("--devices must include 1 (the baseline, and the process that times native MuJoCo)")
     rows = []
     for n in args.devices:
-        rows.append(run_child(n))
+        rows.append(run_child(n, args.execution_steps))
         print({k: ({kk: vv for kk, vv in v.items() if kk not in ("outcomes", "q_end")} if isinstance(v, dict) else v) for k, v in rows[-1].items()},
               flush=True)
     base = next((r for r in rows if r.get("devices") == 1 and "error" not in r), None)
@@ -124,8 +133,9 @@ def main() -> None:
         if base is not None and r is not base and "error" not in r:
             r["trials"]["same_outcome_as_one_device"] = float(np.mean(np.array(r["trials"]["outcomes"]) == np.array(base["trials"]["outcomes"])))
             r["settle"]["max_abs_qpos_diff_vs_one_device"] = float(np.abs(np.array(r["settle"]["q_end"]) - np.array(base["settle"]["q_end"])).max())
-            for w in ("trials", "settle"):
-                r[w]["speedup_vs_one_device"] = round(r[w]["env_steps_per_s"] / base[w]["env_steps_per_s"], 2)
+            for w in ("trials", "settle", "execution"):
+                if w in r and w in base:
+                    r[w]["speedup_vs_one_device"] = round(r[w]["env_steps_per_s"] / base[w]["env_steps_per_s"], 2)
     for r in rows:
         r.get("settle", {}).pop("q_end", None)
     out = {"study": "study_mjx_devices", "date": time.strftime("%Y-%m-%d"), "cpus": os.cpu_count(),
@@ -135,7 +145,7 @@ def main() -> None:
     (RESULTS / (f"mjx_devices_{args.tag}.json" if args.tag else "mjx_devices.json")).write_text(json.dumps(out, indent=1) + "\n")
     for r in rows:
         print(r.get("devices"), {w: {k: r[w].get(k) for k in ("env_steps_per_s", "cores_used", "speedup_vs_one_device", "agreement_with_native")}
-                                 for w in ("trials", "settle") if w in r})
+                                 for w in ("trials", "settle", "execution") if w in r})
 
 
 if __name__ == "__main__":

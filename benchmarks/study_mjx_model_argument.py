@@ -53,12 +53,14 @@ def one_mode(oid: str, source: str, ycb_root: str | None, n_trials: int, as_argu
         native.append(run_trials(tw, batch, "native"))
     tw, batch = batches[-1]
     from sr_mjx.common.mjx import mjx
+    from sr_mjx.common.mjx_devices import put_rows
     from sr_mjx.common.mjx_settings import GRASP_TRIALS
 
     _, step = sim.mjx_control_stepper(tw.model, GRASP_TRIALS)
-    B = sim.mjx_padded_batch(len(batch.qpos0))  # the size the trials ran at; timed at the model's default state
-    dx = sim.jax_broadcast(mjx.make_data(tw.model), B)
-    u = jax.numpy.zeros((B, tw.model.nu), jax.numpy.float32)
+    n_devices = sim.mjx_stepper_devices()
+    B = sim.mjx_padded_batch(len(batch.qpos0), n_devices)  # the size the trials ran at; timed at the model's default state
+    dx = put_rows(sim.jax_broadcast(mjx.make_data(tw.model), B), n_devices)
+    u = put_rows(jax.numpy.zeros((B, tw.model.nu), jax.numpy.float32), n_devices)
     dx = step(dx, u)
     jax.block_until_ready(dx.qpos)
     t0 = time.perf_counter()

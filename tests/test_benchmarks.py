@@ -39,8 +39,9 @@ def test_gpu_benchmarks_execution_workload_runs_tiny_on_the_cpu(tmp_path):
 
 def test_trial_trace_at_the_judge_gives_the_trials_verdict(monkeypatch):
     """``trace_trial.trace`` measures what ``grasps.trials.classify`` judges: its last row is the end
-    of the lift, and the lift rule on its rise and slip gives the trial's outcome (the proxy
-    cleanser's grasp 87 in pose 0, a hanging grasp the trial fails on both thresholds)."""
+    of the lift with the rise and slip ``classify`` computes from the trial's states at its marks,
+    and the lift rule on them gives the trial's outcome (the proxy cleanser's grasp 87 in pose 0,
+    a hanging grasp the trial fails on both thresholds)."""
     monkeypatch.syspath_prepend(str(REPO / "benchmarks"))
     from trace_trial import trace
 
@@ -50,7 +51,7 @@ def test_trial_trace_at_the_judge_gives_the_trials_verdict(monkeypatch):
     from sr_mjx.grasps.database import set_filename
     from sr_mjx.grasps.grasp_set import GraspSet
     from sr_mjx.grasps.trial_world import trial_world
-    from sr_mjx.grasps.trials import LIFT_M, OUTCOMES, make_trials, run_trials
+    from sr_mjx.grasps.trials import LIFT_M, OUTCOMES, _to_hand, make_trials, run_native, run_trials
 
     oid = "021_bleach_cleanser"
     gs = GraspSet.load(REPO / "assets" / "grasps" / "proxy" / set_filename(FETCH_GRIPPER.name, oid))
@@ -58,6 +59,10 @@ def test_trial_trace_at_the_judge_gives_the_trials_verdict(monkeypatch):
     batch = make_trials(tw, gs.poses[[87]])
     rows = trace(tw, batch, every=200)
     assert rows[-1]["step"] == batch.marks["end"] and rows[0]["step"] == batch.marks["closed"]
+    marks = {k: q[0] for k, (q, _) in run_native(tw, batch).items()}  # qpos at the marks, as classify reads them
+    a = tw.object_qadr
+    assert rows[-1]["object_rise_m"] == pytest.approx(marks["end"][a + 2] - marks["approached"][a + 2], abs=1e-4)
+    assert rows[-1]["slip_m"] == pytest.approx(abs(_to_hand(tw, marks["end"]) - _to_hand(tw, marks["closed"])), abs=1e-4)
     outcome = OUTCOMES[int(run_trials(tw, batch, "native")[0])]
     held = held_through_lift(rows[-1]["object_rise_m"], LIFT_M, rows[-1]["slip_m"], 1)
     assert outcome == ("success" if held else "slipped") and outcome == "slipped"

@@ -27,7 +27,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    """Run one command (``argv``, default the process's arguments); the exit status."""
+    return _run(build_parser().parse_args(argv))
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         result = args.func(args)
     except (SrMjxError, OSError) as exc:  # bad input or an unusable file system: one line, no traceback
@@ -44,14 +48,16 @@ def main(argv: list[str] | None = None) -> int:
 
 def entry() -> int:
     """The ``sr-mjx`` command: ``main`` on the process's arguments, after asking XLA for one host
-    device per core when a command names ``--backend mjx`` (``common.mjx_devices``: MJX batches are
-    then split over the cores; ``main`` itself, which tests call in-process, leaves XLA alone)."""
+    device per core when the command's physics backend is MJX (``--backend mjx`` of any command
+    but ``reach``, whose ``mjx`` reach map does not split its batches; ``common.mjx_devices``: MJX
+    batches are then split over the cores). ``main`` itself, which tests call in-process, leaves
+    XLA alone."""
     from ..common.mjx_devices import request_cpu_devices
 
-    argv = sys.argv[1:]
-    if any(a == "--backend=mjx" or (a == "--backend" and b == "mjx") for a, b in zip(argv, argv[1:] + [""])):
+    args = build_parser().parse_args(sys.argv[1:])
+    if getattr(args, "backend", None) == "mjx" and args.command != "reach":
         request_cpu_devices()
-    return main(argv)
+    return _run(args)
 
 
 if __name__ == "__main__":

@@ -6,8 +6,10 @@ default backend (several GPUs, or a CPU whose process started with
 wraps the vmapped function in ``shard_map``, so each device steps its own rows with its own
 solver loop and no collective. (A ``jit`` with the batch axis sharded instead makes XLA
 all-reduce the solver's stopping test in every iteration of its loop; on this CPU that run died
-in XLA's all-reduce rendezvous, README "MJX on this CPU".) The rows are independent, so a row's
-result does not depend on how the batch is split.
+in XLA's all-reduce rendezvous, README "MJX on this CPU".) The rows are independent, so the split
+changes a row's result only by float32 rounding (XLA vectorises a smaller batch differently),
+which contact can amplify: settled candidates differed from one device's by up to 0.11 mm on 2
+devices and 1.2 mm on 4 (``benchmarks/study_mjx_devices.py``).
 
 ``SR_MJX_MJX_DEVICES`` caps how many devices are used (default: all local ones; ``1`` keeps one
 device). The batch size must be a multiple of the device count (``world.sim.mjx_padded_batch``
@@ -40,8 +42,9 @@ def device_count() -> int:
     except ValueError:
         raise SrMjxError(f"{ENV}={value!r} is not a whole number of devices") from None
     if not 1 <= n <= local:
-        raise SrMjxError(f"{ENV}={n}, but JAX has {local} local device(s) ({jax.default_backend()}); on a CPU start the process with "
-                         f"XLA_FLAGS=--xla_force_host_platform_device_count={max(n, 2)} for more")
+        hint = (f"; start the process with XLA_FLAGS={HOST_DEVICES_FLAG}={max(n, 2)} for more host devices"
+                if jax.default_backend() == "cpu" else "")
+        raise SrMjxError(f"{ENV}={n}, but JAX has {local} local {jax.default_backend()} device(s){hint}")
     return n
 
 

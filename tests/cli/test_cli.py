@@ -174,18 +174,21 @@ def test_render_from_a_given_pose_and_intrinsics_writes_that_camera(capsys, tmp_
     assert cam["camera_to_world"][0][3] == 1.6 and cam["head_pan_tilt_rad"] is None
 
 
-@pytest.mark.parametrize("argv, asked", [(["bench", "run", "--scenes", "{list}", "--backend", "mjx", "--out", "{tmp}/b"], True),
-                                         (["bench", "run", "--scenes", "{list}", "--backend=mjx", "--out", "{tmp}/b"], True),
-                                         (["bench", "run", "--scenes", "{list}", "--out", "{tmp}/b"], False)])
-def test_the_command_asks_for_a_device_per_core_only_for_mjx(argv, asked, monkeypatch, capsys, tmp_path):
-    """``sr-mjx`` (``cli.entry``) asks XLA for one host device per core when a command names
-    ``--backend mjx``, before the command runs, and not otherwise."""
+@pytest.mark.parametrize("argv, asked", [(["bench", "run", "--backend", "mjx"], True),
+                                         (["bench", "run", "--backend=mjx"], True),
+                                         (["bench", "run", "--back", "mjx"], True),
+                                         (["world", "--backend", "mjx"], True),
+                                         (["bench", "run"], False),
+                                         (["reach", "--backend", "mjx"], False)])
+def test_the_command_asks_for_a_device_per_core_only_for_mjx_physics(argv, asked, monkeypatch):
+    """``sr-mjx`` (``cli.entry``) asks XLA for one host device per core before the command runs
+    when its physics backend is MJX, and not otherwise (nor for the reach map's ``mjx``)."""
     import sr_mjx.cli as cli
     from sr_mjx.common import mjx_devices
 
-    (tmp_path / "list.json").write_text("[1, 2]")
-    calls = []
-    monkeypatch.setattr(mjx_devices, "request_cpu_devices", lambda: calls.append(True))
-    monkeypatch.setattr("sys.argv", ["sr-mjx"] + [a.replace("{list}", str(tmp_path / "list.json")).replace("{tmp}", str(tmp_path)) for a in argv])
-    assert cli.entry() == 2  # the list is not a scene file
-    assert bool(calls) == asked
+    events = []
+    monkeypatch.setattr(mjx_devices, "request_cpu_devices", lambda: events.append("asked"))
+    monkeypatch.setattr(cli, "_run", lambda args: events.append(args.command) or 0)
+    monkeypatch.setattr("sys.argv", ["sr-mjx"] + argv)
+    assert cli.entry() == 0
+    assert events == (["asked", argv[0]] if asked else [argv[0]])
