@@ -14,7 +14,7 @@ devices and 1.2 mm on 4 (``benchmarks/study_mjx_devices.py``).
 ``SR_MJX_MJX_DEVICES`` caps how many devices are used (default: all local ones; ``1`` keeps one
 device). The batch size must be a multiple of the device count (``world.sim.mjx_padded_batch``
 pads to one). ``request_cpu_devices`` asks XLA for one host device per core; the ``sr-mjx``
-command does so when a command names ``--backend mjx`` (measured in
+command does so when its physics backend is MJX (``cli.entry``; measured in
 ``benchmarks/study_mjx_devices.py``).
 """
 from __future__ import annotations

@@ -21,7 +21,7 @@ import json, os
 import numpy as np
 from sr_mjx.assets.objects import load_object
 from sr_mjx.world.compose import PlacedObject, compose_world, resting_pose
-from sr_mjx.world.sim import _mjx_control_step_with_model, full_physics_states, mjx_rollout_states, rollout_mjx
+from sr_mjx.world.sim import _mjx_control_step_with_model, _mjx_stepper, full_physics_states, mjx_rollout_states, rollout_mjx
 from sr_mjx.world.table import TableSpec
 
 table = TableSpec()
@@ -36,14 +36,15 @@ for n in ("1", "2"):
     os.environ["SR_MJX_MJX_DEVICES"] = n
     states = mjx_rollout_states(m, full_physics_states(m, qpos, qvel), ctrl, keep={5})[5]
     q_settle, _ = rollout_mjx(world, qpos, qvel, ctrl[:, 0], 6)
-    out[n] = {"states": states.tolist(), "settle": q_settle.tolist(), "split_compiles": _mjx_control_step_with_model(2)._cache_size()}
+    out[n] = {"states": states.tolist(), "settle": q_settle.tolist(),
+              "split_compiles": [_mjx_control_step_with_model(2)._cache_size(), _mjx_stepper(2)._cache_size()]}
 print(json.dumps(out))
 """
 
 
 def test_device_count_refuses_more_devices_than_jax_has(monkeypatch):
     monkeypatch.setenv(ENV, "64")
-    with pytest.raises(SrMjxError, match="local device"):
+    with pytest.raises(SrMjxError, match=r"JAX has \d+ local \w+ device"):
         device_count()
 
 
@@ -79,7 +80,9 @@ def test_rows_split_over_two_devices_match_one_device():
     proc = subprocess.run([sys.executable, "-c", CHILD], capture_output=True, text=True, env=env, timeout=900)
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert out["1"]["split_compiles"] == 0 and out["2"]["split_compiles"] == 1  # the second run did split its rows
+    # the second run split its rows, and each split step compiled once for its 6 steps (the empty
+    # fields of mjx.Data go whole, as the step returns them)
+    assert out["1"]["split_compiles"] == [0, 0] and out["2"]["split_compiles"] == [1, 1]
     np.testing.assert_allclose(out["2"]["states"], out["1"]["states"], atol=1e-6)
     np.testing.assert_allclose(out["2"]["settle"], out["1"]["settle"], atol=1e-6)
     assert np.shape(out["2"]["settle"]) == (5, len(out["2"]["settle"][0]))
