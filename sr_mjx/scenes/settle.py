@@ -56,11 +56,13 @@ class SettleConfig:
 class SettleWorld:
     """The shared model of table + all objects, and the bookkeeping to load a candidate into it."""
 
-    def __init__(self, models: list[ObjectModel], table: TableSpec, variant: str = "native"):
+    def __init__(self, models: list[ObjectModel], table: TableSpec, variant: str = "native", mjx_object_geometry: str = "hull"):
+        """``mjx_object_geometry`` (MJX variant only, ``compose_world``'s): each object as one
+        simplified hull (the default, cheap to compile) or its convex parts, as native has them."""
         self.models = models
         self.table = table
         parked = [PlacedObject(m, (3.0 + 0.5 * k, 3.0, PARK_Z, 0.0, 0.0, 0.0, 1.0)) for k, m in enumerate(models)]
-        self.world = compose_world(None, parked, table, variant=variant)
+        self.world = compose_world(None, parked, table, variant=variant, mjx_object_geometry=mjx_object_geometry)
         self.slices = self.world.object_qpos_slices()
         m = self.world.model
         dof = [int(m.jnt_dofadr[m.body_jntadr[m.body(n).id]]) for n in self.world.object_bodies]
