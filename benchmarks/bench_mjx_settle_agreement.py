@@ -21,16 +21,17 @@ from __future__ import annotations
 import argparse
 import tempfile
 import time
+from collections import Counter
 from dataclasses import replace
 from pathlib import Path
 
-import jax
 import numpy as np
+from bench_scenes import stressed_candidates  # this directory is on sys.path when run as a script
 
 from sr_mjx.assets.objects import load_object
 from sr_mjx.common.files import atomic_write_json
 from sr_mjx.common.mjx_devices import device_count
-from sr_mjx.scenes.sampler import SamplerConfig, build_tables, sample_candidates
+from sr_mjx.scenes.sampler import SamplerConfig
 from sr_mjx.scenes.settle import SettleConfig, SettleWorld, settle_candidates
 from sr_mjx.world.table import TableSpec
 
@@ -61,9 +62,7 @@ def main() -> None:
     table = TableSpec()
     with tempfile.TemporaryDirectory() as tmp:  # the job's reach map (from the user cache when there)
         rmap = load_or_compute_reach(Path(tmp), "fetch", table, 0.01)
-    cfg = replace(SamplerConfig(), clearance=args.clearance)
-    c = sample_candidates(build_tables(models, rmap, cfg), cfg, jax.random.PRNGKey(args.seed), 4 * args.candidates)
-    rows = np.flatnonzero(c.valid)[: args.candidates]
+    c, rows = stressed_candidates(models, rmap, SamplerConfig(), args.candidates, args.clearance, args.seed)
     full = replace(SettleConfig(), check_every_s=0.0)
     sw_mjx, sw_native = SettleWorld(models, table, "mjx", args.mjx_geometry), SettleWorld(models, table, variant="native")
     ok_n, fin_n, why_n, t_n = verdicts(sw_mjx, c, rows, full)
@@ -80,11 +79,10 @@ def main() -> None:
            "reason_agreement_mjx_vs_native": float(np.mean(np.array(why_m) == np.array(why_n))),
            "passed": {"native": int(ok_n.sum()), "mjx": int(ok_m.sum()), "native_on_the_job_world": int(ok_job.sum())},
            "native_vs_job_world_verdict_agreement": float(np.mean(ok_n == ok_job)),
-           "reasons": {k: dict(zip(*np.unique(v, return_counts=True))) for k, v in (("native", why_n), ("mjx", why_m), ("native_on_the_job_world", why_job))},
+           "reasons": {k: dict(sorted(Counter(v).items())) for k, v in (("native", why_n), ("mjx", why_m), ("native_on_the_job_world", why_job))},
            "final_position_gap_m": {"median": float(np.median(shift)), "p95": float(np.percentile(shift, 95)), "max": float(shift.max()),
                                     "median_where_both_passed": float(np.median(shift[ok_m & ok_n])) if np.any(ok_m & ok_n) else None},
            "seconds_wall": {"native": round(t_n, 2), "native_job_world": round(t_job, 2), "mjx_compile": round(t_compile, 1), "mjx": round(t_m, 1)}}
-    out["reasons"] = {k: {str(a): int(b) for a, b in v.items()} for k, v in out["reasons"].items()}
     print({k: v for k, v in out.items() if k not in ("objects", "model")})
     atomic_write_json(RESULTS / f"mjx_settle_agreement_{source}{'' if args.mjx_geometry == 'hull' else '_parts'}.json", out)
 

@@ -153,17 +153,24 @@ def settle_side_by_side(models, rmap, tables, cfg, n: int) -> dict:
     return res
 
 
+def stressed_candidates(models, rmap, cfg, n: int, clearance: float = -0.015, seed: int = 3):
+    """(candidates, the first ``n`` valid rows) from the scene job's sampler with footprints
+    allowed to overlap by up to ``-clearance`` m, so objects push each other, tip and slide."""
+    from dataclasses import replace
+
+    loose = replace(cfg, clearance=clearance)
+    c = sample_candidates(build_tables(models, rmap, loose), loose, jax.random.PRNGKey(seed), 4 * n)
+    return c, np.flatnonzero(c.valid)[:n]
+
+
 def settle_stress(models, rmap, cfg, sw, n: int) -> dict:
     """Verdict agreement of the early exit with the full run where settling fails: candidates
-    sampled with footprints allowed to overlap by up to 1.5 cm (clearance -0.015 m), so objects
-    push each other, tip and slide."""
+    sampled with footprints allowed to overlap by up to 1.5 cm (``stressed_candidates``)."""
     from dataclasses import replace
 
     from sr_mjx.scenes.settle import SettleConfig
 
-    loose = replace(cfg, clearance=-0.015)
-    c = sample_candidates(build_tables(models, rmap, loose), loose, jax.random.PRNGKey(3), 4 * n)
-    v = np.flatnonzero(c.valid)[:n]
+    c, v = stressed_candidates(models, rmap, cfg, n)
     ok_e, _, why_e = settle_candidates(sw, c.objects[v], c.poses[v], c.yaws[v], c.xy[v], SettleConfig())
     ok_f, _, why_f = settle_candidates(sw, c.objects[v], c.poses[v], c.yaws[v], c.xy[v], replace(SettleConfig(), check_every_s=0.0))
     return {"candidates": len(v), "rejected_full": int((~ok_f).sum()), "rejected_early_exit": int((~ok_e).sum()),

@@ -18,8 +18,6 @@ import argparse
 import time
 from pathlib import Path
 
-import numpy as np
-
 from sr_mjx.assets.gripper import GRIPPERS
 from sr_mjx.assets.objects import load_object
 from sr_mjx.common.files import atomic_write_json
@@ -27,16 +25,12 @@ from sr_mjx.common.lift_rule import HELD_SLIP, LIFT_SHARE
 from sr_mjx.grasps.database import set_filename
 from sr_mjx.grasps.grasp_set import GraspSet
 from sr_mjx.grasps.trial_world import trial_world
-from sr_mjx.grasps.trials import LIFT_M, OUTCOMES, PROTOCOL, make_trials, run_trials
+from sr_mjx.grasps.trials import LIFT_M, OUTCOMES, PROTOCOL, _to_hand, make_trials, run_trials
+from sr_mjx.scenes.settle import _angle_between
 from sr_mjx.world.sim import full_physics_states, native_rollout_states
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
-
-
-def turn_deg(q_wxyz_a: np.ndarray, q_wxyz_b: np.ndarray) -> float:
-    """Angle (deg) of the rotation between two unit quaternions."""
-    return float(np.degrees(2 * np.arccos(min(1.0, abs(float(np.dot(q_wxyz_a, q_wxyz_b)))))))
 
 
 def trace(tw, batch, every: int) -> list[dict]:
@@ -46,16 +40,12 @@ def trace(tw, batch, every: int) -> list[dict]:
     states = native_rollout_states(m, full_physics_states(m, batch.qpos0), batch.ctrl)[0]
     q = states[:, 1 : 1 + m.nq]
     rest, closed, end = (batch.marks[k] for k in ("approached", "closed", "end"))
-
-    def to_hand(k):
-        return float(np.linalg.norm(q[k, a : a + 3] - q[k, tw.hand_qadr[:3]]))
-
     steps = sorted(set(range(closed, end + 1, every)) | {end})
     return [{"step": int(k), "t_after_close_s": round((k - closed) * m.opt.timestep, 3),
              "hand_rise_m": round(float(q[k, tw.hand_qadr[2]] - q[closed, tw.hand_qadr[2]]), 4),
              "object_rise_m": round(float(q[k, a + 2] - q[rest, a + 2]), 4),
-             "slip_m": round(abs(to_hand(k) - to_hand(closed)), 4),
-             "turn_deg": round(turn_deg(q[k, a + 3 : a + 7], q[rest, a + 3 : a + 7]), 1)} for k in steps]
+             "slip_m": round(abs(_to_hand(tw, q[k]) - _to_hand(tw, q[closed])), 4),
+             "turn_deg": round(float(_angle_between(q[k, a + 3 : a + 7], q[rest, a + 3 : a + 7])), 1)} for k in steps]
 
 
 def main() -> None:

@@ -48,6 +48,11 @@ def device_count() -> int:
     return n
 
 
+def rows_for_devices(n_rows: int, n_devices: int) -> int:
+    """The smallest batch of at least ``n_rows`` rows that splits evenly over ``n_devices``."""
+    return -(-n_rows // n_devices) * n_devices
+
+
 @lru_cache(maxsize=8)
 def _mesh(n_devices: int):
     import jax

@@ -174,8 +174,14 @@ def mjx_control_stepper(model: mujoco.MjModel, settings=None, model_as_argument:
 def mjx_padded_batch(n: int, n_devices: int = 1) -> int:
     """The batch size ``mjx_rollout_states`` compiles for ``n`` rows: the next power of two, at
     least 8, rounded up to a multiple of ``n_devices``."""
-    b = max(8, 1 << (n - 1).bit_length())
-    return -(-b // n_devices) * n_devices
+    from ..common.mjx_devices import rows_for_devices
+
+    return rows_for_devices(max(8, 1 << (n - 1).bit_length()), n_devices)
+
+
+def _padded_index(n: int, size: int) -> np.ndarray:
+    """Row indices of a batch of ``n`` rows padded to ``size`` with copies of its last row."""
+    return np.r_[np.arange(n), np.full(size - n, n - 1)]
 
 
 def mjx_rollout_states(model: mujoco.MjModel, state: np.ndarray, controls: np.ndarray, settings=None,
@@ -200,7 +206,7 @@ def mjx_rollout_states(model: mujoco.MjModel, state: np.ndarray, controls: np.nd
     mx, step = mjx_control_stepper(model, settings, model_as_argument)
     n_devices = mjx_stepper_devices(model_as_argument)
     B = mjx_padded_batch(n, n_devices)
-    pad = np.r_[np.arange(n), np.full(B - n, n - 1)]
+    pad = _padded_index(n, B)
     qpos0, qvel0 = split_state(model, state[pad])
     dx = mjx.make_data(model)
     dx = jax_broadcast(dx, B).replace(qpos=jnp.asarray(qpos0, jnp.float32), qvel=jnp.asarray(qvel0, jnp.float32))
@@ -248,11 +254,11 @@ def rollout_mjx(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarr
     devices ``common.mjx_devices.device_count`` allows."""
     import jax
 
-    from ..common.mjx_devices import device_count, put_rows, put_whole
+    from ..common.mjx_devices import device_count, put_rows, put_whole, rows_for_devices
 
     qpos, qvel, ctrl = map(np.atleast_2d, (qpos, qvel, ctrl))
     n, n_devices = len(qpos), device_count()
-    pad = np.r_[np.arange(n), np.full(-(-n // n_devices) * n_devices - n, n - 1)]  # a multiple of the devices
+    pad = _padded_index(n, rows_for_devices(n, n_devices))
     mx, dxb = mjx_batch(world, qpos[pad], qvel[pad], ctrl[pad])
     mx, out = put_whole(mx, n_devices), put_rows(dxb, n_devices)
     step = _mjx_stepper(n_devices)
