@@ -9,7 +9,9 @@ more than ``--max-parts`` convex parts are recorded as not run with the reason (
 collision cost grows with the part pairs: on this 2-core CPU 64 trials of the 48-part mug did not
 finish in 13 minutes). Results are written after every object; a rerun resumes. MJX runs with
 sr_mjx's convex-collision fix (``common.mjx_convex_fix``) unless ``SR_MJX_MJX_CONVEX=upstream``;
-the file records which (``mjx_convex``). Beside each object's agreement: native against native
+the file records which (``mjx_convex``), and with MJX's hull faces kept whole
+(``common.mjx_hull_faces``, ``mjx_hull_face_vertex_cap`` 64) unless ``SR_MJX_MJX_FACES=upstream``
+(20). Beside each object's agreement: native against native
 on the same trials with the object's start moved 10 nm (``native_vs_native_shifted_10nm``), the
 agreement the outcomes' own sensitivity leaves to any second backend (``--floor-only`` adds it
 to objects already measured).
@@ -29,6 +31,8 @@ from sr_mjx.assets.gripper import FETCH_GRIPPER
 from sr_mjx.assets.objects import load_object
 from sr_mjx.common.files import atomic_write_json, read_json
 from sr_mjx.common.mjx_convex_fix import wanted as convex_fix_wanted
+from sr_mjx.common.mjx_hull_faces import UPSTREAM_CAP, FACE_VERTEX_CAP
+from sr_mjx.common.mjx_hull_faces import wanted as whole_faces_wanted
 from sr_mjx.grasps.sampling import generate_grasp_set
 from sr_mjx.grasps.trial_world import TrialPhysics, trial_world
 from sr_mjx.grasps.trials import OUTCOMES, PROTOCOL, TrialBatch, make_trials, run_trials, subset
@@ -107,10 +111,11 @@ def main() -> None:
     out_path = Path(args.out or RESULTS / f"mjx_agreement_{source}.json")
     out = read_json(out_path) if out_path.is_file() else {}
     convex = "fixed" if convex_fix_wanted() else "upstream"
+    face_cap = FACE_VERTEX_CAP if whole_faces_wanted() else UPSTREAM_CAP
     if (out.get("physics") != repr(TrialPhysics()) or out.get("trials_requested") != args.trials or out.get("protocol") != PROTOCOL
-            or out.get("mjx_convex", "upstream") != convex):
+            or out.get("mjx_convex", "upstream") != convex or out.get("mjx_hull_face_vertex_cap", UPSTREAM_CAP) != face_cap):
         out = {"source": source, "protocol": PROTOCOL, "physics": repr(TrialPhysics()), "trials_requested": args.trials,
-               "mjx_convex": convex, "objects": {}}
+               "mjx_convex": convex, "mjx_hull_face_vertex_cap": face_cap, "objects": {}}
     for oid in args.objects:
         if args.floor_only:
             row = out["objects"].get(oid)

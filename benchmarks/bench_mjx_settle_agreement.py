@@ -13,8 +13,10 @@ it.
 
     python benchmarks/bench_mjx_settle_agreement.py [--ycb-root ../shared/ycb] [--candidates 64]
 
-Writes ``benchmarks/results/mjx_settle_agreement_<source>.json`` (``..._parts.json`` with
-``--mjx-geometry parts``: the objects' convex parts in the MJX world too).
+Writes ``benchmarks/results/mjx_settle_agreement_<source>[_parts][_<tag>][_upstream_faces].json``
+(``_parts`` with ``--mjx-geometry parts``: the objects' convex parts in the MJX world too;
+``--tag`` names another object set; ``_upstream_faces`` when ``SR_MJX_MJX_FACES=upstream`` keeps
+MJX's thinning of hull faces past 20 vertices, ``common.mjx_hull_faces``).
 """
 from __future__ import annotations
 
@@ -30,6 +32,9 @@ from bench_scenes import stressed_candidates  # this directory is on sys.path wh
 
 from sr_mjx.assets.objects import load_object
 from sr_mjx.common.files import atomic_write_json
+from sr_mjx.common.mjx import mjx  # noqa: F401  (importing it installs sr_mjx's MJX fixes unless the environment says otherwise)
+from sr_mjx.common.mjx_convex_fix import installed as convex_fix_installed
+from sr_mjx.common.mjx_hull_faces import face_vertex_cap
 from sr_mjx.common.mjx_devices import device_count
 from sr_mjx.scenes.sampler import SamplerConfig
 from sr_mjx.scenes.settle import SettleConfig, SettleWorld, settle_candidates
@@ -54,6 +59,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--mjx-geometry", choices=("hull", "parts"), default="hull",
                     help="the MJX settle world's objects: one simplified hull each (the scene job's MJX world) or their convex parts")
+    ap.add_argument("--tag", default="", help="added to the result file's name (another object set)")
     args = ap.parse_args()
     from sr_mjx.scenes.job import load_or_compute_reach
 
@@ -73,7 +79,8 @@ def main() -> None:
     ok_m, fin_m, why_m, t_m = verdicts(sw_mjx, c, rows, replace(full, backend="mjx"))
     shift = np.linalg.norm(fin_m[..., :3] - fin_n[..., :3], axis=-1)  # (B, N) m between the backends' final positions
     out = {"benchmark": "bench_mjx_settle_agreement", "date": time.strftime("%Y-%m-%d"), "source": source, "objects": args.objects,
-           "mjx_object_geometry": args.mjx_geometry, "candidates": int(len(rows)), "clearance_m": args.clearance, "seconds": full.seconds, "mjx_devices": device_count(),
+           "mjx_object_geometry": args.mjx_geometry,
+           "mjx_code": {"convex_edge_fix": convex_fix_installed(), "hull_face_vertex_cap": face_vertex_cap()}, "candidates": int(len(rows)), "clearance_m": args.clearance, "seconds": full.seconds, "mjx_devices": device_count(),
            "model": "the settle world's MJX variant on both backends; native also on the native settle world (the scene job's)",
            "verdict_agreement_mjx_vs_native": float(np.mean(ok_m == ok_n)),
            "reason_agreement_mjx_vs_native": float(np.mean(np.array(why_m) == np.array(why_n))),
@@ -84,7 +91,8 @@ def main() -> None:
                                     "median_where_both_passed": float(np.median(shift[ok_m & ok_n])) if np.any(ok_m & ok_n) else None},
            "seconds_wall": {"native": round(t_n, 2), "native_job_world": round(t_job, 2), "mjx_compile": round(t_compile, 1), "mjx": round(t_m, 1)}}
     print({k: v for k, v in out.items() if k not in ("objects", "model")})
-    atomic_write_json(RESULTS / f"mjx_settle_agreement_{source}{'' if args.mjx_geometry == 'hull' else '_parts'}.json", out)
+    name = f"mjx_settle_agreement_{source}{'' if args.mjx_geometry == 'hull' else '_parts'}{'_' + args.tag if args.tag else ''}"
+    atomic_write_json(RESULTS / f"{name}{'_upstream_faces' if face_vertex_cap() <= 20 else ''}.json", out)
 
 
 if __name__ == "__main__":

@@ -1,15 +1,19 @@
 """``mujoco.mjx``, imported quietly (it prints a line when the optional Warp backend is absent),
-with sr_mjx's fix of its convex-convex edge test installed (``common.mjx_convex_fix``; set
-``SR_MJX_MJX_CONVEX=upstream`` to run MJX's own code)."""
+with sr_mjx's two fixes of its convex collision installed: the convex-convex edge test verified
+against the hulls' support functions (``common.mjx_convex_fix``; ``SR_MJX_MJX_CONVEX=upstream``
+runs MJX's own code) and hull faces kept whole instead of thinned past 20 vertices
+(``common.mjx_hull_faces``; ``SR_MJX_MJX_FACES=upstream`` keeps MJX's thinning)."""
 from __future__ import annotations
 
 import contextlib
 import io
 
-from .mjx_convex_fix import install, wanted
+from . import mjx_convex_fix, mjx_hull_faces
 
 with contextlib.redirect_stdout(io.StringIO()):
     from mujoco import mjx  # noqa: F401
 
-if wanted():
-    install()
+if mjx_convex_fix.wanted():
+    mjx_convex_fix.install()
+if mjx_hull_faces.wanted():
+    mjx_hull_faces.install()

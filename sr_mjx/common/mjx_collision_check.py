@@ -1,11 +1,14 @@
-"""MJX's collision distances against native MuJoCo's for one box (a gripper pad) pressed onto one
-convex hull (an object's collision part), over many placements: the check behind
-``common.mjx_convex_fix`` (``benchmarks/bench_mjx_convex_fix.py``, ``tests/common``).
+"""MJX's collision distances against native MuJoCo's for one box pressed onto one convex hull (an
+object's collision part), over many placements: the checks behind ``common.mjx_convex_fix`` and
+``common.mjx_hull_faces`` (``benchmarks/bench_mjx_convex_fix.py``, ``tests/common``).
 
 Frames and units: metres; the hull is re-centred on its centroid at the world origin (the hull's
-own frame, unrotated); each placement puts the box's thin (closing, local y) axis along the inward
-normal of a point sampled uniformly on the hull's surface, spun at random about that normal and
-tilted by a few degrees, its face pressed 0 to ``max_depth`` into the hull.
+own frame, unrotated). ``sample_placements`` (a gripper pad) puts the box's thin (closing, local
+y) axis along the inward normal of a point sampled uniformly on the hull's surface, spun at random
+about that normal and tilted by a few degrees, its face pressed 0 to ``max_depth`` into the hull.
+``support_placements`` (a table) tilts a large box's top face at random and presses it 0 to
+``max_depth`` into the hull's lowest point along that face's normal: a vertex, an edge or a face
+of the hull rests on it (a cylinder's rim, for most tilts).
 """
 from __future__ import annotations
 
@@ -73,9 +76,39 @@ def sample_placements(hull: trimesh.Trimesh, box_half: np.ndarray, n: int, seed:
     return Placements(model, pos, quat, dist)
 
 
+def support_placements(hull: trimesh.Trimesh, box_half: np.ndarray, n: int, seed: int = 0, max_depth: float = 0.002,
+                       tilt_deg: tuple[float, float] = (5.0, 85.0)) -> Placements:
+    """``n`` placements of a box (half-sizes ``box_half``, local z its top face's normal) under
+    ``hull`` (see the module docstring): the top face tilted from the world's +z by an angle drawn
+    uniformly in ``tilt_deg`` about a random horizontal axis and spun at random about its normal,
+    with native MuJoCo's distance for each."""
+    rng = np.random.default_rng(seed)
+    centred = hull.copy()
+    centred.apply_translation(-hull.centroid)
+    model = box_hull_model(centred, box_half)
+    vertices = np.asarray(centred.vertices)
+    data = mujoco.MjData(model)
+    pos, quat, dist = np.zeros((n, 3)), np.zeros((n, 4)), np.zeros(n)
+    for i in range(n):
+        heading = rng.uniform(0.0, 2.0 * np.pi)
+        axis = np.array([np.cos(heading), np.sin(heading), 0.0])
+        tilt = Rotation.from_rotvec(axis * np.radians(rng.uniform(*tilt_deg)))
+        R = (tilt * Rotation.from_rotvec([0.0, 0.0, rng.uniform(-np.pi, np.pi)])).as_matrix()
+        up = R[:, 2]
+        lowest = float((vertices @ up).min())
+        pos[i] = up * (lowest + rng.uniform(0.0, max_depth) - box_half[2])
+        quat[i] = quat_wxyz_from_matrix(R)
+        data.qpos[:] = [0, 0, 0, 1, 0, 0, 0]
+        data.mocap_pos[0], data.mocap_quat[0] = pos[i], quat[i]
+        mujoco.mj_forward(model, data)
+        dist[i] = min((float(c.dist) for c in data.contact[: data.ncon]), default=np.inf)
+    return Placements(model, pos, quat, dist)
+
+
 def mjx_distances(placements: Placements) -> np.ndarray:
     """MJX's deepest box-hull distance (m) per placement, one ``jit(vmap(mjx.forward))`` traced
-    here, so it uses whichever convex code is installed at the call (``mjx_convex_fix``)."""
+    here, so it uses whichever convex code is installed at the call (``mjx_convex_fix``) and the
+    face cap in force at the call (``mjx_hull_faces``)."""
     import jax
     import jax.numpy as jnp
 

@@ -1,0 +1,84 @@
+"""MJX's convex hulls with their faces kept whole (mujoco-mjx 3.17.0).
+
+The defect (measured, ``benchmarks/bench_mjx_settle_agreement.py``): when ``mjx.put_model``
+prepares a mesh for convex collision, ``mjx._src.mesh._merge_coplanar`` merges coplanar triangles
+into polygon faces and thins every face of more than ``_MAX_HULL_FACE_VERTICES`` (20) vertices to
+every k-th vertex (it warns "coplanar face with more than 20 vertices"). A 24-sided cylinder's
+cap becomes a 12-gon whose chords are no edge of any side face, and ``_get_edge_normals`` then
+drops every edge with a single adjacent face: the cap's chords and all 24 rim edges. Such a hull
+has no rim: MJX misses or misjudges rim contacts (one of 40 random rim-on-table placements of a
+24-sided cylinder came out 266 mm off native MuJoCo's depth), and in a settle of five proxies
+upright soup and tuna cans pushed by their neighbours tipped 20-90 deg on MJX where native MuJoCo
+left them within 1 deg: MJX agreed with native on 79.7 % of 64 candidates, 98.4 % with whole faces.
+The proxies' cylinders (cans, bottles, the marker, the bowl's and mug's bodies, the drill's
+grip) have 24-vertex caps; of the scans' convex parts, some of the banana's, drill's and
+scissors' have flat cut faces of 21-29 vertices.
+
+The fix: the cap is raised to ``FACE_VERTEX_CAP`` (64) vertices, so those faces stay whole and keep
+their rim edges; MJX still thins (and warns about) a face of more than 64. A mesh whose faces all
+have at most 20 vertices is prepared exactly as before. Faces wider than 20 make that mesh's
+polygon clipping wider (its face array is padded to its widest face); the cost is measured in
+the README.
+
+``install`` sets the cap (``sr_mjx.common.mjx`` calls it on import). It acts in ``put_model``,
+not in a compiled step: a model put while it is installed keeps whole faces.
+``SR_MJX_MJX_FACES=upstream`` before the import keeps MJX's 20; ``upstream_faces()`` does so
+for the models put within the block (the A/B benchmark).
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+
+from .errors import SrMjxError
+
+ENV = "SR_MJX_MJX_FACES"
+FACE_VERTEX_CAP = 64
+UPSTREAM_CAP = 20  # mujoco-mjx 3.17.0's _MAX_HULL_FACE_VERTICES
+_state = {"installed": False}
+
+
+def wanted() -> bool:
+    """False when ``SR_MJX_MJX_FACES=upstream`` asks for MJX's own face thinning."""
+    value = os.environ.get(ENV, "whole").strip().lower()
+    if value not in ("whole", "upstream"):
+        raise SrMjxError(f"{ENV} must be 'whole' or 'upstream', got {value!r}")
+    return value == "whole"
+
+
+def _mesh_module():
+    from mujoco.mjx._src import mesh
+
+    if not isinstance(getattr(mesh, "_MAX_HULL_FACE_VERTICES", None), int):
+        raise SrMjxError("mujoco-mjx's mjx._src.mesh no longer has _MAX_HULL_FACE_VERTICES, which "
+                         "sr_mjx.common.mjx_hull_faces raises; check whether this mujoco-mjx version "
+                         f"still thins hull faces, or set {ENV}=upstream")
+    return mesh
+
+
+def face_vertex_cap() -> int:
+    """The widest hull face (vertices) MJX keeps whole in this process."""
+    return int(_mesh_module()._MAX_HULL_FACE_VERTICES)
+
+
+def installed() -> bool:
+    return _state["installed"]
+
+
+def install() -> None:
+    """Raise MJX's face-vertex cap to ``FACE_VERTEX_CAP`` (idempotent; never lowers it)."""
+    mesh = _mesh_module()
+    mesh._MAX_HULL_FACE_VERTICES = max(int(mesh._MAX_HULL_FACE_VERTICES), FACE_VERTEX_CAP)
+    _state["installed"] = True
+
+
+@contextlib.contextmanager
+def upstream_faces():
+    """Within the block, ``mjx.put_model`` thins faces as MJX does (cap 20)."""
+    mesh = _mesh_module()
+    before = mesh._MAX_HULL_FACE_VERTICES
+    mesh._MAX_HULL_FACE_VERTICES = UPSTREAM_CAP
+    try:
+        yield
+    finally:
+        mesh._MAX_HULL_FACE_VERTICES = before
