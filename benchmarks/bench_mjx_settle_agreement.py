@@ -14,7 +14,8 @@ it.
     python benchmarks/bench_mjx_settle_agreement.py [--ycb-root ../shared/ycb] [--candidates 64]
 
 Writes ``benchmarks/results/mjx_settle_agreement_<source>[_parts][_<tag>][_upstream_faces].json``
-(``_parts`` with ``--mjx-geometry parts``: the objects' convex parts in the MJX world too;
+(``_parts`` with ``--mjx-geometry parts``, the default: the objects' convex parts in the MJX world
+too; none with ``hull``;
 ``--tag`` names another object set; ``_upstream_faces`` when ``SR_MJX_MJX_FACES=upstream`` keeps
 MJX's thinning of hull faces past 20 vertices, ``common.mjx_hull_faces``).
 """
@@ -57,8 +58,8 @@ def main() -> None:
     ap.add_argument("--candidates", type=int, default=64)
     ap.add_argument("--clearance", type=float, default=-0.015, help="m between footprints (negative: they may overlap)")
     ap.add_argument("--seed", type=int, default=3)
-    ap.add_argument("--mjx-geometry", choices=("hull", "parts"), default="hull",
-                    help="the MJX settle world's objects: one simplified hull each (the scene job's MJX world) or their convex parts")
+    ap.add_argument("--mjx-geometry", choices=("hull", "parts"), default="parts",
+                    help="the MJX settle world's objects: their convex parts (SettleWorld's MJX default, as native has them) or one simplified hull each")
     ap.add_argument("--tag", default="", help="added to the result file's name (another object set)")
     args = ap.parse_args()
     from sr_mjx.scenes.job import load_or_compute_reach

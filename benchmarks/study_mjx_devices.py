@@ -7,7 +7,7 @@ JAX's local devices with ``shard_map``, and a CPU process started with
 
 Each configuration runs in a fresh process: the grasp trials (``bench_gpu.py``'s trial world: the
 Fetch gripper and the sugar-box proxy's 32-vertex hull; 64 table-free trials, the whole timeline,
-``grasps.trials.run_mjx``) and scene settling (``scenes.settle.SettleWorld`` of 5 proxies, 64
+``grasps.trials.run_mjx``) and scene settling (``scenes.settle.SettleWorld`` of 5 proxies, one hull each, 64
 candidates, 250 steps, ``world.sim.rollout``). Each is called once to compile and once timed; the
 cores used are the process's CPU time over the timed call's wall time. The trials' outcomes are
 compared with native MuJoCo's, and the settled states with the one-device run's.
@@ -74,7 +74,7 @@ if sys.argv[2] == "native":  # native MuJoCo's rollout on every core, the same t
 print("trials", out["trials"], file=sys.stderr, flush=True)
 
 models = [load_object(o, "proxy") for o in object_ids()[:5]]
-sw = SettleWorld(models, TableSpec(), variant="mjx")
+sw = SettleWorld(models, TableSpec(), variant="mjx", mjx_object_geometry="hull")  # the workload recorded (the MJX default until 2026-12-18)
 rng = np.random.default_rng(0)
 q = np.array([sw.candidate_qpos(np.arange(5), np.zeros(5, int), rng.uniform(0, 6.28, 5),
               np.stack([np.full(5, 0.6), np.linspace(-0.4, 0.4, 5)], axis=1) + rng.uniform(-0.01, 0.01, (5, 2)))[0] for _ in range(64)])

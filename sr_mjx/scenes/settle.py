@@ -56,9 +56,11 @@ class SettleConfig:
 class SettleWorld:
     """The shared model of table + all objects, and the bookkeeping to load a candidate into it."""
 
-    def __init__(self, models: list[ObjectModel], table: TableSpec, variant: str = "native", mjx_object_geometry: str = "hull"):
-        """``mjx_object_geometry`` (MJX variant only, ``compose_world``'s): each object as one
-        simplified hull (the default, cheap to compile) or its convex parts, as native has them."""
+    def __init__(self, models: list[ObjectModel], table: TableSpec, variant: str = "native", mjx_object_geometry: str = "parts"):
+        """``mjx_object_geometry`` (MJX variant only, ``compose_world``'s): each object's convex
+        parts, as native has them (the default), or one simplified hull (cheaper to compile, but
+        not the shape the stable poses were computed on: native MuJoCo on the proxies' hulls
+        turned 47 of 64 candidates the parts world passes, ``bench_mjx_settle_agreement.py``)."""
         self.models = models
         self.table = table
         parked = [PlacedObject(m, (3.0 + 0.5 * k, 3.0, PARK_Z, 0.0, 0.0, 0.0, 1.0)) for k, m in enumerate(models)]

@@ -34,9 +34,9 @@ def test_rest_check_rejects_objects_still_moving():
     assert not ok[0] and reasons[0].startswith("not at rest"), reasons[0]
 
 
-def test_mjx_settle_world_keeps_the_parts_when_asked():
-    """The MJX settle world gives each object one simplified hull by default, its convex parts (as
-    the native world has them) with ``mjx_object_geometry="parts"``."""
+def test_mjx_settle_world_keeps_the_parts_unless_asked_for_hulls():
+    """The MJX settle world gives each object its convex parts by default (as the native world
+    has them), one simplified hull with ``mjx_object_geometry="hull"``."""
     models = [load_object(o, "proxy") for o in ("011_banana", "024_bowl")]
 
     def object_geoms(sw):  # the colliding geoms of each object (a native world also draws each object)
@@ -44,6 +44,6 @@ def test_mjx_settle_world_keeps_the_parts_when_asked():
         collides = (m.geom_contype | m.geom_conaffinity) != 0
         return [int(np.sum((m.geom_bodyid == b) & collides)) for b in sw.body_ids]
 
-    assert object_geoms(SettleWorld(models, TableSpec(), "mjx")) == [1, 1]
-    parts = object_geoms(SettleWorld(models, TableSpec(), "mjx", "parts"))
+    assert object_geoms(SettleWorld(models, TableSpec(), "mjx", "hull")) == [1, 1]
+    parts = object_geoms(SettleWorld(models, TableSpec(), "mjx"))
     assert parts == [len(m.collision_parts) for m in models] == object_geoms(SettleWorld(models, TableSpec()))
