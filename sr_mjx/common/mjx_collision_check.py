@@ -46,6 +46,15 @@ def box_hull_model(hull: trimesh.Trimesh, box_half: np.ndarray) -> mujoco.MjMode
     return spec.compile()
 
 
+def _native_deepest(model: mujoco.MjModel, data: mujoco.MjData, pos: np.ndarray, quat: np.ndarray) -> float:
+    """Native MuJoCo's deepest box-hull distance (m; inf without contact), the hull at rest and
+    the box at ``pos`` / ``quat`` (wxyz)."""
+    data.qpos[:] = [0, 0, 0, 1, 0, 0, 0]
+    data.mocap_pos[0], data.mocap_quat[0] = pos, quat
+    mujoco.mj_forward(model, data)
+    return min((float(c.dist) for c in data.contact[: data.ncon]), default=np.inf)
+
+
 def sample_placements(hull: trimesh.Trimesh, box_half: np.ndarray, n: int, seed: int = 0, max_depth: float = 0.001,
                       tilt_deg: float = 2.0) -> Placements:
     """``n`` box placements pressed into ``hull`` (see the module docstring), with native MuJoCo's
@@ -69,10 +78,7 @@ def sample_placements(hull: trimesh.Trimesh, box_half: np.ndarray, n: int, seed:
         R = tilt @ spin @ frame
         pos[i] = points[i] + normal * (half[1] - rng.uniform(0.0, max_depth))
         quat[i] = quat_wxyz_from_matrix(R)
-        data.qpos[:] = [0, 0, 0, 1, 0, 0, 0]
-        data.mocap_pos[0], data.mocap_quat[0] = pos[i], quat[i]
-        mujoco.mj_forward(model, data)
-        dist[i] = min((float(c.dist) for c in data.contact[: data.ncon]), default=np.inf)
+        dist[i] = _native_deepest(model, data, pos[i], quat[i])
     return Placements(model, pos, quat, dist)
 
 
@@ -98,10 +104,7 @@ def support_placements(hull: trimesh.Trimesh, box_half: np.ndarray, n: int, seed
         lowest = float((vertices @ up).min())
         pos[i] = up * (lowest + rng.uniform(0.0, max_depth) - box_half[2])
         quat[i] = quat_wxyz_from_matrix(R)
-        data.qpos[:] = [0, 0, 0, 1, 0, 0, 0]
-        data.mocap_pos[0], data.mocap_quat[0] = pos[i], quat[i]
-        mujoco.mj_forward(model, data)
-        dist[i] = min((float(c.dist) for c in data.contact[: data.ncon]), default=np.inf)
+        dist[i] = _native_deepest(model, data, pos[i], quat[i])
     return Placements(model, pos, quat, dist)
 
 
