@@ -78,6 +78,18 @@ def test_backends_agree_on_fixed_batch():
     assert np.mean(outs["native"] == outs["mjx"]) >= 0.9
 
 
+def test_backends_agree_on_a_cylinder_s_trials():
+    """The same on the tuna can (a 24-sided cylinder): with MJX's hull faces kept whole
+    (``common.mjx_hull_faces``) its rims are there, which MJX's own thinning drops (52 % agreement
+    over 42 benchmark trials, README)."""
+    obj = load_object("007_tuna_fish_can", "proxy")
+    gs = generate_grasp_set(obj, FETCH_GRIPPER, count=12, seed=3)
+    tw = build_trial_world(FETCH_GRIPPER, obj, 0, geometry="parts")
+    batch = make_trials(tw, gs.poses, 0.003, 0.03, 2, seed=1)
+    outs = {backend: run_trials(tw, batch, backend) for backend in ("native", "mjx")}
+    assert np.mean(outs["native"] == outs["mjx"]) >= 0.9
+
+
 def test_scores_are_stored_per_stable_pose(sugar):
     """Scoring writes per-pose success rates, their probability-weighted mean and the settings."""
     obj, k, tw = sugar
