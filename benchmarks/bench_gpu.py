@@ -13,7 +13,10 @@ On a GPU machine, in the project's virtual environment::
 script, so it cannot rot); its figures mean nothing. The benchmark's whole-robot execution stage
 runs the default set's first scene's first pick, replicated to each batch size, on the scene's MJX
 twin (``bench_mjx_execution.execution_workload``; its agreement with native is
-``bench_mjx_execution.py``'s job).
+``bench_mjx_execution.py``'s job). The settle model holds ``--settle-objects`` proxies as their
+convex parts (``--settle-geometry``; the 16 proxies' 42 parts world has not been compiled on MJX
+on the 2-core CPU, where the 16 scans' hull world took over 19 minutes and did not finish:
+``--settle-objects 5`` is the measured size, ``bench_mjx_settle_agreement.py``).
 """
 from __future__ import annotations
 
@@ -83,7 +86,7 @@ def trial_workload(batches: list[int], steps: int | None, agreement_n: int) -> d
     return out
 
 
-def settle_workload(batches: list[int], steps: int, n_objects: int) -> dict:
+def settle_workload(batches: list[int], steps: int, n_objects: int, geometry: str = "parts") -> dict:
     from sr_mjx.assets.catalogue import object_ids
     from sr_mjx.assets.objects import load_object
     from sr_mjx.scenes.settle import SettleWorld
@@ -92,7 +95,7 @@ def settle_workload(batches: list[int], steps: int, n_objects: int) -> dict:
 
     models = [load_object(o, "proxy") for o in object_ids()[:n_objects]]
     table = TableSpec()
-    sw = SettleWorld(models, table, variant="mjx")
+    sw = SettleWorld(models, table, variant="mjx", mjx_object_geometry=geometry)
     native = SettleWorld(models, table, variant="native")
     k = min(5, n_objects)
     rng = np.random.default_rng(0)
@@ -105,7 +108,7 @@ def settle_workload(batches: list[int], steps: int, n_objects: int) -> dict:
             rows.append(world.candidate_qpos(objs, np.zeros(k, int), rng.uniform(0, 6.28, k), xy)[0])
         return np.array(rows)
 
-    out = {"objects_in_model": n_objects, "placed_per_candidate": k, "steps": steps, "mjx": {}, "native_cpu": {}}
+    out = {"objects_in_model": n_objects, "mjx_object_geometry": geometry, "placed_per_candidate": k, "steps": steps, "mjx": {}, "native_cpu": {}}
     m = sw.world.model
     for b in batches:
         q = qpos_batch(sw, b)
@@ -134,6 +137,8 @@ def main() -> None:
     ap.add_argument("--tiny", action="store_true", help="batch 8, a few steps, 3 settle objects: the CPU smoke run")
     ap.add_argument("--batches", type=int, nargs="+", default=[1024, 4096, 16384, 32768])
     ap.add_argument("--settle-objects", type=int, default=16, help="objects in the settle model (16: the job's model)")
+    ap.add_argument("--settle-geometry", choices=("parts", "hull"), default="parts",
+                    help="the MJX settle model's objects: their convex parts (SettleWorld's default, the native shapes) or one 32-vertex hull each")
     ap.add_argument("--workloads", default="trials,settle,execution", help="comma-separated subset of trials, settle, execution")
     ap.add_argument("--out", default=str(RESULTS / "gpu.json"))
     args = ap.parse_args()
@@ -147,7 +152,7 @@ def main() -> None:
     if "trials" in workloads:
         report["trials"] = trial_workload(batches, 5 if args.tiny else None, 0 if args.tiny else 256)
     if "settle" in workloads:
-        report["settle"] = settle_workload(batches, 3 if args.tiny else 250, 3 if args.tiny else args.settle_objects)
+        report["settle"] = settle_workload(batches, 3 if args.tiny else 250, 3 if args.tiny else args.settle_objects, args.settle_geometry)
     if "execution" in workloads:
         from bench_mjx_execution import execution_workload  # this directory is on sys.path when run as a script
 

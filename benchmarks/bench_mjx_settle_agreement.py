@@ -7,8 +7,9 @@ compile on MJX within 19 minutes on this CPU, README), candidates from the scene
 with footprints allowed to overlap by ``--clearance`` (default -0.015 m: objects push each other,
 tip and slide, so verdicts are not all "ok"), settled for the full 0.5 s on both backends
 (native's early exit off, so both run the same horizon), judged by ``settle_candidates``'s rules.
-Reports the verdict agreement, the rejection reasons, and how far MJX's final object positions
-lie from native's. Native MuJoCo on the native settle world (the scene job's) is reported beside
+Reports the verdict agreement, the rejection reasons, how far MJX's final object positions lie
+from native's, and for each candidate the backends judge differently how far each object moved
+and turned on each. Native MuJoCo on the native settle world (the scene job's) is reported beside
 it.
 
     python benchmarks/bench_mjx_settle_agreement.py [--ycb-root ../shared/ycb] [--candidates 64]
@@ -38,7 +39,7 @@ from sr_mjx.common.mjx_convex_fix import installed as convex_fix_installed
 from sr_mjx.common.mjx_hull_faces import face_vertex_cap
 from sr_mjx.common.mjx_devices import device_count
 from sr_mjx.scenes.sampler import SamplerConfig
-from sr_mjx.scenes.settle import SettleConfig, SettleWorld, settle_candidates
+from sr_mjx.scenes.settle import SettleConfig, SettleWorld, _angle_between, settle_candidates
 from sr_mjx.world.table import TableSpec
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -79,6 +80,9 @@ def main() -> None:
     t_compile = time.perf_counter() - t0
     ok_m, fin_m, why_m, t_m = verdicts(sw_mjx, c, rows, replace(full, backend="mjx"))
     shift = np.linalg.norm(fin_m[..., :3] - fin_n[..., :3], axis=-1)  # (B, N) m between the backends' final positions
+    targets = np.array([sw_mjx.candidate_qpos(c.objects[r], c.poses[r], c.yaws[r], c.xy[r])[1] for r in rows])  # (B, N, 7) resting poses
+    moved = {k: (np.linalg.norm(f[..., :3] - targets[..., :3], axis=-1), _angle_between(f[..., [6, 3, 4, 5]], targets[..., [6, 3, 4, 5]]))
+             for k, f in (("native", fin_n), ("mjx", fin_m))}  # per object: m from its resting pose, deg turned
     out = {"benchmark": "bench_mjx_settle_agreement", "date": time.strftime("%Y-%m-%d"), "source": source, "objects": args.objects,
            "mjx_object_geometry": args.mjx_geometry,
            "mjx_code": {"convex_edge_fix": convex_fix_installed(), "hull_face_vertex_cap": face_vertex_cap()}, "candidates": int(len(rows)), "clearance_m": args.clearance, "seconds": full.seconds, "mjx_devices": device_count(),
@@ -90,8 +94,15 @@ def main() -> None:
            "reasons": {k: dict(sorted(Counter(v).items())) for k, v in (("native", why_n), ("mjx", why_m), ("native_on_the_job_world", why_job))},
            "final_position_gap_m": {"median": float(np.median(shift)), "p95": float(np.percentile(shift, 95)), "max": float(shift.max()),
                                     "median_where_both_passed": float(np.median(shift[ok_m & ok_n])) if np.any(ok_m & ok_n) else None},
+           "verdict_disagreements": [
+               {"candidate": int(b), "native": why_n[b], "mjx": why_m[b],
+                "objects": [{"object": args.objects[o], "pose": int(c.poses[rows[b]][i]),
+                             "moved_cm": {k: round(float(moved[k][0][b, i]) * 100, 2) for k in moved},
+                             "turned_deg": {k: round(float(moved[k][1][b, i]), 1) for k in moved}}
+                            for i, o in enumerate(c.objects[rows[b]])]}
+               for b in np.flatnonzero(ok_m != ok_n)],
            "seconds_wall": {"native": round(t_n, 2), "native_job_world": round(t_job, 2), "mjx_compile": round(t_compile, 1), "mjx": round(t_m, 1)}}
-    print({k: v for k, v in out.items() if k not in ("objects", "model")})
+    print({k: v for k, v in out.items() if k not in ("objects", "model", "verdict_disagreements")})
     name = f"mjx_settle_agreement_{source}{'' if args.mjx_geometry == 'hull' else '_parts'}{'_' + args.tag if args.tag else ''}"
     atomic_write_json(RESULTS / f"{name}{'_upstream_faces' if face_vertex_cap() <= 20 else ''}.json", out)
 

@@ -2,23 +2,23 @@
 
 The defect (measured, ``benchmarks/bench_mjx_settle_agreement.py``): when ``mjx.put_model``
 prepares a mesh for convex collision, ``mjx._src.mesh._merge_coplanar`` merges coplanar triangles
-into polygon faces and thins every face of more than ``_MAX_HULL_FACE_VERTICES`` (20) vertices to
-every k-th vertex (it warns "coplanar face with more than 20 vertices"). A 24-sided cylinder's
-cap becomes a 12-gon whose chords are no edge of any side face, and ``_get_edge_normals`` then
-drops every edge with a single adjacent face: the cap's chords and all 24 rim edges. Such a hull
-has no rim: MJX misses or misjudges rim contacts (one of 40 random rim-on-table placements of a
-24-sided cylinder came out 266 mm off native MuJoCo's depth), and in a settle of five proxies
-upright soup and tuna cans pushed by their neighbours tipped 20-90 deg on MJX where native MuJoCo
-left them within 1 deg: MJX agreed with native on 79.7 % of 64 candidates, 98.4 % with whole faces.
-The proxies' cylinders (cans, bottles, the marker, the bowl's and mug's bodies, the drill's
-grip) have 24-vertex caps; of the scans' convex parts, some of the banana's, drill's and
-scissors' have flat cut faces of 21-29 vertices.
+into polygon faces and thins every face of ``_MAX_HULL_FACE_VERTICES`` (20) or more vertices to
+every k-th vertex (``k = n // 20 + 1``; it warns "coplanar face with more than 20 vertices" only
+past 20). A 24-sided cylinder's cap becomes a 12-gon whose chords are no edge of any side face,
+and ``_get_edge_normals`` then drops every edge with a single adjacent face: the cap's chords and
+all 24 rim edges (72 edges -> 24). Such a hull has no rim: a table box pressed on a 24-sided
+cylinder's rim got MJX depths 241 and 313 mm off native MuJoCo's in 2 of 124 placements
+(``tests/common/test_mjx_hull_faces.py``); in a settle of five proxies MJX agreed with native on
+79.7 % of 64 stressed candidates, 98.4 % with whole faces; MJX grasp trials on the soup and tuna
+cans agreed with native on 67.5 and 52.4 %, 100 and 97.6 % with whole faces (README). The
+proxies' cylinders (cans, bottles, the marker, the bowl's and mug's bodies, the drill's grip)
+have 24-vertex caps; of the scans' convex parts, some of the banana's, drill's and scissors' have
+flat cut faces of 21-29 vertices.
 
-The fix: the cap is raised to ``FACE_VERTEX_CAP`` (64) vertices, so those faces stay whole and keep
-their rim edges; MJX still thins (and warns about) a face of more than 64. A mesh whose faces all
-have at most 20 vertices is prepared exactly as before. Faces wider than 20 make that mesh's
-polygon clipping wider (its face array is padded to its widest face); the cost is measured in
-the README.
+The fix: the cap is raised to ``FACE_VERTEX_CAP`` (64), so faces of up to 63 vertices stay whole
+and keep their rim edges (MJX still thins one of 64 or more). A mesh whose faces all have fewer
+than 20 vertices is prepared exactly as before. The rims' edges cost time: MJX's separating-axis
+test pairs every edge of one hull with every edge of the other (1.6-3.1x per settle, README).
 
 ``install`` sets the cap (``sr_mjx.common.mjx`` calls it on import). It acts in ``put_model``,
 not in a compiled step: a model put while it is installed keeps whole faces.
@@ -74,7 +74,8 @@ def install() -> None:
 
 @contextlib.contextmanager
 def upstream_faces():
-    """Within the block, ``mjx.put_model`` thins faces as MJX does (cap 20)."""
+    """Within the block, ``mjx.put_model`` thins faces as MJX does (cap 20); ``world.sim``'s cached
+    MJX steppers are keyed by the cap, so a model stepped inside the block is put again."""
     mesh = _mesh_module()
     before = mesh._MAX_HULL_FACE_VERTICES
     mesh._MAX_HULL_FACE_VERTICES = UPSTREAM_CAP

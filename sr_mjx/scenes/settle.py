@@ -59,8 +59,9 @@ class SettleWorld:
     def __init__(self, models: list[ObjectModel], table: TableSpec, variant: str = "native", mjx_object_geometry: str = "parts"):
         """``mjx_object_geometry`` (MJX variant only, ``compose_world``'s): each object's convex
         parts, as native has them (the default), or one simplified hull (cheaper to compile, but
-        not the shape the stable poses were computed on: native MuJoCo on the proxies' hulls
-        turned 47 of 64 candidates the parts world passes, ``bench_mjx_settle_agreement.py``)."""
+        not the shape the stable poses were computed on: of 64 stressed proxy candidates native
+        MuJoCo passed 9 on the hulls, 47 turning more than 5 deg, against 52 on the parts,
+        ``bench_mjx_settle_agreement.py``)."""
         self.models = models
         self.table = table
         parked = [PlacedObject(m, (3.0 + 0.5 * k, 3.0, PARK_Z, 0.0, 0.0, 0.0, 1.0)) for k, m in enumerate(models)]

@@ -137,7 +137,7 @@ def mjx_control_stepper(model: mujoco.MjModel, settings=None, model_as_argument:
     """(mx, step) for ``model``: ``mx = mjx.put_model`` of the model (at ``settings``, a
     ``common.mjx_settings.MjxSolverSettings``, when given) and ``step(dx, ctrl)``, a
     ``jit(vmap(mjx.step))`` that sets each batch row's control (B, nu) before stepping it. Cached
-    per model and settings (a few models at a time). ``model_as_argument`` (default
+    per model, settings and MJX hull-face cap (``common.mjx_hull_faces``; a few models at a time). ``model_as_argument`` (default
     ``MODEL_AS_ARGUMENT``): pass ``mx`` to one shared compiled step rather than closing over it;
     that step splits its rows over ``mjx_stepper_devices()`` devices, so ``dx`` and ``ctrl`` must
     be batches of a multiple of that many rows, placed by ``common.mjx_devices.put_rows``."""
@@ -146,11 +146,12 @@ def mjx_control_stepper(model: mujoco.MjModel, settings=None, model_as_argument:
     from ..common.cache import enable_jax_compilation_cache
     from ..common.mjx import mjx
     from ..common.mjx_devices import put_whole
+    from ..common.mjx_hull_faces import face_vertex_cap
 
     enable_jax_compilation_cache()
     as_arg = MODEL_AS_ARGUMENT if model_as_argument is None else bool(model_as_argument)
     n_devices = mjx_stepper_devices(as_arg)
-    key = (id(model), settings, as_arg, n_devices)
+    key = (id(model), settings, as_arg, n_devices, face_vertex_cap())  # the face cap shapes the mjx.Model
     hit = _MJX_CONTROL_STEPPERS.get(key)
     if hit is None or hit[0] is not model:  # ids of freed models are reused
         if len(_MJX_CONTROL_STEPPERS) > 16:
