@@ -7,7 +7,7 @@ every k-th vertex (``k = n // 20 + 1``; it warns "coplanar face with more than 2
 past 20). A 24-sided cylinder's cap becomes a 12-gon whose chords are no edge of any side face,
 and ``_get_edge_normals`` then drops every edge with a single adjacent face: the cap's chords and
 all 24 rim edges (72 edges -> 24). Such a hull has no rim: a table box pressed on a 24-sided
-cylinder's rim got MJX depths 241 and 313 mm off native MuJoCo's in 2 of 124 placements
+cylinder's rim got MJX depths 208-313 mm off native MuJoCo's in 11 of 480 placements
 (``tests/common/test_mjx_hull_faces.py``); in a settle of five proxies MJX agreed with native on
 79.7 % of 64 stressed candidates, 98.4 % with whole faces; MJX grasp trials on the soup and tuna
 cans agreed with native on 67.5 and 52.4 %, 100 and 97.6 % with whole faces (README). The

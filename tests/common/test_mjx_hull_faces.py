@@ -18,7 +18,7 @@ def cylinder():
 
 @pytest.fixture(scope="module")
 def rim_placements(cylinder):
-    return support_placements(cylinder, TABLE_HALF, 128, seed=0)
+    return support_placements(cylinder, TABLE_HALF, 512, seed=0)
 
 
 def _mjx_hull(model):
@@ -54,11 +54,11 @@ def test_mjx_thinning_drops_the_rims(cylinder):
 
 def test_whole_faces_give_native_depths_for_a_rim_on_a_table(rim_placements):
     row = census(rim_placements, mjx_distances(rim_placements))
-    assert row["penetrating"] > 100
+    assert row["penetrating"] > 400
     assert row["false_separation"] == 0 and row["depth_error_over_1mm"] == 0
 
 
 def test_thinned_faces_misjudge_some_rim_contacts(rim_placements):
     with upstream_faces():
         row = census(rim_placements, mjx_distances(rim_placements))
-    assert row["depth_error_over_1mm"] > 0
+    assert row["depth_error_over_1mm"] >= 5  # 11 of 480 on this CPU
