@@ -18,7 +18,7 @@ flat cut faces of 21-29 vertices.
 The fix: the cap is raised to ``FACE_VERTEX_CAP`` (64), so faces of up to 63 vertices stay whole
 and keep their rim edges (MJX still thins one of 64 or more). A mesh whose faces all have fewer
 than 20 vertices is prepared exactly as before. The rims' edges cost time: MJX's separating-axis
-test pairs every edge of one hull with every edge of the other (1.6-3.1x per settle, README).
+test pairs every edge of one hull with every edge of the other (2.0-3.2x per settle, README).
 
 ``install`` sets the cap (``sr_mjx.common.mjx`` calls it on import). It acts in ``put_model``,
 not in a compiled step: a model put while it is installed keeps whole faces.
