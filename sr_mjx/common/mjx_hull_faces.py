@@ -57,7 +57,7 @@ def _mesh_module():
 
 
 def face_vertex_cap() -> int:
-    """The widest hull face (vertices) MJX keeps whole in this process."""
+    """MJX's face-vertex cap in this process: hull faces of fewer vertices stay whole."""
     return int(_mesh_module()._MAX_HULL_FACE_VERTICES)
 
 
