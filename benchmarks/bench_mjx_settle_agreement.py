@@ -38,6 +38,7 @@ from sr_mjx.common.mjx import mjx  # noqa: F401  (importing it installs sr_mjx's
 from sr_mjx.common.mjx_convex_fix import installed as convex_fix_installed
 from sr_mjx.common.mjx_hull_faces import face_vertex_cap
 from sr_mjx.common.mjx_devices import device_count
+from sr_mjx.common.mjx_settings import MjxSolverSettings
 from sr_mjx.scenes.sampler import SamplerConfig
 from sr_mjx.scenes.settle import SettleConfig, SettleWorld, _angle_between, settle_candidates
 from sr_mjx.world.table import TableSpec
@@ -62,6 +63,8 @@ def main() -> None:
     ap.add_argument("--mjx-geometry", choices=("hull", "parts"), default="parts",
                     help="the MJX settle world's objects: their convex parts (SettleWorld's MJX default, as native has them) or one simplified hull each")
     ap.add_argument("--tag", default="", help="added to the result file's name (another object set)")
+    ap.add_argument("--mjx-solver", type=int, nargs=2, default=None, metavar=("ITERATIONS", "LS_ITERATIONS"),
+                    help="MJX's Newton caps (default: the model's, MuJoCo's 100 / 50); the file name gets _newton<I>_<L>")
     args = ap.parse_args()
     from sr_mjx.scenes.job import load_or_compute_reach
 
@@ -76,16 +79,18 @@ def main() -> None:
     ok_n, fin_n, why_n, t_n = verdicts(sw_mjx, c, rows, full)
     ok_job, _, why_job, t_job = verdicts(sw_native, c, rows, full)
     t0 = time.perf_counter()
-    verdicts(sw_mjx, c, rows, replace(full, backend="mjx", seconds=0.004))  # compile (the same batch size)
+    solver = MjxSolverSettings(*args.mjx_solver) if args.mjx_solver else None
+    verdicts(sw_mjx, c, rows, replace(full, backend="mjx", seconds=0.004, mjx_solver=solver))  # compile (the same batch size)
     t_compile = time.perf_counter() - t0
-    ok_m, fin_m, why_m, t_m = verdicts(sw_mjx, c, rows, replace(full, backend="mjx"))
+    ok_m, fin_m, why_m, t_m = verdicts(sw_mjx, c, rows, replace(full, backend="mjx", mjx_solver=solver))
     shift = np.linalg.norm(fin_m[..., :3] - fin_n[..., :3], axis=-1)  # (B, N) m between the backends' final positions
     targets = np.array([sw_mjx.candidate_qpos(c.objects[r], c.poses[r], c.yaws[r], c.xy[r])[1] for r in rows])  # (B, N, 7) resting poses
     moved = {k: (np.linalg.norm(f[..., :3] - targets[..., :3], axis=-1), _angle_between(f[..., [6, 3, 4, 5]], targets[..., [6, 3, 4, 5]]))
              for k, f in (("native", fin_n), ("mjx", fin_m))}  # per object: m from its resting pose, deg turned
     out = {"benchmark": "bench_mjx_settle_agreement", "date": time.strftime("%Y-%m-%d"), "source": source, "objects": args.objects,
            "mjx_object_geometry": args.mjx_geometry,
-           "mjx_code": {"convex_edge_fix": convex_fix_installed(), "hull_face_vertex_cap": face_vertex_cap()}, "candidates": int(len(rows)), "clearance_m": args.clearance, "seconds": full.seconds, "mjx_devices": device_count(),
+           "mjx_code": {"convex_edge_fix": convex_fix_installed(), "hull_face_vertex_cap": face_vertex_cap()},
+           "mjx_solver": {"iterations": args.mjx_solver[0], "ls_iterations": args.mjx_solver[1]} if args.mjx_solver else "the model's (Newton 100 / 50)", "candidates": int(len(rows)), "clearance_m": args.clearance, "seconds": full.seconds, "mjx_devices": device_count(),
            "model": "the settle world's MJX variant on both backends; native also on the native settle world (the scene job's)",
            "verdict_agreement_mjx_vs_native": float(np.mean(ok_m == ok_n)),
            "reason_agreement_mjx_vs_native": float(np.mean(np.array(why_m) == np.array(why_n))),
@@ -104,6 +109,7 @@ def main() -> None:
            "seconds_wall": {"native": round(t_n, 2), "native_job_world": round(t_job, 2), "mjx_compile": round(t_compile, 1), "mjx": round(t_m, 1)}}
     print({k: v for k, v in out.items() if k not in ("objects", "model", "verdict_disagreements")})
     name = f"mjx_settle_agreement_{source}{'' if args.mjx_geometry == 'hull' else '_parts'}{'_' + args.tag if args.tag else ''}"
+    name += f"_newton{args.mjx_solver[0]}_{args.mjx_solver[1]}" if args.mjx_solver else ""
     atomic_write_json(RESULTS / f"{name}{'_upstream_faces' if face_vertex_cap() <= 20 else ''}.json", out)
 
 

@@ -295,12 +295,13 @@ def compose_world(
     return World(spec, model, variant, robot, table, names, sources)
 
 
-def put_mjx(world: World):
-    """``mjx.put_model`` with a clear error when the world is not MJX-ready."""
+def put_mjx(world: World, settings=None):
+    """``mjx.put_model`` with a clear error when the world is not MJX-ready; ``settings``
+    (``common.mjx_settings.MjxSolverSettings``) sets the MJX copy's solver caps."""
     from ..common.mjx import mjx
 
     try:
-        return mjx.put_model(world.model)
+        return mjx.put_model(settings.apply(world.model) if settings is not None else world.model)
     except NotImplementedError as exc:
         raise WorldError(f"world is not MJX-ready ({exc}); compose it with variant='mjx'") from exc
 

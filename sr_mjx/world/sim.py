@@ -237,22 +237,24 @@ def jax_broadcast(tree, batch: int):
     return jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (batch,) + x.shape), tree)
 
 
-def mjx_batch(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray):
-    """(mjx.Model, batched mjx.Data) for the given batch of states."""
+def mjx_batch(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray, settings=None):
+    """(mjx.Model at ``settings``' solver caps when given, batched mjx.Data) for the given batch
+    of states."""
     import jax.numpy as jnp
 
     from ..common.mjx import mjx
     from .compose import put_mjx
 
-    mx = put_mjx(world)
+    mx = put_mjx(world, settings)
     dxb = jax_broadcast(mjx.make_data(world.model), len(qpos)).replace(
         qpos=jnp.asarray(qpos, jnp.float32), qvel=jnp.asarray(qvel, jnp.float32), ctrl=jnp.asarray(ctrl, jnp.float32))
     return mx, dxb
 
 
-def rollout_mjx(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray, nstep: int):
+def rollout_mjx(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray, nstep: int, settings=None):
     """Step every batch row ``nstep`` times with ``jit(vmap(mjx.step))``, the rows split over the
-    devices ``common.mjx_devices.device_count`` allows."""
+    devices ``common.mjx_devices.device_count`` allows; ``settings``
+    (``common.mjx_settings.MjxSolverSettings``): the MJX copy's solver caps (default: the model's)."""
     import jax
 
     from ..common.mjx_devices import device_count, put_rows, put_whole, rows_for_devices
@@ -260,7 +262,7 @@ def rollout_mjx(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarr
     qpos, qvel, ctrl = map(np.atleast_2d, (qpos, qvel, ctrl))
     n, n_devices = len(qpos), device_count()
     pad = _padded_index(n, rows_for_devices(n, n_devices))
-    mx, dxb = mjx_batch(world, qpos[pad], qvel[pad], ctrl[pad])
+    mx, dxb = mjx_batch(world, qpos[pad], qvel[pad], ctrl[pad], settings)
     mx, out = put_whole(mx, n_devices), put_rows(dxb, n_devices)
     step = _mjx_stepper(n_devices)
     for _ in range(int(nstep)):
@@ -271,8 +273,10 @@ def rollout_mjx(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarr
     return out_qpos, out_qvel
 
 
-def rollout(world: World, qpos, qvel, ctrl, nstep: int, backend: str = DEFAULT_BACKEND):
+def rollout(world: World, qpos, qvel, ctrl, nstep: int, backend: str = DEFAULT_BACKEND, mjx_settings=None):
     """Batched rollout on ``backend`` ("native" or "mjx"); returns final (qpos, qvel).
+    ``mjx_settings`` (MJX only, a ``common.mjx_settings.MjxSolverSettings``): the MJX copy's
+    solver caps (default: the model's own).
 
     Non-finite input states are rejected up front (MuJoCo would silently reset such a row).
     """
@@ -283,5 +287,5 @@ def rollout(world: World, qpos, qvel, ctrl, nstep: int, backend: str = DEFAULT_B
     if backend == "mjx":
         if world.variant != "mjx":
             raise SrMjxError("the MJX backend needs a world composed with variant='mjx'")
-        return rollout_mjx(world, qpos, qvel, ctrl, nstep)
+        return rollout_mjx(world, qpos, qvel, ctrl, nstep, mjx_settings)
     raise SrMjxError(f"unknown backend {backend!r}; expected one of {BACKENDS}")

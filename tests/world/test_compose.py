@@ -70,6 +70,14 @@ def test_mjx_robot_keeps_the_native_link_masses(robot, table):
         np.testing.assert_allclose(twin.body_inertia[j], native.body_inertia[i], atol=1e-12)
 
 
+def test_put_mjx_gives_the_mjx_copy_the_solver_caps_asked_for(small_mjx_world):
+    from sr_mjx.common.mjx_settings import MjxSolverSettings
+
+    mx = put_mjx(small_mjx_world, MjxSolverSettings(iterations=7, ls_iterations=3))
+    assert (int(mx.opt.iterations), int(mx.opt.ls_iterations)) == (7, 3)
+    assert (small_mjx_world.model.opt.iterations, small_mjx_world.model.opt.ls_iterations) == (100, 50)
+
+
 def test_native_world_is_rejected_by_mjx(five_placed, table):
     """Putting a native (mesh-robot) world on MJX gives a WorldError that says what to do."""
     w = compose_world(FETCH, five_placed, table, variant="native")
