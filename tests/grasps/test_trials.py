@@ -67,22 +67,14 @@ def test_grasp_into_table_is_table_collision(sugar):
     assert OUTCOMES[run_trials(tw, make_trials(tw, G[None]))[0]] == "table_collision"
 
 
-def test_backends_agree_on_fixed_batch():
+@pytest.mark.parametrize("object_id", ["009_gelatin_box", "007_tuna_fish_can"])
+def test_backends_agree_on_fixed_batch(object_id):
     """Native and MJX (at the tuned solver caps, ``common.mjx_settings.GRASP_TRIALS``) give the
-    same outcome on >= 90 % of a fixed batch of 24 trials (the same collision parts on both)."""
-    obj = load_object("009_gelatin_box", "proxy")
-    gs = generate_grasp_set(obj, FETCH_GRIPPER, count=12, seed=3)
-    tw = build_trial_world(FETCH_GRIPPER, obj, 0, geometry="parts")
-    batch = make_trials(tw, gs.poses, 0.003, 0.03, 2, seed=1)
-    outs = {backend: run_trials(tw, batch, backend) for backend in ("native", "mjx")}
-    assert np.mean(outs["native"] == outs["mjx"]) >= 0.9
-
-
-def test_backends_agree_on_a_cylinder_s_trials():
-    """The same on the tuna can (a 24-sided cylinder): with MJX's hull faces kept whole
-    (``common.mjx_hull_faces``) its rims are there, which MJX's own thinning drops (52 % agreement
-    over 42 benchmark trials, README)."""
-    obj = load_object("007_tuna_fish_can", "proxy")
+    same outcome on >= 90 % of a fixed batch of 24 trials (the same collision parts on both). The
+    tuna can is a 24-sided cylinder: with MJX's hull faces kept whole (``common.mjx_hull_faces``)
+    its rims are there, which MJX's own thinning drops (79 % on this batch, 52 % over 42
+    benchmark trials, README)."""
+    obj = load_object(object_id, "proxy")
     gs = generate_grasp_set(obj, FETCH_GRIPPER, count=12, seed=3)
     tw = build_trial_world(FETCH_GRIPPER, obj, 0, geometry="parts")
     batch = make_trials(tw, gs.poses, 0.003, 0.03, 2, seed=1)
