@@ -30,9 +30,9 @@ from sr_mjx.assets.catalogue import object_ids
 from sr_mjx.assets.gripper import FETCH_GRIPPER
 from sr_mjx.assets.objects import load_object
 from sr_mjx.common.files import atomic_write_json, read_json
+import sr_mjx.common.mjx  # noqa: F401  (importing it installs sr_mjx's MJX fixes unless the environment says otherwise)
 from sr_mjx.common.mjx_convex_fix import wanted as convex_fix_wanted
-from sr_mjx.common.mjx_hull_faces import UPSTREAM_CAP, FACE_VERTEX_CAP
-from sr_mjx.common.mjx_hull_faces import wanted as whole_faces_wanted
+from sr_mjx.common.mjx_hull_faces import UPSTREAM_CAP, face_vertex_cap
 from sr_mjx.grasps.sampling import generate_grasp_set
 from sr_mjx.grasps.trial_world import TrialPhysics, trial_world
 from sr_mjx.grasps.trials import OUTCOMES, PROTOCOL, TrialBatch, make_trials, run_trials, subset
@@ -111,7 +111,7 @@ def main() -> None:
     out_path = Path(args.out or RESULTS / f"mjx_agreement_{source}.json")
     out = read_json(out_path) if out_path.is_file() else {}
     convex = "fixed" if convex_fix_wanted() else "upstream"
-    face_cap = FACE_VERTEX_CAP if whole_faces_wanted() else UPSTREAM_CAP
+    face_cap = face_vertex_cap()  # the cap in force (files from before the fix have none: MJX's own)
     if (out.get("physics") != repr(TrialPhysics()) or out.get("trials_requested") != args.trials or out.get("protocol") != PROTOCOL
             or out.get("mjx_convex", "upstream") != convex or out.get("mjx_hull_face_vertex_cap", UPSTREAM_CAP) != face_cap):
         out = {"source": source, "protocol": PROTOCOL, "physics": repr(TrialPhysics()), "trials_requested": args.trials,

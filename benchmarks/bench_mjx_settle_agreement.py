@@ -36,11 +36,12 @@ from sr_mjx.assets.objects import load_object
 from sr_mjx.common.files import atomic_write_json
 from sr_mjx.common.mjx import mjx  # noqa: F401  (importing it installs sr_mjx's MJX fixes unless the environment says otherwise)
 from sr_mjx.common.mjx_convex_fix import installed as convex_fix_installed
-from sr_mjx.common.mjx_hull_faces import face_vertex_cap
 from sr_mjx.common.mjx_devices import device_count
+from sr_mjx.common.mjx_hull_faces import face_vertex_cap
 from sr_mjx.common.mjx_settings import MjxSolverSettings
+from sr_mjx.common.poses import quat_angle_deg
 from sr_mjx.scenes.sampler import SamplerConfig
-from sr_mjx.scenes.settle import SettleConfig, SettleWorld, _angle_between, settle_candidates
+from sr_mjx.scenes.settle import SettleConfig, SettleWorld, settle_candidates
 from sr_mjx.world.table import TableSpec
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -85,7 +86,7 @@ def main() -> None:
     ok_m, fin_m, why_m, t_m = verdicts(sw_mjx, c, rows, replace(full, backend="mjx", mjx_solver=solver))
     shift = np.linalg.norm(fin_m[..., :3] - fin_n[..., :3], axis=-1)  # (B, N) m between the backends' final positions
     targets = np.array([sw_mjx.candidate_qpos(c.objects[r], c.poses[r], c.yaws[r], c.xy[r])[1] for r in rows])  # (B, N, 7) resting poses
-    moved = {k: (np.linalg.norm(f[..., :3] - targets[..., :3], axis=-1), _angle_between(f[..., [6, 3, 4, 5]], targets[..., [6, 3, 4, 5]]))
+    moved = {k: (np.linalg.norm(f[..., :3] - targets[..., :3], axis=-1), quat_angle_deg(f[..., [6, 3, 4, 5]], targets[..., [6, 3, 4, 5]]))
              for k, f in (("native", fin_n), ("mjx", fin_m))}  # per object: m from its resting pose, deg turned
     out = {"benchmark": "bench_mjx_settle_agreement", "date": time.strftime("%Y-%m-%d"), "source": source, "objects": args.objects,
            "mjx_object_geometry": args.mjx_geometry,

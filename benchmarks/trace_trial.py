@@ -22,11 +22,11 @@ from sr_mjx.assets.gripper import GRIPPERS
 from sr_mjx.assets.objects import load_object
 from sr_mjx.common.files import atomic_write_json
 from sr_mjx.common.lift_rule import HELD_SLIP, LIFT_SHARE
+from sr_mjx.common.poses import quat_angle_deg
 from sr_mjx.grasps.database import set_filename
 from sr_mjx.grasps.grasp_set import GraspSet
 from sr_mjx.grasps.trial_world import trial_world
 from sr_mjx.grasps.trials import LIFT_M, OUTCOMES, PROTOCOL, _to_hand, make_trials, run_trials
-from sr_mjx.scenes.settle import _angle_between
 from sr_mjx.world.sim import full_physics_states, native_rollout_states
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,7 +45,7 @@ def trace(tw, batch, every: int) -> list[dict]:
              "hand_rise_m": round(float(q[k, tw.hand_qadr[2]] - q[closed, tw.hand_qadr[2]]), 4),
              "object_rise_m": round(float(q[k, a + 2] - q[rest, a + 2]), 4),
              "slip_m": round(abs(_to_hand(tw, q[k]) - _to_hand(tw, q[closed])), 4),
-             "turn_deg": round(float(_angle_between(q[k, a + 3 : a + 7], q[rest, a + 3 : a + 7])), 1)} for k in steps]
+             "turn_deg": round(float(quat_angle_deg(q[k, a + 3 : a + 7], q[rest, a + 3 : a + 7])), 1)} for k in steps]
 
 
 def main() -> None:

@@ -46,13 +46,25 @@ def box_hull_model(hull: trimesh.Trimesh, box_half: np.ndarray) -> mujoco.MjMode
     return spec.compile()
 
 
-def _native_deepest(model: mujoco.MjModel, data: mujoco.MjData, pos: np.ndarray, quat: np.ndarray) -> float:
-    """Native MuJoCo's deepest box-hull distance (m; inf without contact), the hull at rest and
-    the box at ``pos`` / ``quat`` (wxyz)."""
-    data.qpos[:] = [0, 0, 0, 1, 0, 0, 0]
-    data.mocap_pos[0], data.mocap_quat[0] = pos, quat
-    mujoco.mj_forward(model, data)
-    return min((float(c.dist) for c in data.contact[: data.ncon]), default=np.inf)
+def _centred(hull: trimesh.Trimesh) -> trimesh.Trimesh:
+    centred = hull.copy()
+    centred.apply_translation(-hull.centroid)
+    return centred
+
+
+def _placed(centred: trimesh.Trimesh, box_half: np.ndarray, pos: np.ndarray, rotations: np.ndarray) -> Placements:
+    """The box at ``pos`` (N, 3) with ``rotations`` (N, 3, 3) against ``centred`` at rest, with
+    native MuJoCo's deepest box-hull distance (m; inf without contact) for each."""
+    model = box_hull_model(centred, box_half)
+    data = mujoco.MjData(model)
+    quat = np.array([quat_wxyz_from_matrix(R) for R in rotations])
+    dist = np.zeros(len(pos))
+    for i in range(len(pos)):
+        data.qpos[:] = [0, 0, 0, 1, 0, 0, 0]
+        data.mocap_pos[0], data.mocap_quat[0] = pos[i], quat[i]
+        mujoco.mj_forward(model, data)
+        dist[i] = min((float(c.dist) for c in data.contact[: data.ncon]), default=np.inf)
+    return Placements(model, pos, quat, dist)
 
 
 def sample_placements(hull: trimesh.Trimesh, box_half: np.ndarray, n: int, seed: int = 0, max_depth: float = 0.001,
@@ -60,13 +72,10 @@ def sample_placements(hull: trimesh.Trimesh, box_half: np.ndarray, n: int, seed:
     """``n`` box placements pressed into ``hull`` (see the module docstring), with native MuJoCo's
     distance for each."""
     rng = np.random.default_rng(seed)
-    centred = hull.copy()
-    centred.apply_translation(-hull.centroid)
-    model = box_hull_model(centred, box_half)
+    centred = _centred(hull)
     points, faces = trimesh.sample.sample_surface(centred, n, seed=seed)
     half = np.asarray(box_half, float)
-    data = mujoco.MjData(model)
-    pos, quat, dist = np.zeros((n, 3)), np.zeros((n, 4)), np.zeros(n)
+    pos, rotations = np.zeros((n, 3)), np.zeros((n, 3, 3))
     for i in range(n):
         normal = centred.face_normals[faces[i]]
         side = np.cross(normal, [0.0, 0.0, 1.0])
@@ -75,11 +84,9 @@ def sample_placements(hull: trimesh.Trimesh, box_half: np.ndarray, n: int, seed:
         frame = np.c_[side, normal, np.cross(side, normal)]  # box y along the outward normal
         spin = Rotation.from_rotvec(normal * rng.uniform(-np.pi, np.pi)).as_matrix()
         tilt = Rotation.from_rotvec(rng.normal(0.0, np.radians(tilt_deg), 3)).as_matrix()
-        R = tilt @ spin @ frame
+        rotations[i] = tilt @ spin @ frame
         pos[i] = points[i] + normal * (half[1] - rng.uniform(0.0, max_depth))
-        quat[i] = quat_wxyz_from_matrix(R)
-        dist[i] = _native_deepest(model, data, pos[i], quat[i])
-    return Placements(model, pos, quat, dist)
+    return _placed(centred, box_half, pos, rotations)
 
 
 def support_placements(hull: trimesh.Trimesh, box_half: np.ndarray, n: int, seed: int = 0, max_depth: float = 0.002,
@@ -89,23 +96,17 @@ def support_placements(hull: trimesh.Trimesh, box_half: np.ndarray, n: int, seed
     uniformly in ``tilt_deg`` about a random horizontal axis and spun at random about its normal,
     with native MuJoCo's distance for each."""
     rng = np.random.default_rng(seed)
-    centred = hull.copy()
-    centred.apply_translation(-hull.centroid)
-    model = box_hull_model(centred, box_half)
+    centred = _centred(hull)
     vertices = np.asarray(centred.vertices)
-    data = mujoco.MjData(model)
-    pos, quat, dist = np.zeros((n, 3)), np.zeros((n, 4)), np.zeros(n)
+    pos, rotations = np.zeros((n, 3)), np.zeros((n, 3, 3))
     for i in range(n):
         heading = rng.uniform(0.0, 2.0 * np.pi)
         axis = np.array([np.cos(heading), np.sin(heading), 0.0])
         tilt = Rotation.from_rotvec(axis * np.radians(rng.uniform(*tilt_deg)))
-        R = (tilt * Rotation.from_rotvec([0.0, 0.0, rng.uniform(-np.pi, np.pi)])).as_matrix()
-        up = R[:, 2]
-        lowest = float((vertices @ up).min())
-        pos[i] = up * (lowest + rng.uniform(0.0, max_depth) - box_half[2])
-        quat[i] = quat_wxyz_from_matrix(R)
-        dist[i] = _native_deepest(model, data, pos[i], quat[i])
-    return Placements(model, pos, quat, dist)
+        rotations[i] = (tilt * Rotation.from_rotvec([0.0, 0.0, rng.uniform(-np.pi, np.pi)])).as_matrix()
+        up = rotations[i][:, 2]
+        pos[i] = up * (float((vertices @ up).min()) + rng.uniform(0.0, max_depth) - box_half[2])
+    return _placed(centred, box_half, pos, rotations)
 
 
 def mjx_distances(placements: Placements) -> np.ndarray:

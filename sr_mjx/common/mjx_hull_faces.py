@@ -35,7 +35,6 @@ from .errors import SrMjxError
 ENV = "SR_MJX_MJX_FACES"
 FACE_VERTEX_CAP = 64
 UPSTREAM_CAP = 20  # mujoco-mjx 3.17.0's _MAX_HULL_FACE_VERTICES
-_state = {"installed": False}
 
 
 def wanted() -> bool:
@@ -61,15 +60,10 @@ def face_vertex_cap() -> int:
     return int(_mesh_module()._MAX_HULL_FACE_VERTICES)
 
 
-def installed() -> bool:
-    return _state["installed"]
-
-
 def install() -> None:
     """Raise MJX's face-vertex cap to ``FACE_VERTEX_CAP`` (idempotent; never lowers it)."""
     mesh = _mesh_module()
     mesh._MAX_HULL_FACE_VERTICES = max(int(mesh._MAX_HULL_FACE_VERTICES), FACE_VERTEX_CAP)
-    _state["installed"] = True
 
 
 @contextlib.contextmanager

@@ -25,6 +25,13 @@ def matrix_from_quat_wxyz(q) -> np.ndarray:
     return m.reshape(3, 3)
 
 
+def quat_angle_deg(qa_wxyz: np.ndarray, qb_wxyz: np.ndarray) -> np.ndarray:
+    """Angle (deg) of the rotation between quaternions ``qa`` and ``qb`` (``[..., 4]``, either
+    order of components as long as both share it; need not be unit), over the last axis."""
+    d = np.abs(np.sum(qa_wxyz * qb_wxyz, axis=-1)) / (np.linalg.norm(qa_wxyz, axis=-1) * np.linalg.norm(qb_wxyz, axis=-1))
+    return np.degrees(2 * np.arccos(np.clip(d, -1, 1)))
+
+
 def pose_to_xyzquat(T: np.ndarray) -> list[float]:
     q = quat_wxyz_from_matrix(T[:3, :3])
     return [float(v) for v in (*T[:3, 3], q[1], q[2], q[3], q[0])]

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..assets.objects import ObjectModel
 from ..common.mjx_settings import MjxSolverSettings
+from ..common.poses import quat_angle_deg
 from ..world.compose import PlacedObject, compose_world, resting_pose
 from ..world.sim import full_physics_states, native_rollout_states, rollout, split_state
 from ..world.table import TableSpec
@@ -89,11 +90,6 @@ class SettleWorld:
         return q, np.array(targets)
 
 
-def _angle_between(qa_wxyz: np.ndarray, qb_wxyz: np.ndarray) -> np.ndarray:
-    d = np.abs(np.sum(qa_wxyz * qb_wxyz, axis=-1)) / (np.linalg.norm(qa_wxyz, axis=-1) * np.linalg.norm(qb_wxyz, axis=-1))
-    return np.degrees(2 * np.arccos(np.clip(d, -1, 1)))
-
-
 def _settle_native(sw: SettleWorld, objects: np.ndarray, qpos: np.ndarray, nstep: int, cfg: SettleConfig, targets=None):
     """Native rollout in blocks with the early exit of ``SettleConfig``: (final qpos (B, nq),
     final qvel (B, nv), steps run per candidate (B,)). With ``targets`` (B, N, 7 resting poses),
@@ -131,7 +127,7 @@ def _settle_native(sw: SettleWorld, objects: np.ndarray, qpos: np.ndarray, nstep
             quat = np.stack([q[rows, a + 3 + j] for j in range(4)], axis=-1)  # w x y z
             tg = targets[active]
             shift = np.linalg.norm(pos - tg[..., :3], axis=-1).max(axis=1)
-            turn = _angle_between(quat, tg[..., [6, 3, 4, 5]]).max(axis=1)
+            turn = quat_angle_deg(quat, tg[..., [6, 3, 4, 5]]).max(axis=1)
             rest &= (shift < 0.5 * cfg.max_shift) & (turn < 0.5 * cfg.max_turn_deg)
         calm[active] = np.where(rest, calm[active] + 1, 0)
         done = (calm[active] >= 2) & (steps[active] >= min_steps)
@@ -164,7 +160,7 @@ def settle_candidates(sw: SettleWorld, objects, poses, yaws, xy, cfg: SettleConf
             qo = q_end[b, s]
             final[b, i] = np.r_[qo[:3], qo[4:7], qo[3]]
         shift = np.linalg.norm(final[b, :, :3] - targets[b, :, :3], axis=1)
-        turn = _angle_between(final[b][:, [6, 3, 4, 5]], targets[b][:, [6, 3, 4, 5]])
+        turn = quat_angle_deg(final[b][:, [6, 3, 4, 5]], targets[b][:, [6, 3, 4, 5]])
         on_table = top.contains_xy(final[b, :, :2]) & (final[b, :, 2] > top.top_z)
         vel = np.array([v_end[b, sw.vel_slices[o]] for o in objects[b]])  # (N, 6): linear then angular
         speed, spin = np.linalg.norm(vel[:, :3], axis=1).max(), np.linalg.norm(vel[:, 3:], axis=1).max()
