@@ -2,13 +2,16 @@
 with sr_mjx's two fixes of its convex collision installed: the convex-convex edge test verified
 against the hulls' support functions (``common.mjx_convex_fix``; ``SR_MJX_MJX_CONVEX=upstream``
 runs MJX's own code) and hull faces kept whole instead of thinned past 20 vertices
-(``common.mjx_hull_faces``; ``SR_MJX_MJX_FACES=upstream`` keeps MJX's thinning)."""
+(``common.mjx_hull_faces``; ``SR_MJX_MJX_FACES=upstream`` keeps MJX's thinning); and the
+separating-axis test's edge stage as matrix products (``common.mjx_sat_matmul``, the same
+decisions; ``SR_MJX_MJX_SAT=upstream`` runs MJX's gather code, ``faces`` also keeps a face
+manifold against a parallel edge axis)."""
 from __future__ import annotations
 
 import contextlib
 import io
 
-from . import mjx_convex_fix, mjx_hull_faces
+from . import mjx_convex_fix, mjx_hull_faces, mjx_sat_matmul
 
 with contextlib.redirect_stdout(io.StringIO()):
     from mujoco import mjx  # noqa: F401
@@ -17,3 +20,5 @@ if mjx_convex_fix.wanted():
     mjx_convex_fix.install()
 if mjx_hull_faces.wanted():
     mjx_hull_faces.install()
+if mjx_sat_matmul.wanted():
+    mjx_sat_matmul.install(verify_edge=mjx_convex_fix.wanted())

@@ -109,10 +109,12 @@ def support_placements(hull: trimesh.Trimesh, box_half: np.ndarray, n: int, seed
     return _placed(centred, box_half, pos, rotations)
 
 
-def mjx_distances(placements: Placements) -> np.ndarray:
-    """MJX's deepest box-hull distance (m) per placement, one ``jit(vmap(mjx.forward))`` traced
-    here, so it uses whichever convex code is installed at the call (``mjx_convex_fix``) and the
-    face cap in force at the call (``mjx_hull_faces``)."""
+def mjx_contacts(placements: Placements) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(MJX's deepest box-hull distance (m), its number of penetrating contact points, the
+    farthest of those points from the hull's centre (m; 0 without one)) per placement, one
+    ``jit(vmap(mjx.forward))`` traced here, so it uses whichever convex code is installed at the
+    call (``mjx_convex_fix``, ``mjx_sat_matmul``) and the face cap in force at the call
+    (``mjx_hull_faces``)."""
     import jax
     import jax.numpy as jnp
 
@@ -121,12 +123,18 @@ def mjx_distances(placements: Placements) -> np.ndarray:
     m = placements.model
     mx, d0 = mjx.put_model(m), mjx.make_data(m)
 
-    def deepest(p, q):
-        d = mjx.forward(mx, d0.replace(mocap_pos=p[None], mocap_quat=q[None]))
-        return d._impl.contact.dist.min()
+    def contacts(p, q):
+        c = mjx.forward(mx, d0.replace(mocap_pos=p[None], mocap_quat=q[None]))._impl.contact
+        farthest = jnp.where(c.dist < 0, jnp.linalg.norm(c.pos, axis=-1), 0.0).max()  # the hull rests centred at the origin
+        return c.dist.min(), (c.dist < 0).sum(), farthest
 
-    f = jax.jit(jax.vmap(deepest))
-    return np.asarray(f(jnp.asarray(placements.pos, jnp.float32), jnp.asarray(placements.quat, jnp.float32)), np.float64)
+    out = jax.jit(jax.vmap(contacts))(jnp.asarray(placements.pos, jnp.float32), jnp.asarray(placements.quat, jnp.float32))
+    return tuple(np.asarray(x, np.float64) for x in out)
+
+
+def mjx_distances(placements: Placements) -> np.ndarray:
+    """MJX's deepest box-hull distance (m) per placement (``mjx_contacts``)."""
+    return mjx_contacts(placements)[0]
 
 
 def census(placements: Placements, mjx_dist: np.ndarray, min_depth: float = 1e-4) -> dict:

@@ -87,8 +87,9 @@ def upstream_code():
     if not _state["installed"]:
         yield
         return
+    previous = collision_convex._sat_gaussmap  # the fixed function, or common.mjx_sat_matmul's over it
     collision_convex._sat_gaussmap = _state["upstream"]
     try:
         yield
     finally:
-        collision_convex._sat_gaussmap = _state["fixed"]
+        collision_convex._sat_gaussmap = previous

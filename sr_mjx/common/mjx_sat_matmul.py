@@ -1,0 +1,190 @@
+"""MJX's separating-axis test for convex pairs with its edge-edge stage as matrix products
+(mujoco-mjx 3.17.0; issue 17's settle profile).
+
+MJX tests every box-mesh and mesh-mesh pair with ``collision_convex._sat_gaussmap``: the face
+axes of both hulls, then every edge of one hull against every edge of the other (the Gauss-map
+test for a Minkowski face, the edge-edge axis, its distance). Its edge stage gathers each of the
+``E_a x E_b`` edge pairs' normals, points and directions into ``(E_a E_b, 3)`` arrays and works on
+those; on this CPU that stage is most of a settle step among cylinders (their 24-vertex caps keep
+72-120 edges a hull: ``benchmarks/study_mjx_profile.py``, the object-object mesh pairs 578 of 795
+ms per batch-64 step of five proxy cylinders).
+
+Every quantity of that stage is a bilinear form of one vector per edge of ``a`` and one per edge of
+``b``, so it is an ``(E_b, 3) @ (3, E_a)`` product here, and nothing of size ``E_a E_b x 3`` is made:
+
+- the Minkowski-face test of MJX's ``_arcs_intersect(a1, a2, -b1, -b2)`` (``a1, a2`` the two face
+  normals at an edge of ``a``, ``b1, b2`` at an edge of ``b``): its four triple products
+  ``(-b1) . (a2 x a1)``, ``(-b2) . (a2 x a1)``, ``a1 . (b2 x b1)``, ``a2 . (b2 x b1)``;
+- the edge axis ``u x v`` of the two unit edge directions: ``|u x v|^2 = |u|^2 |v|^2 - (u . v)^2``
+  (MJX's degenerate test, ``|u x v|^2 < 1e-6``); its orientation, the sign of
+  ``(u x v) . (p_a - c_a) = v . ((p_a - c_a) x u)``; the distance along it,
+  ``(u x v) . (p_b - p_a) / |u x v| = (u . (v x p_b) - v . (p_a x u)) / |u x v|``.
+
+The chosen pair's axis is then formed from its two edges as MJX forms it. Everything else is MJX's
+own computation: the face axes and the face manifold (``_create_contact_manifold``), the choice
+between face and edge contact, the edge contact's position; and sr_mjx's verified edge separation
+(``common.mjx_convex_fix``) is applied to the chosen edge axis when that fix is wanted. The
+numbers differ from MJX's by float rounding only (the products sum in another order, and the
+``|u x v|^2`` identity loses relative precision for nearly parallel edges, which MJX's
+``1e-6`` test discards): ``tests/common/test_mjx_sat_matmul.py`` compares both on a pad pressed
+onto a box and onto a scan-like hull and on a table tilted under a cylinder.
+
+Two optional rules answer a defect of MJX's edge contact (an edge of each hull giving an axis that
+is a face normal itself, as a pad pressed flat on a box or a can's rim on the table: MJX prefers
+the edge on the tie and places one point midway between the edges' closest points, at times off
+both hulls): ``faces`` keeps the face manifold against an edge axis within ``PARALLEL_DEG`` of the
+chosen face axis, ``segments`` keeps an edge contact only where the two segments meet. Measured
+(README, "The separating-axis test's edge stage as matrix products"): ``segments`` settles closer
+to native MuJoCo, both agree slightly less with native on the grasp trials; the default stays
+MJX's decisions.
+
+``install`` swaps ``collision_convex._sat_gaussmap`` for this function; ``sr_mjx.common.mjx``
+calls it on import unless ``SR_MJX_MJX_SAT=upstream`` (then MJX's gather code runs, with the
+convex fix when that is wanted). Call it before the first trace of an MJX step: compiled functions
+keep the collision code they were traced with.
+"""
+from __future__ import annotations
+
+import contextlib
+import functools
+import math
+import os
+
+from .errors import SrMjxError
+
+ENV = "SR_MJX_MJX_SAT"
+MODES = ("matmul", "faces", "segments", "upstream")
+SEGMENT_GAP = 1e-3  # m: an edge contact's two segments may lie this much farther apart than its depth
+PARALLEL_DEG = 1.0  # "faces": an edge axis this close to the chosen face axis is that face's
+PARALLEL_COS = math.cos(math.radians(PARALLEL_DEG))
+_state = {"installed": False, "previous": None, "verify_edge": True, "faces": False}
+
+
+def mode() -> str:
+    """``SR_MJX_MJX_SAT``: "matmul" (MJX's decisions, matrix products; the default), "faces" (the
+    same plus a face manifold kept against a parallel edge axis), "segments" (the same plus an edge
+    contact only where its segments meet) or "upstream" (MJX's own gather code)."""
+    value = os.environ.get(ENV, "matmul").strip().lower()
+    if value not in MODES:
+        raise SrMjxError(f"{ENV} must be one of {MODES}, got {value!r}")
+    return value
+
+
+def wanted() -> bool:
+    """False when ``SR_MJX_MJX_SAT=upstream`` asks for MJX's own edge stage."""
+    return mode() != "upstream"
+
+
+def installed() -> bool:
+    """Whether this process's MJX runs the matrix-product edge stage."""
+    return _state["installed"]
+
+
+def sat_gaussmap(centroid_a, faces_a, faces_b, vertices_a, vertices_b, normals_a, normals_b, edges_a, edges_b,
+                 edge_face_normals_a, edge_face_normals_b, verify_edge: bool = True, face_on_parallel: bool = False,
+                 edge_on_segments: bool = False):
+    """(dist (4,), pos (4, 3), normal (3,)) of hull ``a`` against hull ``b``, both in ``b``'s frame,
+    as ``collision_convex._sat_gaussmap`` returns them (same arguments; ``edges_*`` (E, 2, 3) edge
+    end points, ``edge_face_normals_*`` (E, 2, 3) the normals of the two faces at each edge).
+    ``verify_edge``: replace the chosen edge axis's distance by the hulls' separation along it when
+    that is smaller (``common.mjx_convex_fix``). ``face_on_parallel``: an edge axis within
+    ``PARALLEL_DEG`` of the chosen face axis does not replace a face manifold with a penetrating
+    point (module docstring). ``edge_on_segments``: an edge contact is kept only where the two
+    edge segments' closest points lie within ``SEGMENT_GAP`` plus its depth of each other (else the
+    face manifold stands)."""
+    import jax
+    import jax.numpy as jp
+    from mujoco.mjx._src import math as mjx_math
+    from mujoco.mjx._src.collision_convex import _create_contact_manifold
+
+    high = functools.partial(jp.dot, precision=jax.lax.Precision.HIGH)
+    # face axes: a's face normals and b's reversed; the hulls' overlap along each
+    axes = jp.concatenate([normals_a, -normals_b])
+    overlap = high(axes, vertices_a.T).max(axis=1) - high(axes, vertices_b.T).min(axis=1)
+    is_face_separating = (overlap < 0).any()
+    support = jp.where(overlap < 0, 1e6, overlap)
+    best_idx = jp.argmin(support)
+    best_axis = axes[best_idx]
+    face_a_idx, face_b_idx = (normals_a @ best_axis).argmax(), (normals_b @ -best_axis).argmax()
+    on_a = best_idx < normals_a.shape[0]
+    ref_face = jp.where(on_a, faces_a[face_a_idx], faces_b[face_b_idx])
+    incident_face = jp.where(on_a, faces_b[face_b_idx], faces_a[face_a_idx])
+    ref_norm = jp.where(on_a, normals_a[face_a_idx], normals_b[face_b_idx])
+    incident_norm = jp.where(on_a, normals_b[face_b_idx], normals_a[face_a_idx])
+    dist, pos, normal = _create_contact_manifold(ref_face, incident_face, ref_norm, incident_norm, -best_axis)
+    dist = jp.where(is_face_separating, 1.0, dist)
+
+    # edge pairs as (E_b, E_a) matrices: entry [j, i] is edge i of a against edge j of b
+    n_a = edges_a.shape[0]
+    a1, a2 = edge_face_normals_a[:, 0], edge_face_normals_a[:, 1]
+    b1, b2 = edge_face_normals_b[:, 0], edge_face_normals_b[:, 1]
+    ba, dc = jp.cross(a2, a1), jp.cross(b2, b1)  # MJX's cross(b, a) of arc a, cross(d, c) of arc -b
+    cba, dba = -(b1 @ ba.T), -(b2 @ ba.T)
+    adc, bdc = dc @ a1.T, dc @ a2.T
+    is_minkowski_face = (cba * dba < 0) & (adc * bdc < 0) & (cba * bdc > 0)
+    u = jax.vmap(mjx_math.normalize)(edges_a[:, 0] - edges_a[:, 1])
+    v = jax.vmap(mjx_math.normalize)(edges_b[:, 0] - edges_b[:, 1])
+    p_a, p_b = edges_a[:, 0], edges_b[:, 0]
+    uv = v @ u.T
+    cross2 = jp.outer(jp.sum(v * v, axis=1), jp.sum(u * u, axis=1)) - uv * uv
+    degenerate = cross2 < 1e-6
+    facing = jp.cross(v, p_b) @ u.T - v @ jp.cross(p_a, u).T  # (u x v) . (p_b - p_a)
+    side = v @ jp.cross(p_a - centroid_a, u).T  # (u x v) . (p_a - c_a)
+    sign = jp.where(side > 0.0, 1.0, -1.0)
+    edge_dist = sign * facing / jp.sqrt(jp.where(degenerate, 1.0, cross2))
+    edge_dist = jp.where(degenerate | ~is_minkowski_face, -jp.inf, edge_dist).reshape(-1)
+
+    best_edge_idx = edge_dist.argmax()
+    best_edge_dist = edge_dist[best_edge_idx]
+    ia, ib = best_edge_idx % n_a, best_edge_idx // n_a
+    axis = mjx_math.normalize(jp.cross(u[ia], v[ib]))
+    axis = axis * jp.where(jp.dot(axis, p_a[ia] - centroid_a) > 0.0, 1.0, -1.0)
+    if verify_edge:
+        separation = jp.min(vertices_b @ axis) - jp.max(vertices_a @ axis)
+        best_edge_dist = jp.where(jp.isinf(best_edge_dist), best_edge_dist, jp.minimum(best_edge_dist, separation))
+    is_edge_contact = jp.where(dist.max() < 0.0, best_edge_dist > dist.max() - 1e-6, (best_edge_dist < 0) & ~jp.isinf(best_edge_dist))
+    is_edge_contact = is_edge_contact & ~is_face_separating
+    if face_on_parallel:
+        parallel = jp.abs(jp.dot(axis, best_axis)) > PARALLEL_COS
+        is_edge_contact = is_edge_contact & ~(parallel & (dist.min() < 0.0))
+    a_closest, b_closest = mjx_math.closest_segment_to_segment_points(edges_a[ia, 0], edges_a[ia, 1], edges_b[ib, 0], edges_b[ib, 1])
+    if edge_on_segments:
+        apart = jp.linalg.norm(b_closest - a_closest) > jp.abs(best_edge_dist) + SEGMENT_GAP
+        is_edge_contact = is_edge_contact & ~(apart & (dist.min() < 0.0))
+    normal = jp.where(is_edge_contact, axis, normal)
+    dist = jp.where(is_edge_contact, jp.array([best_edge_dist, 1, 1, 1]), dist)
+    pos = jp.where(is_edge_contact, jp.tile(0.5 * (a_closest + b_closest), (4, 1)), pos)
+    return dist, pos, normal
+
+
+def install(verify_edge: bool = True, face_on_parallel: bool | None = None) -> None:
+    """Swap ``collision_convex._sat_gaussmap`` for ``sat_gaussmap`` (idempotent), with the convex
+    fix's verified edge distance when ``verify_edge``, and ``face_on_parallel`` (default: whether
+    ``SR_MJX_MJX_SAT`` is "faces")."""
+    if _state["installed"]:
+        return
+    from mujoco.mjx._src import collision_convex
+
+    faces = mode() == "faces" if face_on_parallel is None else bool(face_on_parallel)
+    segments = mode() == "segments"
+    _state["previous"], _state["verify_edge"], _state["faces"] = collision_convex._sat_gaussmap, verify_edge, faces
+    collision_convex._sat_gaussmap = functools.partial(sat_gaussmap, verify_edge=verify_edge, face_on_parallel=faces,
+                                                       edge_on_segments=segments)
+    _state["installed"] = True
+
+
+@contextlib.contextmanager
+def gather_code():
+    """Within the block, the ``_sat_gaussmap`` that was in place before ``install`` (MJX's gather
+    code, with the convex fix if it was installed): only functions first traced inside use it."""
+    from mujoco.mjx._src import collision_convex
+
+    if not _state["installed"]:
+        yield
+        return
+    mine = collision_convex._sat_gaussmap
+    collision_convex._sat_gaussmap = _state["previous"]
+    try:
+        yield
+    finally:
+        collision_convex._sat_gaussmap = mine

@@ -1,0 +1,100 @@
+"""MJX's separating-axis test with its edge stage as matrix products (``common.mjx_sat_matmul``)
+against MJX's own gather code (with the convex fix), on a gripper pad pressed onto a box and onto
+a scan-like hull, and a table tilted under a cylinder; and the two optional rules: "faces" on a pad
+pressed flat, "segments" on a can standing on a table."""
+import functools
+
+import numpy as np
+import pytest
+import trimesh
+
+from sr_mjx.assets.gripper import FETCH_GRIPPER
+from sr_mjx.common import mjx_sat_matmul
+from sr_mjx.common.errors import SrMjxError
+from sr_mjx.common.mjx_collision_check import mjx_contacts, sample_placements, support_placements
+
+PAD_HALF = FETCH_GRIPPER.boxes(FETCH_GRIPPER.max_opening)[0][1]
+BOX = trimesh.creation.box([0.06, 0.16, 0.21])
+
+
+def _scan_like_hull():
+    rng = np.random.default_rng(0)
+    points = trimesh.sample.sample_surface(BOX, 400, seed=0)[0]
+    return trimesh.convex.convex_hull(points + rng.normal(0.0, 0.001, points.shape))
+
+
+@pytest.fixture(scope="module")
+def placement_sets():
+    return {"pad on a box, 2 deg": sample_placements(BOX, PAD_HALF, 128, seed=0),
+            "pad on a scan-like hull": sample_placements(_scan_like_hull(), PAD_HALF, 128, seed=1),
+            "table under a 24-sided cylinder": support_placements(CAN, np.array([0.3, 0.3, 0.02]), 128, seed=0)}
+
+
+@pytest.fixture(scope="module")
+def flat_pads():
+    return sample_placements(BOX, PAD_HALF, 128, seed=0, tilt_deg=0.0)
+
+
+CAN = trimesh.creation.cylinder(radius=0.034, height=0.1, sections=24)
+
+
+def _with(mode: str, placements):
+    """``mjx_contacts`` traced with MJX's gather code ("gather") or this module's ("matmul",
+    "faces", "segments")."""
+    from mujoco.mjx._src import collision_convex
+
+    from sr_mjx.common.mjx import mjx  # noqa: F401  (installs the fixes)
+
+    if mode == "gather":
+        with mjx_sat_matmul.gather_code():
+            return mjx_contacts(placements)
+    installed = collision_convex._sat_gaussmap
+    collision_convex._sat_gaussmap = functools.partial(mjx_sat_matmul.sat_gaussmap, face_on_parallel=mode == "faces",
+                                                       edge_on_segments=mode == "segments")
+    try:
+        return mjx_contacts(placements)
+    finally:
+        collision_convex._sat_gaussmap = installed
+
+
+def test_importing_mjx_installs_the_matrix_product_edge_stage():
+    from sr_mjx.common.mjx import mjx  # noqa: F401
+
+    assert mjx_sat_matmul.installed()
+
+
+def test_an_unknown_edge_stage_setting_is_refused_naming_the_variable(monkeypatch):
+    monkeypatch.setenv(mjx_sat_matmul.ENV, "sometimes")
+    with pytest.raises(SrMjxError, match=mjx_sat_matmul.ENV):
+        mjx_sat_matmul.mode()
+
+
+def test_matrix_products_give_the_gather_codes_contacts(placement_sets):
+    for name, placements in placement_sets.items():
+        (d_gather, n_gather, _), (d_matmul, n_matmul, _) = _with("gather", placements), _with("matmul", placements)
+        assert (placements.native_dist < -1e-4).sum() > 100, name
+        assert np.abs(d_matmul - d_gather).max() < 1e-6, name  # m: float rounding only
+        assert (n_matmul == n_gather).mean() >= 0.98, name  # a near-tie between edge and face may round the other way
+
+
+def test_a_pad_pressed_flat_gets_a_face_manifold_not_one_edge_point(flat_pads):
+    """MJX's code answers some flat pad-on-face contacts with one edge-edge point (the edge axis
+    is the face normal); "faces" keeps the face manifold there, at the same depth."""
+    pressed = flat_pads.native_dist < -1e-4
+    (d_gather, n_gather, _), (d_faces, n_faces, _) = _with("gather", flat_pads), _with("faces", flat_pads)
+    assert (n_gather[pressed] == 1).sum() > 5
+    assert (n_faces[pressed] == 1).sum() == 0
+    assert np.abs(d_faces - d_gather)[pressed].max() < 1e-6
+
+
+def test_a_can_on_a_table_gets_no_contact_off_the_can_with_segments():
+    """A can standing on a table tilted 0-0.5 deg: MJX's code puts some edge contacts (a rim edge
+    against a far edge of the table top, the same vertical axis and depth) beyond the can;
+    "segments" keeps every penetrating point on it (within its circumscribed sphere)."""
+    standing = support_placements(CAN, np.array([0.3, 0.3, 0.02]), 256, seed=0, tilt_deg=(0.0, 0.5))
+    pressed = standing.native_dist < -1e-4
+    reach = float(np.linalg.norm(CAN.vertices, axis=1).max()) + 1e-3
+    (_, _, far_gather), (d_segments, _, far_segments) = _with("gather", standing), _with("segments", standing)
+    assert (far_gather[pressed] > reach).sum() > 0
+    assert (far_segments[pressed] > reach).sum() == 0
+    assert (d_segments[pressed] < 0).all()
