@@ -11,7 +11,8 @@ finish in 13 minutes). Results are written after every object; a rerun resumes. 
 sr_mjx's convex-collision fix (``common.mjx_convex_fix``) unless ``SR_MJX_MJX_CONVEX=upstream``;
 the file records which (``mjx_convex``), and with MJX's hull faces kept whole
 (``common.mjx_hull_faces``, ``mjx_hull_face_vertex_cap`` 64) unless ``SR_MJX_MJX_FACES=upstream``
-(20). Beside each object's agreement: native against native
+(20), and with the separating-axis test's edge stage as matrix products (``common.mjx_sat_matmul``,
+``mjx_sat_edge_stage``) unless ``SR_MJX_MJX_SAT=upstream``. Beside each object's agreement: native against native
 on the same trials with the object's start moved 10 nm (``native_vs_native_shifted_10nm``), the
 agreement the outcomes' own sensitivity leaves to any second backend (``--floor-only`` adds it
 to objects already measured).
@@ -33,6 +34,8 @@ from sr_mjx.common.files import atomic_write_json, read_json
 import sr_mjx.common.mjx  # noqa: F401  (importing it installs sr_mjx's MJX fixes unless the environment says otherwise)
 from sr_mjx.common.mjx_convex_fix import wanted as convex_fix_wanted
 from sr_mjx.common.mjx_hull_faces import UPSTREAM_CAP, face_vertex_cap
+from sr_mjx.common.mjx_sat_matmul import installed as sat_installed
+from sr_mjx.common.mjx_sat_matmul import mode as sat_mode
 from sr_mjx.grasps.sampling import generate_grasp_set
 from sr_mjx.grasps.trial_world import TrialPhysics, trial_world
 from sr_mjx.grasps.trials import OUTCOMES, PROTOCOL, TrialBatch, make_trials, run_trials, subset
@@ -112,10 +115,12 @@ def main() -> None:
     out = read_json(out_path) if out_path.is_file() else {}
     convex = "fixed" if convex_fix_wanted() else "upstream"
     face_cap = face_vertex_cap()  # the cap in force (files from before the fix have none: MJX's own)
+    sat = sat_mode() if sat_installed() else "upstream"  # files from before common.mjx_sat_matmul have none: MJX's gather code
     if (out.get("physics") != repr(TrialPhysics()) or out.get("trials_requested") != args.trials or out.get("protocol") != PROTOCOL
-            or out.get("mjx_convex", "upstream") != convex or out.get("mjx_hull_face_vertex_cap", UPSTREAM_CAP) != face_cap):
+            or out.get("mjx_convex", "upstream") != convex or out.get("mjx_hull_face_vertex_cap", UPSTREAM_CAP) != face_cap
+            or out.get("mjx_sat_edge_stage", "upstream") != sat):
         out = {"source": source, "protocol": PROTOCOL, "physics": repr(TrialPhysics()), "trials_requested": args.trials,
-               "mjx_convex": convex, "mjx_hull_face_vertex_cap": face_cap, "objects": {}}
+               "mjx_convex": convex, "mjx_hull_face_vertex_cap": face_cap, "mjx_sat_edge_stage": sat, "objects": {}}
     for oid in args.objects:
         if args.floor_only:
             row = out["objects"].get(oid)

@@ -265,10 +265,11 @@ def measure_setting(mjx, tw, batch, s: dict, chunk: int, ref: np.ndarray, shardi
 # --------------------------------------------------------------------------- profile
 
 def profile_stages(mjx, tw, batch, s: dict, chunk: int, reps: int = 20) -> dict:
-    """Each stage of mjx.step jitted alone under vmap, timed on its own input at the "closed" mark."""
+    """Each stage of mjx.step jitted alone under vmap, timed on its own input at the "closed" mark
+    (``mjx_stage_profile.step_stages``)."""
     import jax
     import jax.numpy as jnp
-    from mujoco.mjx._src import collision_driver, constraint, forward, smooth, solver
+    from mjx_stage_profile import step_stages  # this directory is on sys.path when run as a script
 
     m2 = mjx_model_copy(tw.model, s)
     mx = mjx.put_model(m2)
@@ -280,57 +281,8 @@ def profile_stages(mjx, tw, batch, s: dict, chunk: int, reps: int = 20) -> dict:
         d = step(d, jnp.asarray(ctrl[:, t]))
     d = d.replace(ctrl=jnp.asarray(ctrl[:, n_to]))
     jax.block_until_ready(d)
-
-    def other(m, d):
-        d = smooth.camlight(m, d)
-        d = smooth.tendon(m, d)
-        return smooth.tendon_armature(m, d)
-
-    stages = [("kinematics", smooth.kinematics), ("com_pos", smooth.com_pos), ("camlight + tendon + tendon_armature", other),
-              ("crb", smooth.crb), ("factor_m", smooth.factor_m), ("collision", collision_driver.collision),
-              ("make_constraint", constraint.make_constraint), ("transmission", smooth.transmission),
-              ("fwd_velocity", forward.fwd_velocity), ("fwd_actuation", forward.fwd_actuation),
-              ("fwd_acceleration", forward.fwd_acceleration), ("solve", solver.solve), ("integrator (implicitfast)", forward.implicit)]
-
-    def timed(fn, x):
-        jf = jax.jit(jax.vmap(lambda dd: fn(mx, dd)))
-        t0 = time.perf_counter()
-        c = jf.lower(x).compile()
-        t_c = time.perf_counter() - t0
-        try:
-            ca = c.cost_analysis()
-            ca = ca[0] if isinstance(ca, (list, tuple)) else ca
-            flops = float(ca.get("flops", float("nan")))
-        except Exception:  # noqa: BLE001 - the estimate is optional
-            flops = float("nan")
-        y = c(x)
-        jax.block_until_ready(y)
-        ts = []
-        for _ in range(reps):
-            t0 = time.perf_counter()
-            y = c(x)
-            jax.block_until_ready(y)
-            ts.append(time.perf_counter() - t0)
-        return y, float(np.median(ts)), t_c, flops
-
-    rows = []
-    x = d
-    for name, fn in stages:
-        y, t, t_c, flops = timed(fn, x)
-        rows.append({"stage": name, "ms": round(1e3 * t, 3), "compile_s": round(t_c, 2), "xla_flops": flops})
-        x = y
-    _, t_step, t_c, flops = timed(mjx.step, d)
-    total = sum(r["ms"] for r in rows)
-    for r in rows:
-        r["share_of_step"] = round(r["ms"] / (1e3 * t_step), 3)
-    # the same state: contacts and constraint rows MJX carries (fixed shapes) and how many are active
-    ncon_slots = int(x.contact.dist.shape[-1]) if hasattr(x, "contact") else None
-    active = np.asarray(x.contact.dist < 0).sum(axis=-1) if ncon_slots else None
-    return {"setting": s, "batch": chunk, "state": f"step {n_to} of the trial timeline (after the 'closed' mark)", "stages": rows,
-            "sum_of_stages_ms": round(total, 3), "whole_step_ms": round(1e3 * t_step, 3), "whole_step_compile_s": round(t_c, 2),
-            "whole_step_xla_flops": flops, "contact_slots": ncon_slots,
-            "active_contacts_per_row": {"mean": float(active.mean()), "max": int(active.max())} if active is not None else None,
-            "constraint_rows": int(x._impl.efc_J.shape[-2])}
+    return {"setting": s, "batch": chunk, "state": f"step {n_to} of the trial timeline (after the 'closed' mark)",
+            **step_stages(mx, d, reps)}
 
 
 # --------------------------------------------------------------------------- shard
