@@ -21,4 +21,4 @@ if mjx_convex_fix.wanted():
 if mjx_hull_faces.wanted():
     mjx_hull_faces.install()
 if mjx_sat_matmul.wanted():
-    mjx_sat_matmul.install(verify_edge=mjx_convex_fix.wanted())
+    mjx_sat_matmul.install()  # after mjx_convex_fix, whose verified edge distance it carries over

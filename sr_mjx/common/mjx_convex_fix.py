@@ -66,6 +66,9 @@ def install() -> None:
         return
     from mujoco.mjx._src import collision_convex
 
+    if not inspect.isfunction(collision_convex._sat_gaussmap):
+        raise SrMjxError("collision_convex._sat_gaussmap is no longer MJX's function (common.mjx_sat_matmul installed first?); "
+                         "install mjx_convex_fix before mjx_sat_matmul")
     source = textwrap.dedent(inspect.getsource(collision_convex._sat_gaussmap))
     if source.count(_TARGET) != 1:
         raise SrMjxError("mujoco-mjx's collision_convex._sat_gaussmap no longer has the statement "

@@ -20,14 +20,15 @@ Every quantity of that stage is a bilinear form of one vector per edge of ``a`` 
   ``(u x v) . (p_a - c_a) = v . ((p_a - c_a) x u)``; the distance along it,
   ``(u x v) . (p_b - p_a) / |u x v| = (u . (v x p_b) - v . (p_a x u)) / |u x v|``.
 
-The chosen pair's axis is then formed from its two edges as MJX forms it. Everything else is MJX's
-own computation: the face axes and the face manifold (``_create_contact_manifold``), the choice
-between face and edge contact, the edge contact's position; and sr_mjx's verified edge separation
-(``common.mjx_convex_fix``) is applied to the chosen edge axis when that fix is wanted. The
-numbers differ from MJX's by float rounding only (the products sum in another order, and the
-``|u x v|^2`` identity loses relative precision for nearly parallel edges, which MJX's
-``1e-6`` test discards): ``tests/common/test_mjx_sat_matmul.py`` compares both on a pad pressed
-onto a box and onto a scan-like hull and on a table tilted under a cylinder.
+The products only choose the pair: its axis and its distance are then formed from its two edges
+as MJX forms them (the ``|u x v|^2`` identity loses relative precision for nearly parallel edges,
+up to ~12 % at ``sin = 1.5e-3`` in float32, which can only swap two nearly equal candidates). The
+products run at full float32 precision (JAX's default may be TF32 on a GPU). Everything else is
+MJX's own computation: the face axes and the face manifold (``_create_contact_manifold``), the
+choice between face and edge contact, the edge contact's position; and sr_mjx's verified edge
+separation (``common.mjx_convex_fix``) is applied to the chosen edge axis when that fix is
+installed. ``tests/common/test_mjx_sat_matmul.py`` compares both codes on a pad pressed onto a box
+and onto a scan-like hull and on a table tilted under a cylinder.
 
 Two optional rules answer a defect of MJX's edge contact (an edge of each hull giving an axis that
 is a face normal itself, as a pad pressed flat on a box or a can's rim on the table: MJX prefers
@@ -57,7 +58,7 @@ MODES = ("matmul", "faces", "segments", "upstream")
 SEGMENT_GAP = 1e-3  # m: an edge contact's two segments may lie this much farther apart than its depth
 PARALLEL_DEG = 1.0  # "faces": an edge axis this close to the chosen face axis is that face's
 PARALLEL_COS = math.cos(math.radians(PARALLEL_DEG))
-_state = {"installed": False, "previous": None, "verify_edge": True, "faces": False}
+_state = {"installed": False, "previous": None, "mine": None, "verify_edge": True, "faces": False}
 
 
 def mode() -> str:
@@ -118,18 +119,20 @@ def sat_gaussmap(centroid_a, faces_a, faces_b, vertices_a, vertices_b, normals_a
     n_a = edges_a.shape[0]
     a1, a2 = edge_face_normals_a[:, 0], edge_face_normals_a[:, 1]
     b1, b2 = edge_face_normals_b[:, 0], edge_face_normals_b[:, 1]
+    # full float32 products (JAX's default may drop to TF32 on a GPU, far coarser than the 1e-6 test)
+    mm = functools.partial(jp.matmul, precision=jax.lax.Precision.HIGHEST)
     ba, dc = jp.cross(a2, a1), jp.cross(b2, b1)  # MJX's cross(b, a) of arc a, cross(d, c) of arc -b
-    cba, dba = -(b1 @ ba.T), -(b2 @ ba.T)
-    adc, bdc = dc @ a1.T, dc @ a2.T
+    cba, dba = -mm(b1, ba.T), -mm(b2, ba.T)
+    adc, bdc = mm(dc, a1.T), mm(dc, a2.T)
     is_minkowski_face = (cba * dba < 0) & (adc * bdc < 0) & (cba * bdc > 0)
     u = jax.vmap(mjx_math.normalize)(edges_a[:, 0] - edges_a[:, 1])
     v = jax.vmap(mjx_math.normalize)(edges_b[:, 0] - edges_b[:, 1])
     p_a, p_b = edges_a[:, 0], edges_b[:, 0]
-    uv = v @ u.T
+    uv = mm(v, u.T)
     cross2 = jp.outer(jp.sum(v * v, axis=1), jp.sum(u * u, axis=1)) - uv * uv
     degenerate = cross2 < 1e-6
-    facing = jp.cross(v, p_b) @ u.T - v @ jp.cross(p_a, u).T  # (u x v) . (p_b - p_a)
-    side = v @ jp.cross(p_a - centroid_a, u).T  # (u x v) . (p_a - c_a)
+    facing = mm(jp.cross(v, p_b), u.T) - mm(v, jp.cross(p_a, u).T)  # (u x v) . (p_b - p_a)
+    side = mm(v, jp.cross(p_a - centroid_a, u).T)  # (u x v) . (p_a - c_a)
     sign = jp.where(side > 0.0, 1.0, -1.0)
     edge_dist = sign * facing / jp.sqrt(jp.where(degenerate, 1.0, cross2))
     edge_dist = jp.where(degenerate | ~is_minkowski_face, -jp.inf, edge_dist).reshape(-1)
@@ -139,6 +142,9 @@ def sat_gaussmap(centroid_a, faces_a, faces_b, vertices_a, vertices_b, normals_a
     ia, ib = best_edge_idx % n_a, best_edge_idx // n_a
     axis = mjx_math.normalize(jp.cross(u[ia], v[ib]))
     axis = axis * jp.where(jp.dot(axis, p_a[ia] - centroid_a) > 0.0, 1.0, -1.0)
+    # the chosen pair's distance by MJX's own formula (the products only choose the pair: their
+    # |u x v|^2 loses relative precision for nearly parallel edges, and their sign may round apart)
+    best_edge_dist = jp.where(jp.isinf(best_edge_dist), best_edge_dist, jp.dot(axis, p_b[ib] - p_a[ia]))
     if verify_edge:
         separation = jp.min(vertices_b @ axis) - jp.max(vertices_a @ axis)
         best_edge_dist = jp.where(jp.isinf(best_edge_dist), best_edge_dist, jp.minimum(best_edge_dist, separation))
@@ -157,34 +163,40 @@ def sat_gaussmap(centroid_a, faces_a, faces_b, vertices_a, vertices_b, normals_a
     return dist, pos, normal
 
 
-def install(verify_edge: bool = True, face_on_parallel: bool | None = None) -> None:
+def install(verify_edge: bool | None = None, face_on_parallel: bool | None = None) -> None:
     """Swap ``collision_convex._sat_gaussmap`` for ``sat_gaussmap`` (idempotent), with the convex
-    fix's verified edge distance when ``verify_edge``, and ``face_on_parallel`` (default: whether
-    ``SR_MJX_MJX_SAT`` is "faces")."""
+    fix's verified edge distance when ``verify_edge`` (default: whether ``mjx_convex_fix`` is
+    installed; install that first, it rewrites the function in place here), and
+    ``face_on_parallel`` (default: whether ``SR_MJX_MJX_SAT`` is "faces")."""
     if _state["installed"]:
         return
     from mujoco.mjx._src import collision_convex
 
+    from . import mjx_convex_fix
+
+    verify_edge = mjx_convex_fix.installed() if verify_edge is None else bool(verify_edge)
+
     faces = mode() == "faces" if face_on_parallel is None else bool(face_on_parallel)
     segments = mode() == "segments"
     _state["previous"], _state["verify_edge"], _state["faces"] = collision_convex._sat_gaussmap, verify_edge, faces
-    collision_convex._sat_gaussmap = functools.partial(sat_gaussmap, verify_edge=verify_edge, face_on_parallel=faces,
-                                                       edge_on_segments=segments)
+    _state["mine"] = functools.partial(sat_gaussmap, verify_edge=verify_edge, face_on_parallel=faces, edge_on_segments=segments)
+    collision_convex._sat_gaussmap = _state["mine"]
     _state["installed"] = True
 
 
 @contextlib.contextmanager
 def gather_code():
     """Within the block, the ``_sat_gaussmap`` that was in place before ``install`` (MJX's gather
-    code, with the convex fix if it was installed): only functions first traced inside use it."""
+    code, with the convex fix if it was installed) where this module's is in place (inside
+    ``mjx_convex_fix.upstream_code`` MJX's own code stays): only functions first traced inside use
+    it."""
     from mujoco.mjx._src import collision_convex
 
-    if not _state["installed"]:
+    if not _state["installed"] or collision_convex._sat_gaussmap is not _state["mine"]:
         yield
         return
-    mine = collision_convex._sat_gaussmap
     collision_convex._sat_gaussmap = _state["previous"]
     try:
         yield
     finally:
-        collision_convex._sat_gaussmap = mine
+        collision_convex._sat_gaussmap = _state["mine"]

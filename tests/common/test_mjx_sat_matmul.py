@@ -11,6 +11,7 @@ import trimesh
 from sr_mjx.assets.gripper import FETCH_GRIPPER
 from sr_mjx.common import mjx_sat_matmul
 from sr_mjx.common.errors import SrMjxError
+from sr_mjx.common.mjx_convex_fix import installed as convex_fix_installed
 from sr_mjx.common.mjx_collision_check import mjx_contacts, sample_placements, support_placements
 
 PAD_HALF = FETCH_GRIPPER.boxes(FETCH_GRIPPER.max_opening)[0][1]
@@ -49,8 +50,8 @@ def _with(mode: str, placements):
         with mjx_sat_matmul.gather_code():
             return mjx_contacts(placements)
     installed = collision_convex._sat_gaussmap
-    collision_convex._sat_gaussmap = functools.partial(mjx_sat_matmul.sat_gaussmap, face_on_parallel=mode == "faces",
-                                                       edge_on_segments=mode == "segments")
+    collision_convex._sat_gaussmap = functools.partial(mjx_sat_matmul.sat_gaussmap, verify_edge=convex_fix_installed(),
+                                                       face_on_parallel=mode == "faces", edge_on_segments=mode == "segments")
     try:
         return mjx_contacts(placements)
     finally:
