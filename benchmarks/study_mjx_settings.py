@@ -335,7 +335,8 @@ def markdown(res: dict) -> str:
                   f"(sum of stages {prof['sum_of_stages_ms']} ms); {prof['contact_slots']} contact slots, "
                   f"{prof['constraint_rows']} constraint rows", "", "| stage | ms per call | share of step | XLA GFLOP |", "|---|---|---|---|"]
         for r in prof["stages"]:
-            lines.append(f"| {r['stage']} | {r['ms']:.3f} | {100 * r['share_of_step']:.1f} % | {r['xla_flops'] / 1e9:.4f} |")
+            gflop = "n/a" if r["xla_flops"] is None else f"{r['xla_flops'] / 1e9:.4f}"  # XLA gave no estimate
+            lines.append(f"| {r['stage']} | {r['ms']:.3f} | {100 * r['share_of_step']:.1f} % | {gflop} |")
     nat = res.get("native")
     rows = dict(res.get("settings", {}))
     rows.update(res.get("x64", {}))
