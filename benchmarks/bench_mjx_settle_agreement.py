@@ -38,8 +38,7 @@ from sr_mjx.common.mjx import mjx  # noqa: F401  (importing it installs sr_mjx's
 from sr_mjx.common.mjx_convex_fix import installed as convex_fix_installed
 from sr_mjx.common.mjx_devices import device_count
 from sr_mjx.common.mjx_hull_faces import face_vertex_cap
-from sr_mjx.common.mjx_sat_matmul import installed as sat_installed
-from sr_mjx.common.mjx_sat_matmul import mode as sat_mode
+from sr_mjx.common.mjx_sat_matmul import edge_stage
 from sr_mjx.common.mjx_settings import MjxSolverSettings
 from sr_mjx.common.poses import quat_angle_deg
 from sr_mjx.scenes.sampler import SamplerConfig
@@ -93,7 +92,7 @@ def main() -> None:
     out = {"benchmark": "bench_mjx_settle_agreement", "date": time.strftime("%Y-%m-%d"), "source": source, "objects": args.objects,
            "mjx_object_geometry": args.mjx_geometry,
            "mjx_code": {"convex_edge_fix": convex_fix_installed(), "hull_face_vertex_cap": face_vertex_cap(),
-                        "sat_edge_stage": sat_mode() if sat_installed() else "gather (MJX's own)"},
+                        "sat_edge_stage": edge_stage()},
            "mjx_solver": {"iterations": args.mjx_solver[0], "ls_iterations": args.mjx_solver[1]} if args.mjx_solver else "the model's (Newton 100 / 50)", "candidates": int(len(rows)), "clearance_m": args.clearance, "seconds": full.seconds, "mjx_devices": device_count(),
            "model": "the settle world's MJX variant on both backends; native also on the native settle world (the scene job's)",
            "verdict_agreement_mjx_vs_native": float(np.mean(ok_m == ok_n)),

@@ -70,20 +70,18 @@ def on_mjx(world, q, v, u, settings):
 def trials_setup(batch: int):
     """The grasp-trial world of ``study_mjx_settings.py`` (Fetch gripper, sugar-box proxy's
     collision parts, table; ``common.mjx_settings.GRASP_TRIALS``) at the trials' "closed" mark."""
-    import jax.numpy as jnp
     from study_mjx_settings import trial_setup
 
     from sr_mjx.common.mjx import mjx
     from sr_mjx.common.mjx_settings import GRASP_TRIALS
-    from sr_mjx.world.sim import jax_broadcast
+    from sr_mjx.world.sim import batched_mjx_data
 
     tw, b, tinfo = trial_setup(batch)
     m = tw.model
     steps = int(b.marks["closed"]) + 1
     q, v = advanced_native(m, b.qpos0, np.zeros((len(b.qpos0), m.nv)), b.ctrl, steps)
     mx = mjx.put_model(GRASP_TRIALS.apply(m))
-    d = jax_broadcast(mjx.make_data(m), len(q)).replace(qpos=jnp.asarray(q, jnp.float32), qvel=jnp.asarray(v, jnp.float32),
-                                                      ctrl=jnp.asarray(b.ctrl[:, steps], jnp.float32))
+    d = batched_mjx_data(m, q, v, b.ctrl[:, steps])
     body = m.body(m.geom_bodyid[tw.object_geoms[0]]).name
     info = {"world": "the grasp-trial world (Fetch gripper, the object's collision parts, table)", **tinfo,
             "state": f"step {steps} of the trial timeline (after the 'closed' mark), native", "solver": f"common.mjx_settings.GRASP_TRIALS ({GRASP_TRIALS})"}
@@ -145,9 +143,9 @@ def main() -> None:
     import jax
 
     from sr_mjx.common.mjx_convex_fix import installed as convex_fix_installed
+    import sr_mjx.common.mjx  # noqa: F401  (installs sr_mjx's MJX fixes, so edge_stage below reports what runs)
     from sr_mjx.common.mjx_hull_faces import face_vertex_cap
-    from sr_mjx.common.mjx_sat_matmul import installed as sat_installed
-    from sr_mjx.common.mjx_sat_matmul import mode as sat_mode
+    from sr_mjx.common.mjx_sat_matmul import edge_stage
 
     t0 = time.perf_counter()
     if args.workload == "trials":
@@ -159,9 +157,9 @@ def main() -> None:
     out = {"study": "study_mjx_profile", "date": time.strftime("%Y-%m-%d"), "workload": args.workload, **info,
            "batch": int(d.qpos.shape[0]), "jax": jax.__version__, "jax_devices": len(jax.devices()), "machine": platform.processor() or platform.machine(),
            "mjx_code": {"convex_edge_fix": convex_fix_installed(), "hull_face_vertex_cap": face_vertex_cap(),
-                        "sat_edge_stage": sat_mode() if sat_installed() else "gather (MJX's own)"},
+                        "sat_edge_stage": edge_stage()},
            "setup_s": round(time.perf_counter() - t0, 1)}
-    name = f"mjx_profile_{args.workload}{'_' + args.objects if args.workload == 'settle' else ''}{'' if sat_installed() else '_gather'}"
+    name = f"mjx_profile_{args.workload}{'_' + args.objects if args.workload == 'settle' else ''}{'_gather' if edge_stage() == 'upstream' else ''}"
     t0 = time.perf_counter()
     out["step"] = step_stages(mx, d, args.reps)
     print("stages", f"{time.perf_counter() - t0:.0f} s", out["step"]["whole_step_ms"], flush=True)

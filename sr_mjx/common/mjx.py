@@ -4,8 +4,8 @@ against the hulls' support functions (``common.mjx_convex_fix``; ``SR_MJX_MJX_CO
 runs MJX's own code) and hull faces kept whole instead of thinned past 20 vertices
 (``common.mjx_hull_faces``; ``SR_MJX_MJX_FACES=upstream`` keeps MJX's thinning); and the
 separating-axis test's edge stage as matrix products (``common.mjx_sat_matmul``, the same
-decisions; ``SR_MJX_MJX_SAT=upstream`` runs MJX's gather code, ``faces`` also keeps a face
-manifold against a parallel edge axis)."""
+decisions; ``SR_MJX_MJX_SAT=upstream`` runs MJX's gather code, ``faces`` and ``segments`` add
+the module's optional edge-contact rules)."""
 from __future__ import annotations
 
 import contextlib

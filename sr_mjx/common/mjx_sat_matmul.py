@@ -58,7 +58,7 @@ MODES = ("matmul", "faces", "segments", "upstream")
 SEGMENT_GAP = 1e-3  # m: an edge contact's two segments may lie this much farther apart than its depth
 PARALLEL_DEG = 1.0  # "faces": an edge axis this close to the chosen face axis is that face's
 PARALLEL_COS = math.cos(math.radians(PARALLEL_DEG))
-_state = {"installed": False, "previous": None, "mine": None, "verify_edge": True, "faces": False}
+_state = {"previous": None, "mine": None, "mode": None}  # set by install
 
 
 def mode() -> str:
@@ -78,7 +78,13 @@ def wanted() -> bool:
 
 def installed() -> bool:
     """Whether this process's MJX runs the matrix-product edge stage."""
-    return _state["installed"]
+    return _state["mine"] is not None
+
+
+def edge_stage() -> str:
+    """The edge stage in force in this process, as results record it: the installed mode
+    ("matmul", "faces", "segments"), or "upstream" (MJX's gather code)."""
+    return _state["mode"] if installed() else "upstream"
 
 
 def sat_gaussmap(centroid_a, faces_a, faces_b, vertices_a, vertices_b, normals_a, normals_b, edges_a, edges_b,
@@ -163,25 +169,21 @@ def sat_gaussmap(centroid_a, faces_a, faces_b, vertices_a, vertices_b, normals_a
     return dist, pos, normal
 
 
-def install(verify_edge: bool | None = None, face_on_parallel: bool | None = None) -> None:
-    """Swap ``collision_convex._sat_gaussmap`` for ``sat_gaussmap`` (idempotent), with the convex
-    fix's verified edge distance when ``verify_edge`` (default: whether ``mjx_convex_fix`` is
-    installed; install that first, it rewrites the function in place here), and
-    ``face_on_parallel`` (default: whether ``SR_MJX_MJX_SAT`` is "faces")."""
-    if _state["installed"]:
+def install() -> None:
+    """Swap ``collision_convex._sat_gaussmap`` for ``sat_gaussmap`` (idempotent) with the rules
+    ``SR_MJX_MJX_SAT`` names, and the convex fix's verified edge distance when ``mjx_convex_fix``
+    is installed (install that first: it rewrites the function in place here)."""
+    if installed():
         return
     from mujoco.mjx._src import collision_convex
 
     from . import mjx_convex_fix
 
-    verify_edge = mjx_convex_fix.installed() if verify_edge is None else bool(verify_edge)
-
-    faces = mode() == "faces" if face_on_parallel is None else bool(face_on_parallel)
-    segments = mode() == "segments"
-    _state["previous"], _state["verify_edge"], _state["faces"] = collision_convex._sat_gaussmap, verify_edge, faces
-    _state["mine"] = functools.partial(sat_gaussmap, verify_edge=verify_edge, face_on_parallel=faces, edge_on_segments=segments)
+    rules = mode()
+    _state["previous"], _state["mode"] = collision_convex._sat_gaussmap, rules
+    _state["mine"] = functools.partial(sat_gaussmap, verify_edge=mjx_convex_fix.installed(), face_on_parallel=rules == "faces",
+                                       edge_on_segments=rules == "segments")
     collision_convex._sat_gaussmap = _state["mine"]
-    _state["installed"] = True
 
 
 @contextlib.contextmanager
@@ -192,7 +194,7 @@ def gather_code():
     it."""
     from mujoco.mjx._src import collision_convex
 
-    if not _state["installed"] or collision_convex._sat_gaussmap is not _state["mine"]:
+    if not installed() or collision_convex._sat_gaussmap is not _state["mine"]:
         yield
         return
     collision_convex._sat_gaussmap = _state["previous"]

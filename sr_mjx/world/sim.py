@@ -237,18 +237,22 @@ def jax_broadcast(tree, batch: int):
     return jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (batch,) + x.shape), tree)
 
 
-def mjx_batch(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray, settings=None):
-    """(mjx.Model at ``settings``' solver caps when given, batched mjx.Data) for the given batch
-    of states."""
+def batched_mjx_data(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray):
+    """A batched mjx.Data (float32) of ``model`` holding the given (B, nq) / (B, nv) / (B, nu) states."""
     import jax.numpy as jnp
 
     from ..common.mjx import mjx
+
+    return jax_broadcast(mjx.make_data(model), len(qpos)).replace(
+        qpos=jnp.asarray(qpos, jnp.float32), qvel=jnp.asarray(qvel, jnp.float32), ctrl=jnp.asarray(ctrl, jnp.float32))
+
+
+def mjx_batch(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray, settings=None):
+    """(mjx.Model at ``settings``' solver caps when given, batched mjx.Data) for the given batch
+    of states."""
     from .compose import put_mjx
 
-    mx = put_mjx(world, settings)
-    dxb = jax_broadcast(mjx.make_data(world.model), len(qpos)).replace(
-        qpos=jnp.asarray(qpos, jnp.float32), qvel=jnp.asarray(qvel, jnp.float32), ctrl=jnp.asarray(ctrl, jnp.float32))
-    return mx, dxb
+    return put_mjx(world, settings), batched_mjx_data(world.model, qpos, qvel, ctrl)
 
 
 def rollout_mjx(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray, nstep: int, settings=None):
