@@ -35,6 +35,7 @@ import sr_mjx.common.mjx  # noqa: F401  (importing it installs sr_mjx's MJX fixe
 from sr_mjx.common.mjx_convex_fix import wanted as convex_fix_wanted
 from sr_mjx.common.mjx_hull_faces import UPSTREAM_CAP, face_vertex_cap
 from sr_mjx.common.mjx_sat_matmul import edge_stage
+from sr_mjx.common.mjx_settings import GRASP_TRIALS
 from sr_mjx.grasps.sampling import generate_grasp_set
 from sr_mjx.grasps.trial_world import TrialPhysics, trial_world
 from sr_mjx.grasps.trials import OUTCOMES, PROTOCOL, TrialBatch, make_trials, run_trials, subset
@@ -114,7 +115,7 @@ def main() -> None:
     out = read_json(out_path) if out_path.is_file() else {}
     convex = "fixed" if convex_fix_wanted() else "upstream"
     face_cap = face_vertex_cap()  # the cap in force (files from before the fix have none: MJX's own)
-    sat = edge_stage()  # files from before common.mjx_sat_matmul have none: MJX's gather code, "upstream"
+    sat = edge_stage(GRASP_TRIALS.edge_rules)  # files from before common.mjx_sat_matmul have none: MJX's gather code, "upstream"
     if (out.get("physics") != repr(TrialPhysics()) or out.get("trials_requested") != args.trials or out.get("protocol") != PROTOCOL
             or out.get("mjx_convex", "upstream") != convex or out.get("mjx_hull_face_vertex_cap", UPSTREAM_CAP) != face_cap
             or out.get("mjx_sat_edge_stage", "upstream") != sat):

@@ -170,6 +170,7 @@ def main() -> None:
     ap.add_argument("--ycb-root", default=None)
     ap.add_argument("--mjx-solver", type=int, nargs=2, default=None, metavar=("ITERATIONS", "LS_ITERATIONS"),
                     help="MJX solver caps instead of common.mjx_settings.EXECUTION (e.g. 100 50: MuJoCo's defaults)")
+    ap.add_argument("--edge-rules", default=None, help="the MJX step's edge-contact rules (common.mjx_sat_matmul.RULES) instead of EXECUTION's")
     ap.add_argument("--backends", default="native,native_twin,mjx",
                     help="comma-separated, native first: native, native_twin (native MuJoCo on the MJX twin), mjx")
     ap.add_argument("--out", default=str(RESULTS / "mjx_execution.json"))
@@ -178,10 +179,11 @@ def main() -> None:
     if backends[0] != "native" or not set(backends) <= {"native", "native_twin", "mjx"}:
         ap.error(f"--backends must start with native and name only native, native_twin, mjx; got {args.backends!r}")
     from sr_mjx.bench import execution as E
-    from sr_mjx.common.mjx_settings import MjxSolverSettings
+    from sr_mjx.common.mjx_sat_matmul import edge_stage
+    from sr_mjx.common.mjx_settings import MjxSettings
 
-    if args.mjx_solver:
-        E.MJX_SOLVER = MjxSolverSettings(*args.mjx_solver)
+    E.MJX_SOLVER = MjxSettings(*(args.mjx_solver or (E.MJX_SOLVER.iterations, E.MJX_SOLVER.ls_iterations)),
+                               edge_rules=args.edge_rules or E.MJX_SOLVER.edge_rules)
     import jax
     import mujoco
 
@@ -207,6 +209,7 @@ def main() -> None:
               "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "jax_backend": jax.default_backend()},
               "versions": {"jax": jax.__version__, "mujoco": mujoco.__version__},
               "mjx_solver": {"iterations": E.MJX_SOLVER.iterations, "ls_iterations": E.MJX_SOLVER.ls_iterations},
+              "sat_edge_stage": edge_stage(E.MJX_SOLVER.edge_rules),
               "twin": "capsule arm links, the hand's bounding boxes, each object's convex parts (bench.execution._compose)",
               "scene_file": args.scenes, "backends": list(backends)}
     if len(results) == 1:

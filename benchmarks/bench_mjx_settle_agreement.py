@@ -17,7 +17,8 @@ it.
 Writes ``benchmarks/results/mjx_settle_agreement_<source>[_parts][_<tag>][_upstream_faces].json``
 (``_parts`` with ``--mjx-geometry parts``, the default: the objects' convex parts in the MJX world
 too; none with ``hull``;
-``--tag`` names another object set; ``_upstream_faces`` when ``SR_MJX_MJX_FACES=upstream`` keeps
+``--tag`` names another object set; ``_<rules>``, the MJX step's edge-contact rules
+(``--edge-rules``, default the settle's ``segments``; none for MJX's gather code); ``_upstream_faces`` when ``SR_MJX_MJX_FACES=upstream`` keeps
 MJX's thinning of hull faces past 20 vertices, ``common.mjx_hull_faces``).
 """
 from __future__ import annotations
@@ -38,8 +39,8 @@ from sr_mjx.common.mjx import mjx  # noqa: F401  (importing it installs sr_mjx's
 from sr_mjx.common.mjx_convex_fix import installed as convex_fix_installed
 from sr_mjx.common.mjx_devices import device_count
 from sr_mjx.common.mjx_hull_faces import face_vertex_cap
-from sr_mjx.common.mjx_sat_matmul import edge_stage
-from sr_mjx.common.mjx_settings import MjxSolverSettings
+from sr_mjx.common.mjx_sat_matmul import RULES, edge_stage
+from sr_mjx.common.mjx_settings import SETTLE, MjxSettings
 from sr_mjx.common.poses import quat_angle_deg
 from sr_mjx.scenes.sampler import SamplerConfig
 from sr_mjx.scenes.settle import SettleConfig, SettleWorld, settle_candidates
@@ -67,6 +68,9 @@ def main() -> None:
     ap.add_argument("--tag", default="", help="added to the result file's name (another object set)")
     ap.add_argument("--mjx-solver", type=int, nargs=2, default=None, metavar=("ITERATIONS", "LS_ITERATIONS"),
                     help="MJX's Newton caps (default: the model's, MuJoCo's 100 / 50); the file name gets _newton<I>_<L>")
+    ap.add_argument("--edge-rules", choices=RULES, default=SETTLE.edge_rules,
+                    help="the MJX step's edge-contact rules (common.mjx_sat_matmul; default: the settle's, common.mjx_settings.SETTLE); "
+                         "the file name gets _<rules> (none for MJX's gather code, SR_MJX_MJX_SAT=upstream)")
     args = ap.parse_args()
     from sr_mjx.scenes.job import load_or_compute_reach
 
@@ -81,10 +85,11 @@ def main() -> None:
     ok_n, fin_n, why_n, t_n = verdicts(sw_mjx, c, rows, full)
     ok_job, _, why_job, t_job = verdicts(sw_native, c, rows, full)
     t0 = time.perf_counter()
-    solver = MjxSolverSettings(*args.mjx_solver) if args.mjx_solver else None
-    verdicts(sw_mjx, c, rows, replace(full, backend="mjx", seconds=0.004, mjx_solver=solver))  # compile (the same batch size)
+    settings = MjxSettings(*(args.mjx_solver or (None, None)), edge_rules=args.edge_rules)
+    verdicts(sw_mjx, c, rows, replace(full, backend="mjx", seconds=0.004, mjx_settings=settings))  # compile (the same batch size)
     t_compile = time.perf_counter() - t0
-    ok_m, fin_m, why_m, t_m = verdicts(sw_mjx, c, rows, replace(full, backend="mjx", mjx_solver=solver))
+    ok_m, fin_m, why_m, t_m = verdicts(sw_mjx, c, rows, replace(full, backend="mjx", mjx_settings=settings))
+    stage = edge_stage(settings.edge_rules)
     shift = np.linalg.norm(fin_m[..., :3] - fin_n[..., :3], axis=-1)  # (B, N) m between the backends' final positions
     targets = np.array([sw_mjx.candidate_qpos(c.objects[r], c.poses[r], c.yaws[r], c.xy[r])[1] for r in rows])  # (B, N, 7) resting poses
     moved = {k: (np.linalg.norm(f[..., :3] - targets[..., :3], axis=-1), quat_angle_deg(f[..., [6, 3, 4, 5]], targets[..., [6, 3, 4, 5]]))
@@ -92,7 +97,7 @@ def main() -> None:
     out = {"benchmark": "bench_mjx_settle_agreement", "date": time.strftime("%Y-%m-%d"), "source": source, "objects": args.objects,
            "mjx_object_geometry": args.mjx_geometry,
            "mjx_code": {"convex_edge_fix": convex_fix_installed(), "hull_face_vertex_cap": face_vertex_cap(),
-                        "sat_edge_stage": edge_stage()},
+                        "sat_edge_stage": stage},
            "mjx_solver": {"iterations": args.mjx_solver[0], "ls_iterations": args.mjx_solver[1]} if args.mjx_solver else "the model's (Newton 100 / 50)", "candidates": int(len(rows)), "clearance_m": args.clearance, "seconds": full.seconds, "mjx_devices": device_count(),
            "model": "the settle world's MJX variant on both backends; native also on the native settle world (the scene job's)",
            "verdict_agreement_mjx_vs_native": float(np.mean(ok_m == ok_n)),
@@ -113,6 +118,7 @@ def main() -> None:
     print({k: v for k, v in out.items() if k not in ("objects", "model", "verdict_disagreements")})
     name = f"mjx_settle_agreement_{source}{'' if args.mjx_geometry == 'hull' else '_parts'}{'_' + args.tag if args.tag else ''}"
     name += f"_newton{args.mjx_solver[0]}_{args.mjx_solver[1]}" if args.mjx_solver else ""
+    name += f"_{stage}" if stage != "upstream" else ""
     atomic_write_json(RESULTS / f"{name}{'_upstream_faces' if face_vertex_cap() <= 20 else ''}.json", out)
 
 

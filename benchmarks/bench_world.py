@@ -47,7 +47,7 @@ def mjx_compile_and_step(batch: int, steps: int) -> dict:
     t0 = time.perf_counter()
     mx, dxb = mjx_batch(world, qpos, np.zeros((batch, world.model.nv)), np.repeat(d.ctrl[None], batch, 0))
     t_put = time.perf_counter() - t0
-    fn = _mjx_stepper(1)  # one device: the batch below is not split
+    fn = _mjx_stepper(1, "matmul")  # one device: the batch below is not split; MJX's edge decisions
     t0 = time.perf_counter()
     compiled = fn.lower(mx, dxb).compile()
     t_compile = time.perf_counter() - t0

@@ -36,13 +36,17 @@ the edge on the tie and places one point midway between the edges' closest point
 both hulls): ``faces`` keeps the face manifold against an edge axis within ``PARALLEL_DEG`` of the
 chosen face axis, ``segments`` keeps an edge contact only where the two segments meet. Measured
 (README, "The separating-axis test's edge stage as matrix products"): ``segments`` settles closer
-to native MuJoCo, both agree slightly less with native on the grasp trials; the default stays
-MJX's decisions.
+to native MuJoCo, both agree slightly less with native on the grasp trials. So the rules are a
+per-workload setting (``common.mjx_settings.MjxSettings.edge_rules``: the settle takes
+``segments``, the trials and the execution ``matmul``, MJX's decisions): a step function traced
+inside ``rules_for_trace(name)`` runs that rule, one traced outside runs ``matmul``.
 
-``install`` swaps ``collision_convex._sat_gaussmap`` for this function; ``sr_mjx.common.mjx``
-calls it on import unless ``SR_MJX_MJX_SAT=upstream`` (then MJX's gather code runs, with the
-convex fix when that is wanted). Call it before the first trace of an MJX step: compiled functions
-keep the collision code they were traced with.
+``install`` swaps ``collision_convex._sat_gaussmap`` for this module's dispatcher (the rule in
+force at trace time); ``sr_mjx.common.mjx`` calls it on import unless ``SR_MJX_MJX_SAT=upstream``
+(then MJX's gather code runs, with the convex fix when that is wanted). ``SR_MJX_MJX_SAT`` set to
+a rule forces it on every workload (the benchmarks compare rules so); unset, each workload's own.
+Install before the first trace of an MJX step: compiled functions keep the collision code they
+were traced with.
 """
 from __future__ import annotations
 
@@ -54,20 +58,25 @@ import os
 from .errors import SrMjxError
 
 ENV = "SR_MJX_MJX_SAT"
-MODES = ("matmul", "faces", "segments", "upstream")
+RULES = ("matmul", "faces", "segments")  # this module's edge stage: MJX's decisions, and the two optional rules
+MODES = RULES + ("upstream",)
 SEGMENT_GAP = 1e-3  # m: an edge contact's two segments may lie this much farther apart than its depth
 PARALLEL_DEG = 1.0  # "faces": an edge axis this close to the chosen face axis is that face's
 PARALLEL_COS = math.cos(math.radians(PARALLEL_DEG))
-_state = {"previous": None, "mine": None, "mode": None}  # set by install
+_state = {"previous": None, "mine": None, "verify_edge": False, "forced": None, "tracing": None}  # set by install, rules_for_trace
 
 
-def mode() -> str:
-    """``SR_MJX_MJX_SAT``: "matmul" (MJX's decisions, matrix products; the default), "faces" (the
-    same plus a face manifold kept against a parallel edge axis), "segments" (the same plus an edge
-    contact only where its segments meet) or "upstream" (MJX's own gather code)."""
-    value = os.environ.get(ENV, "matmul").strip().lower()
+def mode() -> str | None:
+    """``SR_MJX_MJX_SAT``: a rule of ``RULES`` forced on every workload ("matmul": MJX's decisions
+    as matrix products; "faces": plus a face manifold kept against a parallel edge axis;
+    "segments": plus an edge contact only where its segments meet), "upstream" (MJX's own gather
+    code), or None when unset (each workload's own rule)."""
+    raw = os.environ.get(ENV)
+    if raw is None or not raw.strip():
+        return None
+    value = raw.strip().lower()
     if value not in MODES:
-        raise SrMjxError(f"{ENV} must be one of {MODES}, got {value!r}")
+        raise SrMjxError(f"{ENV} must be one of {MODES} or unset, got {value!r}")
     return value
 
 
@@ -81,10 +90,45 @@ def installed() -> bool:
     return _state["mine"] is not None
 
 
-def edge_stage() -> str:
-    """The edge stage in force in this process, as results record it: the installed mode
-    ("matmul", "faces", "segments"), or "upstream" (MJX's gather code)."""
-    return _state["mode"] if installed() else "upstream"
+def check_rules(rules: str) -> str:
+    """``rules`` if it names one of ``RULES``, else a clear error."""
+    if rules not in RULES:
+        raise SrMjxError(f"unknown MJX edge-contact rules {rules!r}; expected one of {RULES}")
+    return rules
+
+
+def edge_stage(rules: str = "matmul") -> str:
+    """The edge stage a step traced for a workload asking for ``rules`` runs in this process, as
+    results record it: ``SR_MJX_MJX_SAT``'s rule when it forces one, else ``rules``; "upstream"
+    (MJX's gather code) when this module is not installed."""
+    check_rules(rules)
+    if not installed():
+        return "upstream"
+    return _state["forced"] or rules
+
+
+@contextlib.contextmanager
+def rules_for_trace(rules: str):
+    """Within the block, a trace of MJX's collision uses the edge-contact ``rules`` (one of
+    ``RULES``; ``SR_MJX_MJX_SAT`` still forces its own). Enter it inside the function that is
+    jitted, around ``mjx.step``, so the rule is part of what that function traces; a compiled
+    function keeps the rule it was traced with."""
+    check_rules(rules)
+    before = _state["tracing"]
+    _state["tracing"] = rules
+    try:
+        yield
+    finally:
+        _state["tracing"] = before
+
+
+def _installed_sat_gaussmap(*args):
+    """What ``install`` puts in place of ``collision_convex._sat_gaussmap``: ``sat_gaussmap`` with
+    the rule in force at trace time (``edge_stage``'s) and the convex fix's verified distance
+    when that fix is installed."""
+    rules = _state["forced"] or _state["tracing"] or "matmul"
+    return sat_gaussmap(*args, verify_edge=_state["verify_edge"], face_on_parallel=rules == "faces",
+                        edge_on_segments=rules == "segments")
 
 
 def sat_gaussmap(centroid_a, faces_a, faces_b, vertices_a, vertices_b, normals_a, normals_b, edges_a, edges_b,
@@ -170,19 +214,19 @@ def sat_gaussmap(centroid_a, faces_a, faces_b, vertices_a, vertices_b, normals_a
 
 
 def install() -> None:
-    """Swap ``collision_convex._sat_gaussmap`` for ``sat_gaussmap`` (idempotent) with the rules
-    ``SR_MJX_MJX_SAT`` names, and the convex fix's verified edge distance when ``mjx_convex_fix``
-    is installed (install that first: it rewrites the function in place here)."""
+    """Swap ``collision_convex._sat_gaussmap`` for this module's (idempotent), with the rule
+    ``SR_MJX_MJX_SAT`` forces if any, and the convex fix's verified edge distance when
+    ``mjx_convex_fix`` is installed (install that first: it rewrites the function in place here)."""
     if installed():
         return
     from mujoco.mjx._src import collision_convex
 
     from . import mjx_convex_fix
 
-    rules = mode()
-    _state["previous"], _state["mode"] = collision_convex._sat_gaussmap, rules
-    _state["mine"] = functools.partial(sat_gaussmap, verify_edge=mjx_convex_fix.installed(), face_on_parallel=rules == "faces",
-                                       edge_on_segments=rules == "segments")
+    forced = mode()
+    _state["previous"], _state["forced"] = collision_convex._sat_gaussmap, forced if forced in RULES else None
+    _state["verify_edge"] = mjx_convex_fix.installed()
+    _state["mine"] = _installed_sat_gaussmap
     collision_convex._sat_gaussmap = _state["mine"]
 
 

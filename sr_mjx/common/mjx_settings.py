@@ -1,5 +1,7 @@
-"""MJX solver settings per workload, chosen by measurement, applied to a copy of the model that
-goes to ``mjx.put_model`` (the native model keeps its own settings).
+"""MJX settings per workload, chosen by measurement: the constraint solver's caps, applied to a
+copy of the model that goes to ``mjx.put_model`` (the native model keeps its own settings), and
+the separating-axis test's edge-contact rules (``common.mjx_sat_matmul``), which the workload's
+compiled step is traced with.
 
 Under ``vmap`` MJX's constraint solver iterates until the slowest row of the batch converges, so
 its iteration caps set the cost of a step: the solve is 79-89 % of a grasp-trial step on this CPU
@@ -18,6 +20,7 @@ caps; MJX stays the non-default backend on the CPU.
 """
 from __future__ import annotations
 
+import contextlib
 import copy
 from dataclasses import dataclass
 
@@ -25,26 +28,53 @@ import mujoco
 
 
 @dataclass(frozen=True)
-class MjxSolverSettings:
-    """Constraint-solver caps for one MJX workload."""
+class MjxSettings:
+    """MJX settings of one workload: the constraint solver's caps (None: the model's own) and the
+    edge-contact rules of ``common.mjx_sat_matmul.RULES`` its step is traced with."""
 
-    iterations: int
-    ls_iterations: int
+    iterations: int | None = None
+    ls_iterations: int | None = None
+    edge_rules: str = "matmul"
+
+    def __post_init__(self):
+        from .mjx_sat_matmul import check_rules
+
+        check_rules(self.edge_rules)
 
     def apply(self, model: mujoco.MjModel) -> mujoco.MjModel:
         """A copy of ``model`` with these caps (``model`` is not changed)."""
         out = copy.copy(model)
-        out.opt.iterations = int(self.iterations)
-        out.opt.ls_iterations = int(self.ls_iterations)
+        if self.iterations is not None:
+            out.opt.iterations = int(self.iterations)
+        if self.ls_iterations is not None:
+            out.opt.ls_iterations = int(self.ls_iterations)
         return out
 
+    @contextlib.contextmanager
+    def tracing(self):
+        """Enter inside a function to be jitted, around ``mjx.step``: its trace then runs these
+        edge-contact rules (``common.mjx_sat_matmul.rules_for_trace``)."""
+        from .mjx_sat_matmul import rules_for_trace
 
-GRASP_TRIALS = MjxSolverSettings(iterations=10, ls_iterations=10)
+        with rules_for_trace(self.edge_rules):
+            yield
 
 
-EXECUTION = MjxSolverSettings(iterations=100, ls_iterations=50)
+GRASP_TRIALS = MjxSettings(iterations=10, ls_iterations=10)
+
+
+EXECUTION = MjxSettings(iterations=100, ls_iterations=50)
 """The whole-robot execution's caps (``bench.execution``, backend ``"mjx"``): MuJoCo's defaults.
 Measured on one scene's 5 picks up to the end of the lift (``benchmarks/bench_mjx_execution.py
 --until lift``, results/mjx_execution_until_lift*.json): against native MuJoCo on the same MJX
 twin, Newton 10 / 10 gave the same verdict on 3 of 5 (it dropped a pudding box and a potted-meat
 can the native twin lifts) at 41 env-steps/s, the defaults on 4 of 5 at 24 env-steps/s."""
+
+
+SETTLE = MjxSettings(edge_rules="segments")
+"""The scene settle's (``scenes.settle``, backend ``"mjx"``): the model's own caps (MuJoCo's Newton
+100 / 50; Newton 10 / 10 gave the same agreement in the same time, 4 / 4 less) and the
+``segments`` edge rule, which settles as native MuJoCo does on more candidates and to closer
+final poses than MJX's own decisions (README, "The separating-axis test's edge stage as matrix
+products"; ``benchmarks/bench_mjx_settle_agreement.py``). The grasp trials and the execution keep
+MJX's decisions (``matmul``), on which their agreement with native is higher."""

@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 
 from ..assets.objects import ObjectModel
-from ..common.mjx_settings import MjxSolverSettings
+from ..common.mjx_settings import SETTLE, MjxSettings
 from ..common.poses import quat_angle_deg
 from ..world.compose import PlacedObject, compose_world, resting_pose
 from ..world.sim import full_physics_states, native_rollout_states, rollout, split_state
@@ -44,9 +44,9 @@ class SettleConfig:
     max_rest_spin: float = 0.3  # rad/s at the end of the settle
     seconds: float = SETTLE_S
     backend: str = "native"
-    # MJX backend only: the solver caps of the MJX copy (a common.mjx_settings.MjxSolverSettings;
-    # None: the model's own, MuJoCo's Newton 100 / 50).
-    mjx_solver: MjxSolverSettings | None = None
+    # MJX backend only: the MJX copy's solver caps and edge-contact rules (common.mjx_settings;
+    # SETTLE: the model's own caps, MuJoCo's Newton 100 / 50, and the "segments" rule).
+    mjx_settings: MjxSettings = SETTLE
     # Early exit (native backend): the rollout runs in blocks of ``check_every_s``; a candidate
     # whose placed objects are all below ``rest_fraction`` of the rest thresholds at two block
     # ends in a row (after at least ``min_seconds``) has settled and leaves the batch, and its
@@ -148,7 +148,7 @@ def settle_candidates(sw: SettleWorld, objects, poses, yaws, xy, cfg: SettleConf
     if cfg.backend == "native":
         q_end, v_end, _ = _settle_native(sw, objects, qpos, nstep, cfg, targets)
     else:
-        q_end, v_end = rollout(sw.world, qpos, np.zeros((B, m.nv)), np.zeros((B, m.nu)), nstep, backend=cfg.backend, mjx_settings=cfg.mjx_solver)
+        q_end, v_end = rollout(sw.world, qpos, np.zeros((B, m.nv)), np.zeros((B, m.nu)), nstep, backend=cfg.backend, mjx_settings=cfg.mjx_settings)
     final = np.empty((B, N, 7))
     passed = np.ones(B, bool)
     reasons = np.array(["ok"] * B, dtype=object)

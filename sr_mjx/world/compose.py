@@ -297,7 +297,7 @@ def compose_world(
 
 def put_mjx(world: World, settings=None):
     """``mjx.put_model`` with a clear error when the world is not MJX-ready; ``settings``
-    (``common.mjx_settings.MjxSolverSettings``) sets the MJX copy's solver caps."""
+    (``common.mjx_settings.MjxSettings``) sets the MJX copy's solver caps."""
     from ..common.mjx import mjx
 
     try:

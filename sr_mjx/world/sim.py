@@ -78,10 +78,28 @@ def rollout_native(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.nd
     return out_qpos, out_qvel
 
 
-@lru_cache(maxsize=4)
-def _mjx_stepper(n_devices: int):
+def _edge_rules(settings) -> str:
+    """The edge-contact rules (``common.mjx_sat_matmul``) a step at ``settings`` is traced with."""
+    return settings.edge_rules if settings is not None else "matmul"
+
+
+def _traced_step(edge_rules: str):
+    """``mjx.step(mx, d)`` whose trace runs the edge-contact ``edge_rules``."""
+    from ..common.mjx import mjx
+    from ..common.mjx_sat_matmul import rules_for_trace
+
+    def step(mx, d):
+        with rules_for_trace(edge_rules):
+            return mjx.step(mx, d)
+
+    return step
+
+
+@lru_cache(maxsize=8)
+def _mjx_stepper(n_devices: int, edge_rules: str):
     """jit(vmap(mjx.step)) over the batch axis, compiled once per model shape and batch size, its
-    rows split over ``n_devices`` devices (``common.mjx_devices``).
+    rows split over ``n_devices`` devices (``common.mjx_devices``), traced with the edge-contact
+    ``edge_rules`` (``common.mjx_sat_matmul``).
 
     Steps are looped in Python: a ``lax.scan`` of 10 steps used 18 GB of host memory while
     compiling the 5-object Fetch world at batch 16 on this CPU (benchmarks/bench_world.py).
@@ -89,11 +107,10 @@ def _mjx_stepper(n_devices: int):
     import jax
 
     from ..common.cache import enable_jax_compilation_cache
-    from ..common.mjx import mjx
     from ..common.mjx_devices import sharded_jit
 
     enable_jax_compilation_cache()
-    return sharded_jit(jax.vmap(mjx.step, in_axes=(None, 0)), n_devices, 1, 1)
+    return sharded_jit(jax.vmap(_traced_step(edge_rules), in_axes=(None, 0)), n_devices, 1, 1)
 
 
 _MJX_CONTROL_STEPPERS: dict = {}
@@ -108,17 +125,19 @@ Measured in ``benchmarks/study_mjx_model_argument.py`` (``results/mjx_model_argu
 on single-part objects each later pose took 4-6 s instead of ~28 s; the warm step was 8-20 % slower."""
 
 
-@lru_cache(maxsize=4)
-def _mjx_control_step_with_model(n_devices: int):
+@lru_cache(maxsize=8)
+def _mjx_control_step_with_model(n_devices: int, edge_rules: str):
     """jit(vmap(step)) of (mx, dx, ctrl): the model unbatched, each batch row's control set first;
-    the rows split over ``n_devices`` devices (``common.mjx_devices``)."""
+    the rows split over ``n_devices`` devices (``common.mjx_devices``), traced with the
+    edge-contact ``edge_rules``."""
     import jax
 
-    from ..common.mjx import mjx
     from ..common.mjx_devices import sharded_jit
 
+    traced = _traced_step(edge_rules)
+
     def step(mx, dx, u):
-        return mjx.step(mx, dx.replace(ctrl=u))
+        return traced(mx, dx.replace(ctrl=u))
 
     return sharded_jit(jax.vmap(step, in_axes=(None, 0, 0)), n_devices, 1, 2)
 
@@ -135,8 +154,9 @@ def mjx_stepper_devices(model_as_argument: bool | None = None) -> int:
 
 def mjx_control_stepper(model: mujoco.MjModel, settings=None, model_as_argument: bool | None = None):
     """(mx, step) for ``model``: ``mx = mjx.put_model`` of the model (at ``settings``, a
-    ``common.mjx_settings.MjxSolverSettings``, when given) and ``step(dx, ctrl)``, a
-    ``jit(vmap(mjx.step))`` that sets each batch row's control (B, nu) before stepping it. Cached
+    ``common.mjx_settings.MjxSettings``, when given) and ``step(dx, ctrl)``, a
+    ``jit(vmap(mjx.step))`` that sets each batch row's control (B, nu) before stepping it, traced
+    with ``settings``' edge-contact rules (default ``matmul``, MJX's decisions). Cached
     per model, settings and MJX hull-face cap (``common.mjx_hull_faces``; a few models at a time). ``model_as_argument`` (default
     ``MODEL_AS_ARGUMENT``): pass ``mx`` to one shared compiled step rather than closing over it;
     that step splits its rows over ``mjx_stepper_devices()`` devices, so ``dx`` and ``ctrl`` must
@@ -159,13 +179,15 @@ def mjx_control_stepper(model: mujoco.MjModel, settings=None, model_as_argument:
         mx = mjx.put_model(settings.apply(model) if settings is not None else model)
         if as_arg:
             mx = put_whole(mx, n_devices)
-            shared = _mjx_control_step_with_model(n_devices)
+            shared = _mjx_control_step_with_model(n_devices, _edge_rules(settings))
 
             def step(dx, u, mx=mx):
                 return shared(mx, dx, u)
         else:
-            def one(dx, u, mx=mx):
-                return mjx.step(mx, dx.replace(ctrl=u))
+            traced = _traced_step(_edge_rules(settings))
+
+            def one(dx, u, mx=mx, traced=traced):
+                return traced(mx, dx.replace(ctrl=u))
 
             step = jax.jit(jax.vmap(one))
         hit = _MJX_CONTROL_STEPPERS[key] = (model, mx, step)
@@ -258,7 +280,8 @@ def mjx_batch(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray
 def rollout_mjx(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray, nstep: int, settings=None):
     """Step every batch row ``nstep`` times with ``jit(vmap(mjx.step))``, the rows split over the
     devices ``common.mjx_devices.device_count`` allows; ``settings``
-    (``common.mjx_settings.MjxSolverSettings``): the MJX copy's solver caps (default: the model's)."""
+    (``common.mjx_settings.MjxSettings``): the MJX copy's solver caps (default: the model's) and
+    the edge-contact rules its step is traced with (default ``matmul``)."""
     import jax
 
     from ..common.mjx_devices import device_count, put_rows, put_whole, rows_for_devices
@@ -268,7 +291,7 @@ def rollout_mjx(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarr
     pad = _padded_index(n, rows_for_devices(n, n_devices))
     mx, dxb = mjx_batch(world, qpos[pad], qvel[pad], ctrl[pad], settings)
     mx, out = put_whole(mx, n_devices), put_rows(dxb, n_devices)
-    step = _mjx_stepper(n_devices)
+    step = _mjx_stepper(n_devices, _edge_rules(settings))
     for _ in range(int(nstep)):
         out = step(mx, out)
     jax.block_until_ready(out)
@@ -279,8 +302,8 @@ def rollout_mjx(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarr
 
 def rollout(world: World, qpos, qvel, ctrl, nstep: int, backend: str = DEFAULT_BACKEND, mjx_settings=None):
     """Batched rollout on ``backend`` ("native" or "mjx"); returns final (qpos, qvel).
-    ``mjx_settings`` (MJX only, a ``common.mjx_settings.MjxSolverSettings``): the MJX copy's
-    solver caps (default: the model's own).
+    ``mjx_settings`` (MJX only, a ``common.mjx_settings.MjxSettings``): the MJX copy's
+    solver caps and edge-contact rules (default: the model's own caps, ``matmul``).
 
     Non-finite input states are rejected up front (MuJoCo would silently reset such a row).
     """

@@ -37,7 +37,7 @@ for n in ("1", "2"):
     states = mjx_rollout_states(m, full_physics_states(m, qpos, qvel), ctrl, keep={5})[5]
     q_settle, _ = rollout_mjx(world, qpos, qvel, ctrl[:, 0], 6)
     out[n] = {"states": states.tolist(), "settle": q_settle.tolist(),
-              "split_compiles": [_mjx_control_step_with_model(2)._cache_size(), _mjx_stepper(2)._cache_size()]}
+              "split_compiles": [_mjx_control_step_with_model(2, "matmul")._cache_size(), _mjx_stepper(2, "matmul")._cache_size()]}
 print(json.dumps(out))
 """
 

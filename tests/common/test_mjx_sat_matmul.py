@@ -2,8 +2,6 @@
 against MJX's own gather code (with the convex fix), on a gripper pad pressed onto a box and onto
 a scan-like hull, and a table tilted under a cylinder; and the two optional rules: "faces" on a pad
 pressed flat, "segments" on a can standing on a table."""
-import functools
-
 import numpy as np
 import pytest
 import trimesh
@@ -11,7 +9,6 @@ import trimesh
 from sr_mjx.assets.gripper import FETCH_GRIPPER
 from sr_mjx.common import mjx_sat_matmul
 from sr_mjx.common.errors import SrMjxError
-from sr_mjx.common.mjx_convex_fix import installed as convex_fix_installed
 from sr_mjx.common.mjx_collision_check import mjx_contacts, sample_placements, support_placements
 
 PAD_HALF = FETCH_GRIPPER.boxes(FETCH_GRIPPER.max_opening)[0][1]
@@ -40,22 +37,15 @@ CAN = trimesh.creation.cylinder(radius=0.034, height=0.1, sections=24)
 
 
 def _with(mode: str, placements):
-    """``mjx_contacts`` traced with MJX's gather code ("gather") or this module's ("matmul",
-    "faces", "segments")."""
-    from mujoco.mjx._src import collision_convex
-
+    """``mjx_contacts`` traced with MJX's gather code ("gather") or this module's rules ("matmul",
+    "faces", "segments") through ``rules_for_trace``."""
     from sr_mjx.common.mjx import mjx  # noqa: F401  (installs the fixes)
 
     if mode == "gather":
         with mjx_sat_matmul.gather_code():
             return mjx_contacts(placements)
-    installed = collision_convex._sat_gaussmap
-    collision_convex._sat_gaussmap = functools.partial(mjx_sat_matmul.sat_gaussmap, verify_edge=convex_fix_installed(),
-                                                       face_on_parallel=mode == "faces", edge_on_segments=mode == "segments")
-    try:
+    with mjx_sat_matmul.rules_for_trace(mode):
         return mjx_contacts(placements)
-    finally:
-        collision_convex._sat_gaussmap = installed
 
 
 def test_importing_mjx_installs_the_matrix_product_edge_stage():
@@ -68,6 +58,12 @@ def test_an_unknown_edge_stage_setting_is_refused_naming_the_variable(monkeypatc
     monkeypatch.setenv(mjx_sat_matmul.ENV, "sometimes")
     with pytest.raises(SrMjxError, match=mjx_sat_matmul.ENV):
         mjx_sat_matmul.mode()
+
+
+def test_an_unknown_edge_rule_is_refused_naming_it():
+    with pytest.raises(SrMjxError, match="sometimes"):
+        with mjx_sat_matmul.rules_for_trace("sometimes"):
+            pass
 
 
 def test_matrix_products_give_the_gather_codes_contacts(placement_sets):

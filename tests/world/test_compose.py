@@ -71,9 +71,9 @@ def test_mjx_robot_keeps_the_native_link_masses(robot, table):
 
 
 def test_put_mjx_gives_the_mjx_copy_the_solver_caps_asked_for(small_mjx_world):
-    from sr_mjx.common.mjx_settings import MjxSolverSettings
+    from sr_mjx.common.mjx_settings import MjxSettings
 
-    mx = put_mjx(small_mjx_world, MjxSolverSettings(iterations=7, ls_iterations=3))
+    mx = put_mjx(small_mjx_world, MjxSettings(iterations=7, ls_iterations=3))
     assert (int(mx.opt.iterations), int(mx.opt.ls_iterations)) == (7, 3)
     assert (small_mjx_world.model.opt.iterations, small_mjx_world.model.opt.ls_iterations) == (100, 50)
 

@@ -74,9 +74,39 @@ def test_mjx_models_of_one_structure_share_one_compiled_step(small_mjx_world, ba
     state = full_physics_states(m, qpos, qvel)
     controls = np.repeat(ctrl[:, None], 5, axis=1)
     arg = mjx_rollout_states(m, state, controls, keep={4}, model_as_argument=True)[4]
-    shared = _mjx_control_step_with_model(mjx_stepper_devices())
+    shared = _mjx_control_step_with_model(mjx_stepper_devices(), "matmul")
     compiled = shared._cache_size()
     mjx_rollout_states(m2, state, controls, keep={4}, model_as_argument=True)
     assert compiled >= 1 and shared._cache_size() == compiled
     closed = mjx_rollout_states(m, state, controls, keep={4}, model_as_argument=False)[4]
     np.testing.assert_allclose(arg, closed, atol=1e-5)
+
+
+def test_each_workloads_mjx_step_is_traced_with_its_own_edge_rules():
+    """Two MJX steppers of one model in one process, at settings asking for MJX's own edge
+    decisions ("matmul", the trials') and for "segments" (the settle's): on a can standing on a
+    table tilted 0-0.5 deg the first puts some penetrating contacts beyond the can (a rim edge
+    against a far table edge), the second none; so each compiled step keeps its workload's rules."""
+    import jax.numpy as jnp
+    import trimesh
+
+    from sr_mjx.common.mjx_collision_check import support_placements
+    from sr_mjx.common.mjx_settings import MjxSettings
+    from sr_mjx.world.sim import batched_mjx_data, mjx_control_stepper
+
+    can = trimesh.creation.cylinder(radius=0.034, height=0.1, sections=24)
+    standing = support_placements(can, np.array([0.3, 0.3, 0.02]), 128, seed=0, tilt_deg=(0.0, 0.5))
+    pressed = standing.native_dist < -1e-4
+    reach = float(np.linalg.norm(can.vertices, axis=1).max()) + 1e-3
+    m = standing.model
+    n = len(standing.pos)
+    farthest = {}
+    for rules in ("matmul", "segments"):
+        _, step = mjx_control_stepper(m, MjxSettings(edge_rules=rules), model_as_argument=False)
+        d = batched_mjx_data(m, np.repeat(m.qpos0[None], n, 0), np.zeros((n, m.nv)), np.zeros((n, m.nu)))
+        d = d.replace(mocap_pos=jnp.asarray(standing.pos[:, None], jnp.float32), mocap_quat=jnp.asarray(standing.quat[:, None], jnp.float32))
+        c = step(d, jnp.zeros((n, m.nu), jnp.float32))._impl.contact
+        dist, pos = np.asarray(c.dist), np.asarray(c.pos)
+        farthest[rules] = np.where(dist < 0, np.linalg.norm(pos, axis=-1), 0.0).max(axis=1)
+    assert (farthest["matmul"][pressed] > reach).sum() > 0
+    assert (farthest["segments"][pressed] > reach).sum() == 0
