@@ -12,7 +12,9 @@ sr_mjx's convex-collision fix (``common.mjx_convex_fix``) unless ``SR_MJX_MJX_CO
 the file records which (``mjx_convex``), and with MJX's hull faces kept whole
 (``common.mjx_hull_faces``, ``mjx_hull_face_vertex_cap`` 64) unless ``SR_MJX_MJX_FACES=upstream``
 (20), and with the separating-axis test's edge stage as matrix products (``common.mjx_sat_matmul``,
-``mjx_sat_edge_stage``) unless ``SR_MJX_MJX_SAT=upstream``. Beside each object's agreement: native against native
+``mjx_sat_edge_stage``) unless ``SR_MJX_MJX_SAT=upstream``, and with force-clamped actuators undamped by
+the implicit integrator as natively (``common.mjx_clamped_actuators``, ``mjx_clamped_actuators``)
+unless ``SR_MJX_MJX_IMPLICIT=upstream``. Beside each object's agreement: native against native
 on the same trials with the object's start moved 10 nm (``native_vs_native_shifted_10nm``), the
 agreement the outcomes' own sensitivity leaves to any second backend (``--floor-only`` adds it
 to objects already measured).
@@ -31,10 +33,9 @@ from sr_mjx.assets.catalogue import object_ids
 from sr_mjx.assets.gripper import FETCH_GRIPPER
 from sr_mjx.assets.objects import load_object
 from sr_mjx.common.files import atomic_write_json, read_json
-import sr_mjx.common.mjx  # noqa: F401  (importing it installs sr_mjx's MJX fixes unless the environment says otherwise)
+from sr_mjx.common.mjx import amendments  # importing it installs sr_mjx's MJX fixes unless the environment says otherwise
 from sr_mjx.common.mjx_convex_fix import wanted as convex_fix_wanted
-from sr_mjx.common.mjx_hull_faces import UPSTREAM_CAP, face_vertex_cap
-from sr_mjx.common.mjx_sat_matmul import edge_stage
+from sr_mjx.common.mjx_hull_faces import UPSTREAM_CAP
 from sr_mjx.common.mjx_settings import GRASP_TRIALS
 from sr_mjx.grasps.sampling import generate_grasp_set
 from sr_mjx.grasps.trial_world import TrialPhysics, trial_world
@@ -114,13 +115,14 @@ def main() -> None:
     out_path = Path(args.out or RESULTS / f"mjx_agreement_{source}.json")
     out = read_json(out_path) if out_path.is_file() else {}
     convex = "fixed" if convex_fix_wanted() else "upstream"
-    face_cap = face_vertex_cap()  # the cap in force (files from before the fix have none: MJX's own)
-    sat = edge_stage(GRASP_TRIALS.edge_rules)  # files from before common.mjx_sat_matmul have none: MJX's gather code, "upstream"
+    code = amendments(GRASP_TRIALS.edge_rules)  # files from before each amendment have no key for it: MJX's own code
+    face_cap, sat, clamped = code["hull_face_vertex_cap"], code["sat_edge_stage"], code["clamped_actuators"]
     if (out.get("physics") != repr(TrialPhysics()) or out.get("trials_requested") != args.trials or out.get("protocol") != PROTOCOL
             or out.get("mjx_convex", "upstream") != convex or out.get("mjx_hull_face_vertex_cap", UPSTREAM_CAP) != face_cap
-            or out.get("mjx_sat_edge_stage", "upstream") != sat):
+            or out.get("mjx_sat_edge_stage", "upstream") != sat or out.get("mjx_clamped_actuators", "upstream") != clamped):
         out = {"source": source, "protocol": PROTOCOL, "physics": repr(TrialPhysics()), "trials_requested": args.trials,
-               "mjx_convex": convex, "mjx_hull_face_vertex_cap": face_cap, "mjx_sat_edge_stage": sat, "objects": {}}
+               "mjx_convex": convex, "mjx_hull_face_vertex_cap": face_cap, "mjx_sat_edge_stage": sat,
+               "mjx_clamped_actuators": clamped, "objects": {}}
     for oid in args.objects:
         if args.floor_only:
             row = out["objects"].get(oid)

@@ -179,7 +179,7 @@ def main() -> None:
     if backends[0] != "native" or not set(backends) <= {"native", "native_twin", "mjx"}:
         ap.error(f"--backends must start with native and name only native, native_twin, mjx; got {args.backends!r}")
     from sr_mjx.bench import execution as E
-    from sr_mjx.common.mjx_sat_matmul import edge_stage
+    from sr_mjx.common.mjx import amendments
     from sr_mjx.common.mjx_settings import MjxSettings
 
     E.MJX_SOLVER = MjxSettings(*(args.mjx_solver or (E.MJX_SOLVER.iterations, E.MJX_SOLVER.ls_iterations)),
@@ -209,7 +209,7 @@ def main() -> None:
               "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "jax_backend": jax.default_backend()},
               "versions": {"jax": jax.__version__, "mujoco": mujoco.__version__},
               "mjx_solver": {"iterations": E.MJX_SOLVER.iterations, "ls_iterations": E.MJX_SOLVER.ls_iterations},
-              "sat_edge_stage": edge_stage(E.MJX_SOLVER.edge_rules),
+              "mjx_code": amendments(E.MJX_SOLVER.edge_rules),
               "twin": "capsule arm links, the hand's bounding boxes, each object's convex parts (bench.execution._compose)",
               "scene_file": args.scenes, "backends": list(backends)}
     if len(results) == 1:

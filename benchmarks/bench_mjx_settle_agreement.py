@@ -35,8 +35,7 @@ from bench_scenes import stressed_candidates  # this directory is on sys.path wh
 
 from sr_mjx.assets.objects import load_object
 from sr_mjx.common.files import atomic_write_json
-from sr_mjx.common.mjx import mjx  # noqa: F401  (importing it installs sr_mjx's MJX fixes unless the environment says otherwise)
-from sr_mjx.common.mjx_convex_fix import installed as convex_fix_installed
+from sr_mjx.common.mjx import amendments  # importing it installs sr_mjx's MJX fixes unless the environment says otherwise
 from sr_mjx.common.mjx_devices import device_count
 from sr_mjx.common.mjx_hull_faces import face_vertex_cap
 from sr_mjx.common.mjx_sat_matmul import RULES, edge_stage
@@ -96,8 +95,7 @@ def main() -> None:
              for k, f in (("native", fin_n), ("mjx", fin_m))}  # per object: m from its resting pose, deg turned
     out = {"benchmark": "bench_mjx_settle_agreement", "date": time.strftime("%Y-%m-%d"), "source": source, "objects": args.objects,
            "mjx_object_geometry": args.mjx_geometry,
-           "mjx_code": {"convex_edge_fix": convex_fix_installed(), "hull_face_vertex_cap": face_vertex_cap(),
-                        "sat_edge_stage": stage},
+           "mjx_code": amendments(settings.edge_rules),
            "mjx_solver": {"iterations": args.mjx_solver[0], "ls_iterations": args.mjx_solver[1]} if args.mjx_solver else "the model's (Newton 100 / 50)", "candidates": int(len(rows)), "clearance_m": args.clearance, "seconds": full.seconds, "mjx_devices": device_count(),
            "model": "the settle world's MJX variant on both backends; native also on the native settle world (the scene job's)",
            "verdict_agreement_mjx_vs_native": float(np.mean(ok_m == ok_n)),

@@ -142,10 +142,7 @@ def main() -> None:
     args = ap.parse_args()
     import jax
 
-    from sr_mjx.common.mjx_convex_fix import installed as convex_fix_installed
-    import sr_mjx.common.mjx  # noqa: F401  (installs sr_mjx's MJX fixes, so edge_stage below reports what runs)
-    from sr_mjx.common.mjx_hull_faces import face_vertex_cap
-    from sr_mjx.common.mjx_sat_matmul import edge_stage
+    from sr_mjx.common.mjx import amendments  # installs sr_mjx's MJX fixes, so what it reports is what runs
 
     t0 = time.perf_counter()
     if args.workload == "trials":
@@ -156,10 +153,9 @@ def main() -> None:
         m, mx, d, bodies, info = execution_setup(args.batch)
     out = {"study": "study_mjx_profile", "date": time.strftime("%Y-%m-%d"), "workload": args.workload, **info,
            "batch": int(d.qpos.shape[0]), "jax": jax.__version__, "jax_devices": len(jax.devices()), "machine": platform.processor() or platform.machine(),
-           "mjx_code": {"convex_edge_fix": convex_fix_installed(), "hull_face_vertex_cap": face_vertex_cap(),
-                        "sat_edge_stage": edge_stage()},
+           "mjx_code": amendments(),  # every stage below is traced outside a workload's rules: MJX's decisions
            "setup_s": round(time.perf_counter() - t0, 1)}
-    name = f"mjx_profile_{args.workload}{'_' + args.objects if args.workload == 'settle' else ''}{'_gather' if edge_stage() == 'upstream' else ''}"
+    name = f"mjx_profile_{args.workload}{'_' + args.objects if args.workload == 'settle' else ''}{'_gather' if out['mjx_code']['sat_edge_stage'] == 'upstream' else ''}"
     t0 = time.perf_counter()
     out["step"] = step_stages(mx, d, args.reps)
     print("stages", f"{time.perf_counter() - t0:.0f} s", out["step"]["whole_step_ms"], flush=True)
