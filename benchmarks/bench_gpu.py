@@ -89,6 +89,7 @@ def trial_workload(batches: list[int], steps: int | None, agreement_n: int) -> d
 def settle_workload(batches: list[int], steps: int, n_objects: int, geometry: str = "parts") -> dict:
     from sr_mjx.assets.catalogue import object_ids
     from sr_mjx.assets.objects import load_object
+    from sr_mjx.common.mjx_settings import SETTLE
     from sr_mjx.scenes.settle import SettleWorld
     from sr_mjx.world.sim import rollout
     from sr_mjx.world.table import TableSpec
@@ -108,16 +109,16 @@ def settle_workload(batches: list[int], steps: int, n_objects: int, geometry: st
             rows.append(world.candidate_qpos(objs, np.zeros(k, int), rng.uniform(0, 6.28, k), xy)[0])
         return np.array(rows)
 
-    out = {"objects_in_model": n_objects, "mjx_object_geometry": geometry, "placed_per_candidate": k, "steps": steps, "mjx": {}, "native_cpu": {}}
+    out = {"objects_in_model": n_objects, "mjx_object_geometry": geometry, "mjx_settings": repr(SETTLE), "placed_per_candidate": k, "steps": steps, "mjx": {}, "native_cpu": {}}
     m = sw.world.model
     for b in batches:
         q = qpos_batch(sw, b)
         zeros_v, zeros_u = np.zeros((b, m.nv)), np.zeros((b, m.nu))
         t0 = time.perf_counter()
-        rollout(sw.world, q, zeros_v, zeros_u, 1, backend="mjx")
+        rollout(sw.world, q, zeros_v, zeros_u, 1, backend="mjx", mjx_settings=SETTLE)  # the scene settle's MJX settings
         t_first = time.perf_counter() - t0
         t0 = time.perf_counter()
-        rollout(sw.world, q, zeros_v, zeros_u, steps, backend="mjx")
+        rollout(sw.world, q, zeros_v, zeros_u, steps, backend="mjx", mjx_settings=SETTLE)
         dt = time.perf_counter() - t0
         out["mjx"][str(b)] = {"first_call_s_incl_compile": round(t_first, 2), "sim_s": round(dt, 3),
                               "env_steps_per_s": round(b * steps / dt, 1), "candidates_per_s_full_0_5_s": round(b * steps / dt / 250, 1)}
@@ -145,9 +146,14 @@ def main() -> None:
     batches = [8] if args.tiny else args.batches
     from importlib import metadata
 
+    from sr_mjx.common.mjx import amendments
+    from sr_mjx.common.mjx_settings import EXECUTION, GRASP_TRIALS, SETTLE
+
     report = {"benchmark": "bench_gpu", "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "tiny": args.tiny, "device": device_description(),
               "machine": {"cpus": os.cpu_count(), "platform": platform.platform()},
-              "versions": {p: metadata.version(p) for p in ("jax", "jaxlib", "mujoco", "mujoco-mjx")}}
+              "versions": {p: metadata.version(p) for p in ("jax", "jaxlib", "mujoco", "mujoco-mjx")},
+              "mjx_code": {"trials": amendments(GRASP_TRIALS.edge_rules), "settle": amendments(SETTLE.edge_rules),
+                           "execution": amendments(EXECUTION.edge_rules)}}
     workloads = set(args.workloads.split(","))
     if "trials" in workloads:
         report["trials"] = trial_workload(batches, 5 if args.tiny else None, 0 if args.tiny else 256)

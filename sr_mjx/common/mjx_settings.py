@@ -16,11 +16,13 @@ real trial timeline (Fetch gripper, sugar-box proxy, 128 trials, batch 64, float
 
 Fewer iterations change outcomes; 10 / 10 changes none of the defaults' on those trials. The
 issue's 95 % agreement is met by no setting (float64 93.0 %), so the gap to native is not the
-caps; MJX stays the non-default backend on the CPU.
+caps. These figures predate ``common.mjx_clamped_actuators`` (MJX's implicit integrator damped
+the force-clamped finger servos where native MuJoCo does not; the fix took the scans' trials from
+93.0 to 94.7 %); their trials were not re-run.
+MJX stays the non-default backend on the CPU.
 """
 from __future__ import annotations
 
-import contextlib
 import copy
 from dataclasses import dataclass
 
@@ -49,15 +51,6 @@ class MjxSettings:
         if self.ls_iterations is not None:
             out.opt.ls_iterations = int(self.ls_iterations)
         return out
-
-    @contextlib.contextmanager
-    def tracing(self):
-        """Enter inside a function to be jitted, around ``mjx.step``: its trace then runs these
-        edge-contact rules (``common.mjx_sat_matmul.rules_for_trace``)."""
-        from .mjx_sat_matmul import rules_for_trace
-
-        with rules_for_trace(self.edge_rules):
-            yield
 
 
 GRASP_TRIALS = MjxSettings(iterations=10, ls_iterations=10)
