@@ -184,6 +184,8 @@ def main() -> None:
 
     E.MJX_SOLVER = MjxSettings(*(args.mjx_solver or (E.MJX_SOLVER.iterations, E.MJX_SOLVER.ls_iterations)),
                                edge_rules=args.edge_rules or E.MJX_SOLVER.edge_rules)
+    if args.edge_rules and args.out == ap.get_default("out"):  # another rule: its own file beside the default's
+        args.out = str(Path(args.out).with_name(f"mjx_execution_{args.edge_rules}.json"))
     import jax
     import mujoco
 

@@ -2,10 +2,13 @@
 the mechanism of ``common.mjx_convex_fix`` and ``common.mjx_clamped_actuators``.
 
 The upstream source is read with ``inspect``, the statement (which must occur exactly once) is
-replaced, the result compiled in a copy of the module's namespace and put in place of the
-module's function, so every MJX function that calls it through the module runs the rewritten one
-from its next trace on (compiled functions keep the code they were traced with). Another
-mujoco-mjx whose source lacks the statement makes ``install`` raise, naming the patch.
+replaced, the result compiled in a copy of the module's namespace at the function's own line in
+MJX's file (tracebacks point at MJX's lines) and put in place of the module's function, so every
+MJX function that calls it through the module runs the rewritten one from its next trace on
+(compiled functions keep the code they were traced with). The rewritten function is marked
+(``PATCHED_BY``): a second patch of the same function is refused rather than silently rebuilt
+from MJX's file without the first. Another mujoco-mjx whose source lacks the statement makes
+``install`` raise, naming the patch.
 """
 from __future__ import annotations
 
@@ -17,6 +20,8 @@ import textwrap
 from dataclasses import dataclass, field
 
 from .errors import SrMjxError
+
+PATCHED_BY = "__sr_mjx_patched_by__"  # attribute naming the patch on a rewritten function
 
 
 @dataclass
@@ -35,7 +40,7 @@ class SourcePatch:
 
     def wanted(self) -> bool:
         """False when the environment variable asks for MJX's own code ("upstream")."""
-        value = os.environ.get(self.env, "fixed").strip().lower()
+        value = os.environ.get(self.env, "").strip().lower() or "fixed"
         if value not in ("fixed", "upstream"):
             raise SrMjxError(f"{self.env} must be 'fixed' or 'upstream', got {value!r}")
         return value == "fixed"
@@ -51,17 +56,24 @@ class SourcePatch:
             return
         mod = importlib.import_module(self.module)
         current = getattr(mod, self.function)
+        if getattr(current, PATCHED_BY, None):
+            raise SrMjxError(f"{self.module}.{self.function} was already rewritten by {getattr(current, PATCHED_BY)}; "
+                             f"{self.owner} would drop that")
         if not inspect.isfunction(current) or current.__module__ != self.module:
             raise SrMjxError(f"{self.module}.{self.function} is no longer MJX's function (something replaced it first); "
                              f"install {self.owner} before it")
-        source = textwrap.dedent(inspect.getsource(current))
+        lines, first_line = inspect.getsourcelines(current)
+        source = textwrap.dedent("".join(lines))
         if source.count(self.target) != 1:
             raise SrMjxError(f"mujoco-mjx's {self.module.rsplit('.', 1)[-1]}.{self.function} no longer has the statement "
                              f"{self.target.strip()!r} that {self.owner} amends; check whether this mujoco-mjx version "
                              f"still needs the fix, or set {self.env}=upstream")
         namespace = dict(vars(mod))
-        exec(compile(source.replace(self.target, self.replacement), mod.__file__, "exec"), namespace)  # noqa: S102
-        self._functions.update(upstream=current, fixed=namespace[self.function])
+        code = "\n" * (first_line - 1) + source.replace(self.target, self.replacement)  # at the function's line in MJX's file
+        exec(compile(code, mod.__file__, "exec"), namespace)  # noqa: S102
+        fixed = namespace[self.function]
+        setattr(fixed, PATCHED_BY, self.owner)
+        self._functions.update(upstream=current, fixed=fixed)
         setattr(mod, self.function, self._functions["fixed"])
 
     @contextlib.contextmanager

@@ -53,3 +53,12 @@ def test_a_function_replaced_by_another_module_first_is_refused(toy):
     toy.scale = lambda x: x
     with pytest.raises(SrMjxError, match="no longer MJX's function"):
         _patch(toy.__name__).install()
+
+
+def test_a_second_patch_of_a_rewritten_function_is_refused_naming_the_first(toy):
+    _patch(toy.__name__).install()
+    second = SourcePatch(module=toy.__name__, function="scale", target="    return y\n", replacement="    return y + 1\n",
+                         env="SR_MJX_TOY2", owner="a second patch")
+    with pytest.raises(SrMjxError, match="already rewritten by the toy patch"):
+        second.install()
+    assert toy.caller(1) == 4  # the first patch stands
