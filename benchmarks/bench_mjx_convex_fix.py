@@ -28,6 +28,7 @@ from sr_mjx.common.files import atomic_write_json, read_json
 from sr_mjx.common.mjx import mjx  # noqa: F401  (importing it installs the fix)
 from sr_mjx.common.mjx_collision_check import census, mjx_distances, sample_placements
 from sr_mjx.common.mjx_convex_fix import installed, upstream_code
+from sr_mjx.common.mjx_sat_matmul import gather_code
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -43,9 +44,10 @@ def object_census(model, n_placements: int, max_parts: int, seed: int = 0) -> di
     rows = {"fixed": [], "upstream": []}
     for i, part in enumerate(parts):
         placements = sample_placements(part, pad_half, n_placements, seed=seed + i)
-        rows["fixed"].append(census(placements, mjx_distances(placements)))
-        with upstream_code():
-            rows["upstream"].append(census(placements, mjx_distances(placements)))
+        with gather_code():  # both arms MJX's gather code, so only the fix differs (not the matmul edge stage too)
+            rows["fixed"].append(census(placements, mjx_distances(placements)))
+            with upstream_code():
+                rows["upstream"].append(census(placements, mjx_distances(placements)))
     out = {"parts": len(model.collision_parts), "parts_checked": len(parts), "hull_vertices": [int(len(p.vertices)) for p in parts]}
     for code, rs in rows.items():
         pen = _total(rs, "penetrating")
