@@ -63,7 +63,7 @@ MODES = RULES + ("upstream",)
 SEGMENT_GAP = 1e-3  # m: an edge contact's two segments may lie this much farther apart than its depth
 PARALLEL_DEG = 1.0  # "faces": an edge axis this close to the chosen face axis is that face's
 PARALLEL_COS = math.cos(math.radians(PARALLEL_DEG))
-_state = {"previous": None, "mine": None, "verify_edge": False, "forced": None, "tracing": None}  # set by install, rules_for_trace
+_state = {"previous": None, "verify_edge": False, "forced": None, "tracing": None}  # set by install, rules_for_trace
 
 
 def mode() -> str | None:
@@ -86,8 +86,8 @@ def wanted() -> bool:
 
 
 def installed() -> bool:
-    """Whether this process's MJX runs the matrix-product edge stage."""
-    return _state["mine"] is not None
+    """Whether this process's MJX runs the matrix-product edge stage (``install`` ran)."""
+    return _state["previous"] is not None
 
 
 def check_rules(rules: str) -> str:
@@ -226,8 +226,7 @@ def install() -> None:
     forced = mode()
     _state["previous"], _state["forced"] = collision_convex._sat_gaussmap, forced if forced in RULES else None
     _state["verify_edge"] = mjx_convex_fix.installed()
-    _state["mine"] = _installed_sat_gaussmap
-    collision_convex._sat_gaussmap = _state["mine"]
+    collision_convex._sat_gaussmap = _installed_sat_gaussmap
 
 
 @contextlib.contextmanager
@@ -238,11 +237,11 @@ def gather_code():
     it."""
     from mujoco.mjx._src import collision_convex
 
-    if not installed() or collision_convex._sat_gaussmap is not _state["mine"]:
+    if collision_convex._sat_gaussmap is not _installed_sat_gaussmap:
         yield
         return
     collision_convex._sat_gaussmap = _state["previous"]
     try:
         yield
     finally:
-        collision_convex._sat_gaussmap = _state["mine"]
+        collision_convex._sat_gaussmap = _installed_sat_gaussmap

@@ -67,7 +67,8 @@ can the native twin lifts) at 41 env-steps/s, the defaults on 4 of 5 at 24 env-s
 SETTLE = MjxSettings(edge_rules="segments")
 """The scene settle's (``scenes.settle``, backend ``"mjx"``): the model's own caps (MuJoCo's Newton
 100 / 50; Newton 10 / 10 gave the same agreement in the same time, 4 / 4 less) and the
-``segments`` edge rule, which settles as native MuJoCo does on more candidates and to closer
-final poses than MJX's own decisions (README, "The separating-axis test's edge stage as matrix
+``segments`` edge rule, which settled as native MuJoCo does on as many or more stressed
+candidates (single-part set 64 of 64 against 63; cylinders 62 of 64 both) and to closer final
+poses (median 0.003 against 0.054 mm; 0.017 against 0.069 mm) than MJX's own decisions (README, "The separating-axis test's edge stage as matrix
 products"; ``benchmarks/bench_mjx_settle_agreement.py``). The grasp trials and the execution keep
 MJX's decisions (``matmul``), on which their agreement with native is higher."""
