@@ -14,7 +14,9 @@ the file records which (``mjx_convex``), and with MJX's hull faces kept whole
 (20), and with the separating-axis test's edge stage as matrix products (``common.mjx_sat_matmul``,
 ``mjx_sat_edge_stage``) unless ``SR_MJX_MJX_SAT=upstream``, and with force-clamped actuators undamped by
 the implicit integrator as natively (``common.mjx_clamped_actuators``, ``mjx_clamped_actuators``)
-unless ``SR_MJX_MJX_IMPLICIT=upstream``. Beside each object's agreement: native against native
+unless ``SR_MJX_MJX_IMPLICIT=upstream``, and with each point of a convex contact manifold reported
+once (``common.mjx_manifold_points``, ``mjx_manifold_points``) unless ``SR_MJX_MJX_MANIFOLD=upstream``. MJX steps in float32, or float64 with ``JAX_ENABLE_X64=1``
+(``world.sim.mjx_float``, recorded as ``mjx_float``). Beside each object's agreement: native against native
 on the same trials with the object's start moved 10 nm (``native_vs_native_shifted_10nm``), the
 agreement the outcomes' own sensitivity leaves to any second backend (``--floor-only`` adds it
 to objects already measured).
@@ -40,6 +42,7 @@ from sr_mjx.common.mjx_settings import GRASP_TRIALS
 from sr_mjx.grasps.sampling import generate_grasp_set
 from sr_mjx.grasps.trial_world import TrialPhysics, trial_world
 from sr_mjx.grasps.trials import OUTCOMES, PROTOCOL, TrialBatch, make_trials, run_trials, subset
+from sr_mjx.world.sim import mjx_float
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -115,14 +118,16 @@ def main() -> None:
     out_path = Path(args.out or RESULTS / f"mjx_agreement_{source}.json")
     out = read_json(out_path) if out_path.is_file() else {}
     convex = "fixed" if convex_fix_wanted() else "upstream"
+    width = np.dtype(mjx_float()).name
     code = amendments(GRASP_TRIALS.edge_rules)  # files from before each amendment have no key for it: MJX's own code
-    face_cap, sat, clamped = code["hull_face_vertex_cap"], code["sat_edge_stage"], code["clamped_actuators"]
+    face_cap, sat, clamped, points = code["hull_face_vertex_cap"], code["sat_edge_stage"], code["clamped_actuators"], code["manifold_points"]
     if (out.get("physics") != repr(TrialPhysics()) or out.get("trials_requested") != args.trials or out.get("protocol") != PROTOCOL
             or out.get("mjx_convex", "upstream") != convex or out.get("mjx_hull_face_vertex_cap", UPSTREAM_CAP) != face_cap
-            or out.get("mjx_sat_edge_stage", "upstream") != sat or out.get("mjx_clamped_actuators", "upstream") != clamped):
+            or out.get("mjx_sat_edge_stage", "upstream") != sat or out.get("mjx_clamped_actuators", "upstream") != clamped
+            or out.get("mjx_float", "float32") != width or out.get("mjx_manifold_points", "upstream") != points):
         out = {"source": source, "protocol": PROTOCOL, "physics": repr(TrialPhysics()), "trials_requested": args.trials,
                "mjx_convex": convex, "mjx_hull_face_vertex_cap": face_cap, "mjx_sat_edge_stage": sat,
-               "mjx_clamped_actuators": clamped, "objects": {}}
+               "mjx_clamped_actuators": clamped, "mjx_manifold_points": points, "mjx_float": width, "objects": {}}
     for oid in args.objects:
         if args.floor_only:
             row = out["objects"].get(oid)

@@ -29,7 +29,10 @@ started by hand, as below, so that only one Python process runs at a time):
         python benchmarks/study_mjx_settings.py --parts shard     # merged into the same file
     python benchmarks/study_mjx_settings.py --table               # print the Markdown tables
 
-Writes benchmarks/results/mjx_settings.json (parts merge into it).
+Writes benchmarks/results/mjx_settings.json (parts merge into it), or ``--out`` (the pre-fix
+study of 2026-12-16 stays in mjx_settings.json; the re-run with every MJX amendment of
+``sr_mjx.common.mjx`` is in mjx_settings_amended.json). The amendments a run stepped with are
+recorded in ``mjx_amendments``.
 """
 from __future__ import annotations
 
@@ -45,7 +48,7 @@ import mujoco
 import numpy as np
 
 RESULTS = Path(__file__).resolve().parent / "results"
-OUT = RESULTS / "mjx_settings.json"
+DEFAULT_OUT = RESULTS / "mjx_settings.json"
 
 # name -> setting; "pairs": "all" (the model's own contype/conaffinity pairs) or "gripper_object"
 # (gripper-table pairs switched off: only gripper-object and object-table contacts are generated)
@@ -366,8 +369,10 @@ def main() -> None:
     ap.add_argument("--large-batch", type=int, default=256)
     ap.add_argument("--best", default="Newton 10/10", help="setting used by the shard and large parts")
     ap.add_argument("--table", action="store_true", help="only print the tables of the result file")
+    ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="result file (parts merge into it)")
     args = ap.parse_args()
-    res = json.loads(OUT.read_text()) if OUT.is_file() else {}
+    out_path = args.out
+    res = json.loads(out_path.read_text()) if out_path.is_file() else {}
     if args.table:
         print(markdown(res))
         return
@@ -375,9 +380,9 @@ def main() -> None:
 
     import jax
 
-    from sr_mjx.common.mjx import mjx
+    from sr_mjx.common.mjx import amendments, mjx
 
-    res.update({"study": "mjx_settings", "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+    res.update({"study": "mjx_settings", "mjx_amendments": amendments("matmul"), "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
                 "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "loadavg_at_start": [round(x, 2) for x in os.getloadavg()]},
                 "versions": {p: metadata.version(p) for p in ("jax", "jaxlib", "mujoco", "mujoco-mjx")},
                 "notes": ["MJX float32, native float64", "compile_s: XLA compile of the jitted step (trace_s apart), persistent compilation cache off",
@@ -392,8 +397,10 @@ def main() -> None:
     print("native", nat, flush=True)
 
     def save():
-        RESULTS.mkdir(parents=True, exist_ok=True)
-        OUT.write_text(json.dumps(res, indent=1))
+        out_path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out_path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(res, indent=1))
+        tmp.replace(out_path)
 
     save()
     if "profile" in args.parts:

@@ -10,14 +10,16 @@ MJX's own:
   edge-contact rules per workload (``common.mjx_sat_matmul``; ``SR_MJX_MJX_SAT=upstream`` runs
   MJX's gather code, a rule name forces that rule);
 - the implicit integrators' velocity derivative without force-clamped actuators, as native MuJoCo
-  has it (``common.mjx_clamped_actuators``; ``SR_MJX_MJX_IMPLICIT=upstream``).
+  has it (``common.mjx_clamped_actuators``; ``SR_MJX_MJX_IMPLICIT=upstream``);
+- each point of a convex face manifold reported once (``common.mjx_manifold_points``;
+  ``SR_MJX_MJX_MANIFOLD=upstream``).
 """
 from __future__ import annotations
 
 import contextlib
 import io
 
-from . import mjx_clamped_actuators, mjx_convex_fix, mjx_hull_faces, mjx_sat_matmul
+from . import mjx_clamped_actuators, mjx_convex_fix, mjx_hull_faces, mjx_manifold_points, mjx_sat_matmul
 
 with contextlib.redirect_stdout(io.StringIO()):
     from mujoco import mjx  # noqa: F401
@@ -30,13 +32,17 @@ if mjx_sat_matmul.wanted():
     mjx_sat_matmul.install()  # after mjx_convex_fix, whose verified edge distance it carries over
 if mjx_clamped_actuators.wanted():
     mjx_clamped_actuators.install()
+if mjx_manifold_points.wanted():
+    mjx_manifold_points.install()
 
 
 def amendments(edge_rules: str = "matmul") -> dict:
     """Which of sr_mjx's amendments a step traced now for a workload asking for ``edge_rules``
     runs, as benchmark results record it: the convex edge fix (bool), the hull-face vertex cap,
-    the edge stage (``mjx_sat_matmul.edge_stage``) and the clamped-actuator derivative ("native"
-    with the fix, "upstream" without)."""
+    the edge stage (``mjx_sat_matmul.edge_stage``), the clamped-actuator derivative ("native"
+    with the fix, "upstream" without) and the face manifold's points ("once" with the fix,
+    "upstream" without)."""
     return {"convex_edge_fix": mjx_convex_fix.installed(), "hull_face_vertex_cap": mjx_hull_faces.face_vertex_cap(),
             "sat_edge_stage": mjx_sat_matmul.edge_stage(edge_rules),
-            "clamped_actuators": "native" if mjx_clamped_actuators.installed() else "upstream"}
+            "clamped_actuators": "native" if mjx_clamped_actuators.installed() else "upstream",
+            "manifold_points": "once" if mjx_manifold_points.installed() else "upstream"}

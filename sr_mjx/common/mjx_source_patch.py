@@ -2,8 +2,10 @@
 the mechanism of ``common.mjx_convex_fix`` and ``common.mjx_clamped_actuators``.
 
 The upstream source is read with ``inspect``, the statement (which must occur exactly once) is
-replaced, the result compiled in a copy of the module's namespace at the function's own line in
-MJX's file (tracebacks point at MJX's lines) and put in place of the module's function, so every
+replaced, the result compiled at the function's own line in MJX's file (tracebacks point at MJX's
+lines) and run in the module's own namespace, so its globals resolve live as the original's do (a
+function another amendment swaps in the module later is the one it calls), and it takes the place
+of the module's function, so every
 MJX function that calls it through the module runs the rewritten one from its next trace on
 (compiled functions keep the code they were traced with). The rewritten function is marked
 (``PATCHED_BY``): a second patch of the same function is refused rather than silently rebuilt
@@ -68,10 +70,12 @@ class SourcePatch:
             raise SrMjxError(f"mujoco-mjx's {self.module.rsplit('.', 1)[-1]}.{self.function} no longer has the statement "
                              f"{self.target.strip()!r} that {self.owner} amends; check whether this mujoco-mjx version "
                              f"still needs the fix, or set {self.env}=upstream")
-        namespace = dict(vars(mod))
         code = "\n" * (first_line - 1) + source.replace(self.target, self.replacement)  # at the function's line in MJX's file
-        exec(compile(code, mod.__file__, "exec"), namespace)  # noqa: S102
-        fixed = namespace[self.function]
+        compiled = compile(code, mod.__file__, "exec")
+        # in the module's own namespace: the rewritten function looks its globals up live, as MJX's
+        # does, so a function another amendment swaps in the module later is the one it calls
+        exec(compiled, vars(mod))  # noqa: S102
+        fixed = getattr(mod, self.function)
         setattr(fixed, PATCHED_BY, self.owner)
         self._functions.update(upstream=current, fixed=fixed)
         setattr(mod, self.function, self._functions["fixed"])

@@ -211,7 +211,7 @@ def mjx_rollout_states(model: mujoco.MjModel, state: np.ndarray, controls: np.nd
                        keep: set[int] | None = None, model_as_argument: bool | None = None) -> dict[int, np.ndarray]:
     """``native_rollout_states`` on MJX: every batch row from its ``mjSTATE_FULLPHYSICS`` row of
     ``state`` (B, nstate; its qpos and qvel) under ``controls`` (B, T, nu), one ``jit(vmap(mjx.step))``
-    call per step (float32 on the device). Returns step index k -> (B, nstate) state after step
+    call per step (float32 on the device, float64 in JAX's 64-bit mode: ``mjx_float``). Returns step index k -> (B, nstate) state after step
     k (float64; time, qpos and qvel from MJX, every other field as in ``state``) for each k in
     ``keep`` (default: every step). The batch is padded to a power of two (at least 8), so one
     compile serves every batch of a size class (and, with the model as an argument, every model of
@@ -232,9 +232,10 @@ def mjx_rollout_states(model: mujoco.MjModel, state: np.ndarray, controls: np.nd
     pad = _padded_index(n, B)
     qpos0, qvel0 = split_state(model, state[pad])
     dx = mjx.make_data(model)
-    dx = jax_broadcast(dx, B).replace(qpos=jnp.asarray(qpos0, jnp.float32), qvel=jnp.asarray(qvel0, jnp.float32))
+    f = mjx_float()
+    dx = jax_broadcast(dx, B).replace(qpos=jnp.asarray(qpos0, f), qvel=jnp.asarray(qvel0, f))
     dx = put_rows(dx, n_devices)
-    ctrl = put_rows(jnp.asarray(controls[pad], jnp.float32), n_devices)
+    ctrl = put_rows(jnp.asarray(controls[pad], f), n_devices)
     keep = set(range(T)) if keep is None else set(keep)
     kept = {}
     for k in range(T):
@@ -251,6 +252,16 @@ def mjx_rollout_states(model: mujoco.MjModel, state: np.ndarray, controls: np.nd
     return out
 
 
+def mjx_float():
+    """The float type MJX's batches are put on the device in: float32, or float64 when JAX's 64-bit
+    mode is on (``JAX_ENABLE_X64=1`` before jax is imported, or ``jax.config.update``), so that
+    every field of an ``mjx.Data`` (``mjx.make_data`` follows the same mode) has one width."""
+    import jax
+    import jax.numpy as jnp
+
+    return jnp.float64 if jax.config.jax_enable_x64 else jnp.float32
+
+
 def jax_broadcast(tree, batch: int):
     """Every leaf of a pytree (an ``mjx.Data``) repeated along a new leading batch axis."""
     import jax
@@ -260,13 +271,15 @@ def jax_broadcast(tree, batch: int):
 
 
 def batched_mjx_data(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray):
-    """A batched mjx.Data (float32) of ``model`` holding the given (B, nq) / (B, nv) / (B, nu) states."""
+    """A batched mjx.Data (``mjx_float``: float32 unless JAX's 64-bit mode is on) of ``model``
+    holding the given (B, nq) / (B, nv) / (B, nu) states."""
     import jax.numpy as jnp
 
     from ..common.mjx import mjx
 
+    f = mjx_float()
     return jax_broadcast(mjx.make_data(model), len(qpos)).replace(
-        qpos=jnp.asarray(qpos, jnp.float32), qvel=jnp.asarray(qvel, jnp.float32), ctrl=jnp.asarray(ctrl, jnp.float32))
+        qpos=jnp.asarray(qpos, f), qvel=jnp.asarray(qvel, f), ctrl=jnp.asarray(ctrl, f))
 
 
 def mjx_batch(world: World, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray, settings=None):

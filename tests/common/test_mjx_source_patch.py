@@ -62,3 +62,15 @@ def test_a_second_patch_of_a_rewritten_function_is_refused_naming_the_first(toy)
     with pytest.raises(SrMjxError, match="already rewritten by the toy patch"):
         second.install()
     assert toy.caller(1) == 4  # the first patch stands
+
+
+def test_the_rewritten_function_calls_what_its_module_holds_now(toy):
+    """Its globals are the module's own: a function swapped in the module after the patch (as
+    ``common.mjx_sat_matmul`` swaps ``_sat_gaussmap`` under the patched ``_convex_convex``) is
+    the one it calls."""
+    patch = SourcePatch(module=toy.__name__, function="caller", target="    return scale(x) + 1\n",
+                        replacement="    return scale(x) + 2\n", env="SR_MJX_TOY", owner="the toy patch")
+    patch.install()
+    assert toy.caller(1) == 4
+    toy.scale = lambda x: 10 * x
+    assert toy.caller(1) == 12

@@ -110,3 +110,22 @@ def test_each_workloads_mjx_step_is_traced_with_its_own_edge_rules():
         farthest[rules] = np.where(dist < 0, np.linalg.norm(pos, axis=-1), 0.0).max(axis=1)
     assert (farthest["matmul"][pressed] > reach).sum() > 0
     assert (farthest["segments"][pressed] > reach).sum() == 0
+
+
+def test_mjx_batch_takes_one_float_width_from_jax_64_bit_mode(small_mjx_world, batch_states):
+    """The batched mjx.Data is float32 by default and float64 throughout in JAX's 64-bit mode
+    (no field left at float32 beside float64 ones)."""
+    import jax
+    from jax.experimental import enable_x64
+
+    from sr_mjx.world.sim import batched_mjx_data
+
+    qpos, qvel, ctrl = batch_states
+
+    def float_widths():
+        d = batched_mjx_data(small_mjx_world.model, qpos, qvel, ctrl)
+        return {x.dtype.name for x in jax.tree_util.tree_leaves(d) if x.dtype.kind == "f"}
+
+    assert float_widths() == {"float32"}
+    with enable_x64():
+        assert float_widths() == {"float64"}
