@@ -29,10 +29,12 @@ started by hand, as below, so that only one Python process runs at a time):
         python benchmarks/study_mjx_settings.py --parts shard     # merged into the same file
     python benchmarks/study_mjx_settings.py --table               # print the Markdown tables
 
-Writes benchmarks/results/mjx_settings.json (parts merge into it), or ``--out`` (the pre-fix
-study of 2026-12-16 stays in mjx_settings.json; the re-run with every MJX amendment of
-``sr_mjx.common.mjx`` is in mjx_settings_amended.json). The amendments a run stepped with are
-recorded in ``mjx_amendments``.
+Writes benchmarks/results/mjx_settings.json (parts merge into it), or ``--out``. The amendments
+a run stepped with are recorded in ``mjx_amendments``. Results: ``mjx_settings.json`` (2026-12-16,
+before the amendments of 2026-12-17/18), ``mjx_settings_clamped_fix[_faces|_segments].json``
+(2026-12-18, after the clamped-actuator fix; the suffix: ``SR_MJX_MJX_SAT`` forcing that edge
+rule), ``mjx_settings_manifold_<rule>.json`` (the same with each manifold point once, Newton
+10 / 10 only).
 """
 from __future__ import annotations
 
@@ -133,8 +135,17 @@ def batched_data(mjx, m, qpos0):
 
 
 def compile_stepper(mjx, mx, dx, ctrl_slice, scan_k: int = 1, sharding=None):
-    """(compiled function, trace_s, compile_s). scan_k == 1: f(dx, u (B, nu)) -> dx; else
+    """(compiled function, trace_s, compile_s), traced with the grasp trials' edge-contact rules
+    (``common.mjx_settings.GRASP_TRIALS``). scan_k == 1: f(dx, u (B, nu)) -> dx; else
     f(dx, us (k, B, nu)) -> (dx, (qpos, qvel) per step (k, B, ...))."""
+    from sr_mjx.common.mjx_sat_matmul import rules_for_trace
+    from sr_mjx.common.mjx_settings import GRASP_TRIALS
+
+    with rules_for_trace(GRASP_TRIALS.edge_rules):
+        return _compile_stepper(mjx, mx, dx, ctrl_slice, scan_k, sharding)
+
+
+def _compile_stepper(mjx, mx, dx, ctrl_slice, scan_k: int = 1, sharding=None):
     import jax
 
     def step(d, u):
@@ -382,7 +393,9 @@ def main() -> None:
 
     from sr_mjx.common.mjx import amendments, mjx
 
-    res.update({"study": "mjx_settings", "mjx_amendments": amendments("matmul"), "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+    from sr_mjx.common.mjx_settings import GRASP_TRIALS
+
+    res.update({"study": "mjx_settings", "mjx_amendments": amendments(GRASP_TRIALS.edge_rules), "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
                 "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "loadavg_at_start": [round(x, 2) for x in os.getloadavg()]},
                 "versions": {p: metadata.version(p) for p in ("jax", "jaxlib", "mujoco", "mujoco-mjx")},
                 "notes": ["MJX float32, native float64", "compile_s: XLA compile of the jitted step (trace_s apart), persistent compilation cache off",

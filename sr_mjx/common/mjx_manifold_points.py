@@ -10,9 +10,10 @@ own plane-convex and height-field colliders drop such repeats (``unique``, a cop
 ``dist = 1``: no contact); the face manifold does not, and native MuJoCo never reports a point
 twice. A repeated point is a stiffer contact: the solver's regularisation is per contact, so n
 copies of one point push back like one contact with 1/n of its softness, and share its friction.
-At the grasp trials' close (``benchmarks/study_mjx_settings.py``'s 128 trials of the sugar-box
-proxy) 10 of 103 left-pad contacts and 8 of 128 object-table contacts were one point four times
-where native MuJoCo reported it once.
+At identical states of the grasp trials (``benchmarks/study_mjx_contacts.py``: the sugar-box
+proxy's 128 trials at the close, native states, ``results/mjx_contacts_matmul_upstream.json``)
+MJX repeated a point in 34 of 103 left-pad pairs and 55 of 128 object-table pairs; native MuJoCo
+in none.
 
 The fix: after MJX's choice between the face manifold and an edge contact (which compares the
 edge's depth with the manifold's shallowest point, so the manifold itself must keep its copies),

@@ -36,9 +36,11 @@ the edge on the tie and places one point midway between the edges' closest point
 both hulls): ``faces`` keeps the face manifold against an edge axis within ``PARALLEL_DEG`` of the
 chosen face axis, ``segments`` keeps an edge contact only where the two segments meet. Measured
 (README, "The separating-axis test's edge stage as matrix products"): ``segments`` settles closer
-to native MuJoCo, both agree slightly less with native on the grasp trials. So the rules are a
+to native MuJoCo; on the grasp trials both agreed slightly less with native until MJX's repeated
+manifold points were fixed (``common.mjx_manifold_points``), after which ``faces`` gives a flat
+pad native's contact patch and agrees as well or better (README, "MJX's contact manifolds"). So the rules are a
 per-workload setting (``common.mjx_settings.MjxSettings.edge_rules``: the settle takes
-``segments``, the trials and the execution ``matmul``, MJX's decisions): a step function traced
+``segments``, the grasp trials ``faces``, the execution ``matmul``, MJX's decisions): a step function traced
 inside ``rules_for_trace(name)`` runs that rule, one traced outside runs ``matmul``.
 
 ``install`` swaps ``collision_convex._sat_gaussmap`` for this module's dispatcher (the rule in

@@ -17,8 +17,10 @@ real trial timeline (Fetch gripper, sugar-box proxy, 128 trials, batch 64, float
 Fewer iterations change outcomes; 10 / 10 changes none of the defaults' on those trials. The
 issue's 95 % agreement is met by no setting (float64 93.0 %), so the gap to native is not the
 caps. These figures predate ``common.mjx_clamped_actuators`` (MJX's implicit integrator damped
-the force-clamped finger servos where native MuJoCo does not; the fix took the scans' trials from
-93.0 to 94.7 %); their trials were not re-run.
+the force-clamped finger servos where native MuJoCo does not); re-run after it (2026-12-18,
+protocol 8's 1,180-step trials, ``results/mjx_settings_clamped_fix.json``) Newton 10 / 10 gave
+3,784 env-steps/s and 94.5 %, the defaults 1,415 and 92.2 %, float64 93.8 %: the caps and the
+precision are still not the gap.
 MJX stays the non-default backend on the CPU.
 """
 from __future__ import annotations
@@ -53,7 +55,13 @@ class MjxSettings:
         return out
 
 
-GRASP_TRIALS = MjxSettings(iterations=10, ls_iterations=10)
+GRASP_TRIALS = MjxSettings(iterations=10, ls_iterations=10, edge_rules="faces")
+"""The grasp trials' (``grasps.trials.run_mjx``): Newton 10 / 10 (above) and the ``faces`` edge
+rule: a Fetch pad pressed flat on a face gets the face's contact patch, as natively, not MJX's one
+edge-edge point (compared at identical states in the README, "MJX's contact manifolds"). With each
+manifold point once, 446 trials of the 11 scans of at most 8 parts agreed with native on 96.9 %
+with ``faces`` (9 objects at 95 % or more) and 96.6 % with MJX's decisions (7 objects); 95.1 %
+(5 objects) before either (``benchmarks/results/mjx_agreement_ycb_protocol8_manifold[_faces].json``)."""
 
 
 EXECUTION = MjxSettings(iterations=100, ls_iterations=50)
@@ -70,5 +78,5 @@ SETTLE = MjxSettings(edge_rules="segments")
 ``segments`` edge rule, which settled as native MuJoCo does on as many or more stressed
 candidates (single-part set 64 of 64 against 63; cylinders 62 of 64 both) and to closer final
 poses (median 0.003 against 0.054 mm; 0.017 against 0.069 mm) than MJX's own decisions (README, "The separating-axis test's edge stage as matrix
-products"; ``benchmarks/bench_mjx_settle_agreement.py``). The grasp trials and the execution keep
-MJX's decisions (``matmul``), on which their agreement with native is higher."""
+products"; ``benchmarks/bench_mjx_settle_agreement.py``). The execution keeps MJX's decisions
+(``matmul``); the grasp trials take ``faces``."""
