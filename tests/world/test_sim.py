@@ -84,7 +84,7 @@ def test_mjx_models_of_one_structure_share_one_compiled_step(small_mjx_world, ba
 
 def test_each_workloads_mjx_step_is_traced_with_its_own_edge_rules():
     """Two MJX steppers of one model in one process, at settings asking for MJX's own edge
-    decisions ("matmul", the trials') and for "segments" (the settle's): on a can standing on a
+    decisions ("matmul", the execution's) and for "segments" (the settle's): on a can standing on a
     table tilted 0-0.5 deg the first puts some penetrating contacts beyond the can (a rim edge
     against a far table edge), the second none; so each compiled step keeps its workload's rules."""
     import jax.numpy as jnp
