@@ -8,8 +8,8 @@ corner or an edge of one hull pressed into a face of the other) that choice repe
 the manifold reports the same point two to four times, each copy a penetrating contact. MJX's
 own plane-convex and height-field colliders drop such repeats (``unique``, a copy gets
 ``dist = 1``: no contact); the face manifold does not, and native MuJoCo never reports a point
-twice. A repeated point is a stiffer contact: the solver's regularisation is per contact, so n
-copies of one point push back like one contact with 1/n of its softness, and share its friction.
+twice. Each copy is a constraint of its own in the solve (its own regularisation and friction
+pyramid), so MJX weighs that point n times where native MuJoCo weighs it once.
 At identical states of the grasp trials (``benchmarks/study_mjx_contacts.py``: the sugar-box
 proxy's 128 trials at the close, native states, ``results/mjx_contacts_matmul_upstream.json``)
 MJX repeated a point in 34 of 103 left-pad pairs and 55 of 128 object-table pairs; native MuJoCo

@@ -1,5 +1,6 @@
 """One statement of one of MJX's JAX functions rewritten, and the function swapped in its module:
-the mechanism of ``common.mjx_convex_fix`` and ``common.mjx_clamped_actuators``.
+the mechanism of ``common.mjx_convex_fix``, ``common.mjx_clamped_actuators`` and
+``common.mjx_manifold_points``.
 
 The upstream source is read with ``inspect``, the statement (which must occur exactly once) is
 replaced, the result compiled at the function's own line in MJX's file (tracebacks point at MJX's
