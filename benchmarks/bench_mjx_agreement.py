@@ -36,7 +36,6 @@ from sr_mjx.assets.gripper import FETCH_GRIPPER
 from sr_mjx.assets.objects import load_object
 from sr_mjx.common.files import atomic_write_json, read_json
 from sr_mjx.common.mjx import amendments  # importing it installs sr_mjx's MJX fixes unless the environment says otherwise
-from sr_mjx.common.mjx_convex_fix import wanted as convex_fix_wanted
 from sr_mjx.common.mjx_hull_faces import UPSTREAM_CAP
 from sr_mjx.common.mjx_settings import GRASP_TRIALS
 from sr_mjx.grasps.sampling import generate_grasp_set
@@ -117,17 +116,16 @@ def main() -> None:
     source = "ycb" if args.ycb_root else "proxy"
     out_path = Path(args.out or RESULTS / f"mjx_agreement_{source}.json")
     out = read_json(out_path) if out_path.is_file() else {}
-    convex = "fixed" if convex_fix_wanted() else "upstream"
-    width = np.dtype(mjx_float()).name
-    code = amendments(GRASP_TRIALS.edge_rules)  # files from before each amendment have no key for it: MJX's own code
-    face_cap, sat, clamped, points = code["hull_face_vertex_cap"], code["sat_edge_stage"], code["clamped_actuators"], code["manifold_points"]
-    if (out.get("physics") != repr(TrialPhysics()) or out.get("trials_requested") != args.trials or out.get("protocol") != PROTOCOL
-            or out.get("mjx_convex", "upstream") != convex or out.get("mjx_hull_face_vertex_cap", UPSTREAM_CAP) != face_cap
-            or out.get("mjx_sat_edge_stage", "upstream") != sat or out.get("mjx_clamped_actuators", "upstream") != clamped
-            or out.get("mjx_float", "float32") != width or out.get("mjx_manifold_points", "upstream") != points):
-        out = {"source": source, "protocol": PROTOCOL, "physics": repr(TrialPhysics()), "trials_requested": args.trials,
-               "mjx_convex": convex, "mjx_hull_face_vertex_cap": face_cap, "mjx_sat_edge_stage": sat,
-               "mjx_clamped_actuators": clamped, "mjx_manifold_points": points, "mjx_float": width, "objects": {}}
+    code = amendments(GRASP_TRIALS.edge_rules)
+    header = {"source": source, "protocol": PROTOCOL, "physics": repr(TrialPhysics()), "trials_requested": args.trials,
+              "mjx_convex": "fixed" if code["convex_edge_fix"] else "upstream", "mjx_hull_face_vertex_cap": code["hull_face_vertex_cap"],
+              "mjx_sat_edge_stage": code["sat_edge_stage"], "mjx_clamped_actuators": code["clamped_actuators"],
+              "mjx_manifold_points": code["manifold_points"], "mjx_float": np.dtype(mjx_float()).name}
+    # files from before an amendment have no key for it: they ran MJX's own code (and float32)
+    before = {"mjx_convex": "upstream", "mjx_hull_face_vertex_cap": UPSTREAM_CAP, "mjx_sat_edge_stage": "upstream",
+              "mjx_clamped_actuators": "upstream", "mjx_manifold_points": "upstream", "mjx_float": "float32"}
+    if any(out.get(k, before.get(k)) != v for k, v in header.items() if k != "source"):
+        out = {**header, "objects": {}}
     for oid in args.objects:
         if args.floor_only:
             row = out["objects"].get(oid)

@@ -64,7 +64,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--mjx-geometry", choices=("hull", "parts"), default="parts",
                     help="the MJX settle world's objects: their convex parts (SettleWorld's MJX default, as native has them) or one simplified hull each")
-    ap.add_argument("--tag", default="", help="added to the result file's name (another object set)")
+    ap.add_argument("--tag", default="", help="added to the result file's name (another object set, or another MJX amendment the name does not show)")
     ap.add_argument("--mjx-solver", type=int, nargs=2, default=None, metavar=("ITERATIONS", "LS_ITERATIONS"),
                     help="MJX's Newton caps (default: the model's, MuJoCo's 100 / 50); the file name gets _newton<I>_<L>")
     ap.add_argument("--edge-rules", choices=RULES, default=SETTLE.edge_rules,

@@ -49,6 +49,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from sr_mjx.common.files import atomic_write_json
+from sr_mjx.world.sim import mjx_float
+
 RESULTS = Path(__file__).resolve().parent / "results"
 DEFAULT_OUT = RESULTS / "mjx_settings.json"
 
@@ -117,13 +120,6 @@ def trial_setup(n_trials: int):
     return tw, subset(b, rows), info
 
 
-def _float():
-    import jax
-    import jax.numpy as jnp
-
-    return jnp.float64 if jax.config.jax_enable_x64 else jnp.float32
-
-
 def batched_data(mjx, m, qpos0):
     import jax
     import jax.numpy as jnp
@@ -131,21 +127,12 @@ def batched_data(mjx, m, qpos0):
     dx = mjx.make_data(m)
     B = len(qpos0)
     dx = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (B,) + x.shape), dx)
-    return dx.replace(qpos=jnp.asarray(qpos0, _float()))
+    return dx.replace(qpos=jnp.asarray(qpos0, mjx_float()))
 
 
 def compile_stepper(mjx, mx, dx, ctrl_slice, scan_k: int = 1, sharding=None):
-    """(compiled function, trace_s, compile_s), traced with the grasp trials' edge-contact rules
-    (``common.mjx_settings.GRASP_TRIALS``). scan_k == 1: f(dx, u (B, nu)) -> dx; else
+    """(compiled function, trace_s, compile_s). scan_k == 1: f(dx, u (B, nu)) -> dx; else
     f(dx, us (k, B, nu)) -> (dx, (qpos, qvel) per step (k, B, ...))."""
-    from sr_mjx.common.mjx_sat_matmul import rules_for_trace
-    from sr_mjx.common.mjx_settings import GRASP_TRIALS
-
-    with rules_for_trace(GRASP_TRIALS.edge_rules):
-        return _compile_stepper(mjx, mx, dx, ctrl_slice, scan_k, sharding)
-
-
-def _compile_stepper(mjx, mx, dx, ctrl_slice, scan_k: int = 1, sharding=None):
     import jax
 
     def step(d, u):
@@ -187,7 +174,7 @@ def run_timeline(f, dx, ctrl, marks: dict, scan_k: int = 1, put=None):
     import jax
     import jax.numpy as jnp
 
-    put = put or (lambda x: jnp.asarray(x, _float()))
+    put = put or (lambda x: jnp.asarray(x, mjx_float()))
     T = ctrl.shape[1]
     at = {v: k for k, v in marks.items()}
     out = {}
@@ -257,7 +244,7 @@ def measure_setting(mjx, tw, batch, s: dict, chunk: int, ref: np.ndarray, shardi
     sharding = None
     if sharding_fn is not None:
         dx, put, sharding = sharding_fn(dx, k)
-    f, t_trace, t_comp = compile_stepper(mjx, mx, dx, batch.ctrl[:chunk].astype(_float()), k, sharding)
+    f, t_trace, t_comp = compile_stepper(mjx, mx, dx, batch.ctrl[:chunk].astype(mjx_float()), k, sharding)
     outs, runs = [], []
     for c in range(n // chunk):
         sub = subset(batch, np.arange(c * chunk, (c + 1) * chunk))
@@ -316,12 +303,12 @@ def shard_part(tw, batch, ref, chunk: int, best: dict) -> dict:
 
     def map_fn(dx, k):
         dx = jax.device_put(dx, jax.tree_util.tree_map(lambda _: row_sh, dx))
-        return dx, (lambda x: jax.device_put(np.asarray(x, _float()), row_sh)), ("shard_map", mesh)
+        return dx, (lambda x: jax.device_put(np.asarray(x, mjx_float()), row_sh)), ("shard_map", mesh)
 
     def sharding_fn(dx, k):
         dx = jax.device_put(dx, jax.tree_util.tree_map(lambda _: row_sh, dx))
         ctrl_sh = row_sh if k == 1 else NamedSharding(mesh, P(None, "b"))
-        put = lambda x: jax.device_put(np.asarray(x, _float()), ctrl_sh)
+        put = lambda x: jax.device_put(np.asarray(x, mjx_float()), ctrl_sh)
         d_sh = jax.tree_util.tree_map(lambda _: row_sh, dx)
         out_sh = d_sh if k == 1 else (d_sh, (NamedSharding(mesh, P(None, "b")),) * 2)
         return dx, put, ((d_sh, ctrl_sh), out_sh)
@@ -392,14 +379,14 @@ def main() -> None:
     import jax
 
     from sr_mjx.common.mjx import amendments, mjx
-
+    from sr_mjx.common.mjx_sat_matmul import rules_for_trace
     from sr_mjx.common.mjx_settings import GRASP_TRIALS
 
     res.update({"study": "mjx_settings", "mjx_amendments": amendments(GRASP_TRIALS.edge_rules), "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
                 "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "loadavg_at_start": [round(x, 2) for x in os.getloadavg()]},
                 "versions": {p: metadata.version(p) for p in ("jax", "jaxlib", "mujoco", "mujoco-mjx")},
-                "notes": ["MJX float32, native float64", "compile_s: XLA compile of the jitted step (trace_s apart), persistent compilation cache off",
-                          "run times: the full 430-step timeline in Python-looped calls (or lax.scan chunks), host transfers of the marks included",
+                "notes": ["MJX float32 (float64 in the x64 part), native float64", "compile_s: XLA compile of the jitted step (trace_s apart), persistent compilation cache off",
+                          "run times: the full trial timeline in Python-looped calls (or lax.scan chunks), host transfers of the marks included",
                           "agreement: classify() outcomes of MJX vs native on the same trials; per_native_class: share of native's class MJX reproduces",
                           "the machine's 2 cores were shared with other work: loadavg recorded per part"]})
     tw, batch, info = trial_setup(args.trials)
@@ -410,60 +397,58 @@ def main() -> None:
     print("native", nat, flush=True)
 
     def save():
-        out_path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = out_path.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(res, indent=1))
-        tmp.replace(out_path)
+        atomic_write_json(out_path, res)
 
     save()
-    if "profile" in args.parts:
-        res.setdefault("profile", {})
-        for key in ("defaults (Newton 100/50)", args.best):
-            t0 = time.perf_counter()
-            res["profile"][key] = prof = profile_stages(mjx, tw, batch, SETTINGS[key], args.batch)
-            prof["loadavg"] = [round(x, 2) for x in os.getloadavg()]
-            print("profile", key, f"{time.perf_counter() - t0:.0f} s", json.dumps(prof["stages"]), prof["whole_step_ms"], flush=True)
-            save()
-    if "settings" in args.parts:
-        res.setdefault("settings", {})
-        for key in args.settings or list(SETTINGS):
-            t0 = time.perf_counter()
-            row = measure_setting(mjx, tw, batch, SETTINGS[key], args.batch, ref)
+    with rules_for_trace(GRASP_TRIALS.edge_rules):  # every MJX step below is traced with the trials' rule
+        if "profile" in args.parts:
+            res.setdefault("profile", {})
+            for key in ("defaults (Newton 100/50)", args.best):
+                t0 = time.perf_counter()
+                res["profile"][key] = prof = profile_stages(mjx, tw, batch, SETTINGS[key], args.batch)
+                prof["loadavg"] = [round(x, 2) for x in os.getloadavg()]
+                print("profile", key, f"{time.perf_counter() - t0:.0f} s", json.dumps(prof["stages"]), prof["whole_step_ms"], flush=True)
+                save()
+        if "settings" in args.parts:
+            res.setdefault("settings", {})
+            for key in args.settings or list(SETTINGS):
+                t0 = time.perf_counter()
+                row = measure_setting(mjx, tw, batch, SETTINGS[key], args.batch, ref)
+                row["loadavg"] = [round(x, 2) for x in os.getloadavg()]
+                if SETTINGS[key].get("cone") == "elliptic":  # also against native on the elliptic model
+                    m_el = copy.copy(tw.model)
+                    m_el.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+                    ref_el, nat_el = native_reference(tw, batch, m_el, reps=1)
+                    row["native_elliptic"] = {"outcomes": nat_el["outcomes"], "agreement_with_native_pyramidal": agreement(ref, ref_el)["overall"]}
+                    row["agreement_vs_native_elliptic"] = agreement(ref_el, np.array(row["outcomes_per_trial"]))
+                res["settings"][key] = row
+                print(key, f"{time.perf_counter() - t0:.0f} s", json.dumps({k: v for k, v in row.items() if k not in ("agreement", "setting", "outcomes_per_trial", "native_elliptic", "agreement_vs_native_elliptic")}),
+                      row["agreement"]["overall"], row["agreement"]["disagreements"], flush=True)
+                save()
+        if "large" in args.parts:
+            n = args.large_batch
+            tw2, batch2, _ = trial_setup(n)
+            ref2, nat2 = native_reference(tw2, batch2)
+            row = measure_setting(mjx, tw2, batch2, SETTINGS[args.best], n, ref2)
+            row["native_same_batch"] = nat2
             row["loadavg"] = [round(x, 2) for x in os.getloadavg()]
-            if SETTINGS[key].get("cone") == "elliptic":  # also against native on the elliptic model
-                m_el = copy.copy(tw.model)
-                m_el.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-                ref_el, nat_el = native_reference(tw, batch, m_el, reps=1)
-                row["native_elliptic"] = {"outcomes": nat_el["outcomes"], "agreement_with_native_pyramidal": agreement(ref, ref_el)["overall"]}
-                row["agreement_vs_native_elliptic"] = agreement(ref_el, np.array(row["outcomes_per_trial"]))
-            res["settings"][key] = row
-            print(key, f"{time.perf_counter() - t0:.0f} s", json.dumps({k: v for k, v in row.items() if k not in ("agreement", "setting", "outcomes_per_trial", "native_elliptic", "agreement_vs_native_elliptic")}),
-                  row["agreement"]["overall"], row["agreement"]["disagreements"], flush=True)
+            res.setdefault("settings", {})[f"{args.best}, batch {n}"] = row
+            print("large", json.dumps({k: v for k, v in row.items() if k not in ("agreement", "outcomes_per_trial")}), row["agreement"]["overall"], flush=True)
             save()
-    if "large" in args.parts:
-        n = args.large_batch
-        tw2, batch2, _ = trial_setup(n)
-        ref2, nat2 = native_reference(tw2, batch2)
-        row = measure_setting(mjx, tw2, batch2, SETTINGS[args.best], n, ref2)
-        row["native_same_batch"] = nat2
-        row["loadavg"] = [round(x, 2) for x in os.getloadavg()]
-        res.setdefault("settings", {})[f"{args.best}, batch {n}"] = row
-        print("large", json.dumps({k: v for k, v in row.items() if k not in ("agreement", "outcomes_per_trial")}), row["agreement"]["overall"], flush=True)
-        save()
-    if "shard" in args.parts:
-        res["shard"] = shard_part(tw, batch, ref, args.batch, {"name": args.best, "setting": SETTINGS[args.best]})
-        res["shard"]["xla_flags"] = os.environ.get("XLA_FLAGS", "")
-        res["shard"]["loadavg"] = [round(x, 2) for x in os.getloadavg()]
-        save()
-    if "x64" in args.parts:
-        if not jax.config.jax_enable_x64:
-            raise SystemExit("the x64 part needs JAX_ENABLE_X64=1 in the environment")
-        for key in (args.best, "defaults (Newton 100/50)"):
-            row = measure_setting(mjx, tw, batch, SETTINGS[key], args.batch, ref)
-            row["loadavg"] = [round(x, 2) for x in os.getloadavg()]
-            res.setdefault("x64", {})[f"{key}, float64"] = row
-            print("x64", key, json.dumps({k: v for k, v in row.items() if k not in ("agreement", "outcomes_per_trial")}), row["agreement"]["overall"], flush=True)
+        if "shard" in args.parts:
+            res["shard"] = shard_part(tw, batch, ref, args.batch, {"name": args.best, "setting": SETTINGS[args.best]})
+            res["shard"]["xla_flags"] = os.environ.get("XLA_FLAGS", "")
+            res["shard"]["loadavg"] = [round(x, 2) for x in os.getloadavg()]
             save()
+        if "x64" in args.parts:
+            if not jax.config.jax_enable_x64:
+                raise SystemExit("the x64 part needs JAX_ENABLE_X64=1 in the environment")
+            for key in (args.best, "defaults (Newton 100/50)"):
+                row = measure_setting(mjx, tw, batch, SETTINGS[key], args.batch, ref)
+                row["loadavg"] = [round(x, 2) for x in os.getloadavg()]
+                res.setdefault("x64", {})[f"{key}, float64"] = row
+                print("x64", key, json.dumps({k: v for k, v in row.items() if k not in ("agreement", "outcomes_per_trial")}), row["agreement"]["overall"], flush=True)
+                save()
     print(markdown(res))
 
 

@@ -7,19 +7,18 @@ chosen by ``_manifold_points``. When fewer than four distinct points survive the
 corner or an edge of one hull pressed into a face of the other) that choice repeats indices, and
 the manifold reports the same point two to four times, each copy a penetrating contact. MJX's
 own plane-convex and height-field colliders drop such repeats (``unique``, a copy gets
-``dist = 1``: no contact); the face manifold does not, and native MuJoCo never reports a point
-twice. Each copy is a constraint of its own in the solve (its own regularisation and friction
+``dist = 1``: no contact); the face manifold does not, and native MuJoCo reports the test's
+three corners once each. Each copy is a constraint of its own in the solve (its own regularisation and friction
 pyramid), so MJX weighs that point n times where native MuJoCo weighs it once.
 At identical states of the grasp trials (``benchmarks/study_mjx_contacts.py``: the sugar-box
 proxy's 128 trials at the close, native states, ``results/mjx_contacts_matmul_upstream.json``)
-MJX repeated a point in 34 of 103 left-pad pairs and 55 of 128 object-table pairs; native MuJoCo
-in none.
+MJX repeated a point in 34 of 103 left-pad pairs and 55 of 128 object-table pairs.
 
 The fix: after MJX's choice between the face manifold and an edge contact (which compares the
 edge's depth with the manifold's shallowest point, so the manifold itself must keep its copies),
 a penetrating contact at exactly the point of an earlier penetrating contact of the same pair
-gets ``dist = 1``, as MJX's plane-convex collider does with a repeated index. Exactly equal
-positions come from a repeated index; two distinct clipped points do not coincide to the bit.
+gets ``dist = 1``, as MJX's plane-convex collider does with a repeated index. A repeated index
+gives exactly equal positions (two clipped points that coincide to the bit are one point anyway).
 Everything else is MJX's code. ``install`` rewrites the last statement of
 ``collision_convex._convex_convex`` and of ``collision_convex._box_box`` (``common.mjx_source_patch``;
 MJX's ``convex_convex`` and ``box_box`` colliders call them through the module), so the rule

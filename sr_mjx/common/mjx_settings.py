@@ -78,5 +78,8 @@ SETTLE = MjxSettings(edge_rules="segments")
 ``segments`` edge rule, which settled as native MuJoCo does on as many or more stressed
 candidates (single-part set 64 of 64 against 63; cylinders 62 of 64 both) and to closer final
 poses (median 0.003 against 0.054 mm; 0.017 against 0.069 mm) than MJX's own decisions (README, "The separating-axis test's edge stage as matrix
-products"; ``benchmarks/bench_mjx_settle_agreement.py``). The execution keeps MJX's decisions
+products"; ``benchmarks/bench_mjx_settle_agreement.py``). Those runs predate
+``common.mjx_manifold_points``; with it the single-part set settled as native on 63 of 64 (one
+soup can turned 5.6 deg against the 5 deg limit), final positions median 0.003 mm, p95 0.33 mm
+(``results/mjx_settle_agreement_proxy_parts_manifold_segments.json``; the cylinders not re-run). The execution keeps MJX's decisions
 (``matmul``); the grasp trials take ``faces``."""

@@ -73,13 +73,13 @@ class SourcePatch:
                              f"still needs the fix, or set {self.env}=upstream")
         code = "\n" * (first_line - 1) + source.replace(self.target, self.replacement)  # at the function's line in MJX's file
         compiled = compile(code, mod.__file__, "exec")
-        # in the module's own namespace: the rewritten function looks its globals up live, as MJX's
-        # does, so a function another amendment swaps in the module later is the one it calls
+        # in the module's own namespace (which also puts it in the function's place): the rewritten
+        # function looks its globals up live, as MJX's does, so a function another amendment swaps
+        # in the module later is the one it calls
         exec(compiled, vars(mod))  # noqa: S102
         fixed = getattr(mod, self.function)
         setattr(fixed, PATCHED_BY, self.owner)
         self._functions.update(upstream=current, fixed=fixed)
-        setattr(mod, self.function, self._functions["fixed"])
 
     @contextlib.contextmanager
     def upstream_code(self):

@@ -219,7 +219,6 @@ def mjx_rollout_states(model: mujoco.MjModel, state: np.ndarray, controls: np.nd
     split over (``common.mjx_devices``)."""
     import jax.numpy as jnp
 
-    from ..common.mjx import mjx
     from ..common.mjx_devices import put_rows
 
     state, controls = np.atleast_2d(state), np.asarray(controls)
@@ -231,11 +230,8 @@ def mjx_rollout_states(model: mujoco.MjModel, state: np.ndarray, controls: np.nd
     B = mjx_padded_batch(n, n_devices)
     pad = _padded_index(n, B)
     qpos0, qvel0 = split_state(model, state[pad])
-    dx = mjx.make_data(model)
-    f = mjx_float()
-    dx = jax_broadcast(dx, B).replace(qpos=jnp.asarray(qpos0, f), qvel=jnp.asarray(qvel0, f))
-    dx = put_rows(dx, n_devices)
-    ctrl = put_rows(jnp.asarray(controls[pad], f), n_devices)
+    dx = put_rows(batched_mjx_data(model, qpos0, qvel0, controls[pad, 0]), n_devices)
+    ctrl = put_rows(jnp.asarray(controls[pad], mjx_float()), n_devices)
     keep = set(range(T)) if keep is None else set(keep)
     kept = {}
     for k in range(T):
