@@ -22,15 +22,23 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["SR_MJX_CACHE_DIR"] = tmp  # compute from scratch, not from an older cache
         from sr_mjx.assets.catalogue import object_ids
-        from sr_mjx.assets.objects import BUILTIN_GEOMETRY_DIR, load_object
+        from sr_mjx.assets.objects import BUILTIN_GEOMETRY_DIR, PROXY_DIR, geometry_entry_name, load_object
         from sr_mjx.scenes.job import BUILTIN_REACH_DIR, load_or_compute_reach
         from sr_mjx.world.table import TableSpec
 
-        for d in (BUILTIN_GEOMETRY_DIR, BUILTIN_REACH_DIR):
-            shutil.rmtree(d, ignore_errors=True)
-            d.mkdir(parents=True)
+        # A proxy's shipped geometry is kept while its key (mesh and parameters) is current:
+        # recomputing it may pick another of a symmetric proxy's equivalent stable poses (a
+        # tie-break in the last bits of trimesh's probabilities), which would orphan the shipped
+        # grasp sets scored in the shipped ones. Stale entries are removed and recomputed.
+        current = {geometry_entry_name(oid, "proxy", PROXY_DIR / f"{oid}.obj") for oid in object_ids()}
+        BUILTIN_GEOMETRY_DIR.mkdir(parents=True, exist_ok=True)
+        for f in BUILTIN_GEOMETRY_DIR.glob("*.npz"):
+            if f.name not in current:
+                f.unlink()
+        shutil.rmtree(BUILTIN_REACH_DIR, ignore_errors=True)
+        BUILTIN_REACH_DIR.mkdir(parents=True)
         for oid in object_ids():
-            load_object(oid, "proxy")
+            load_object(oid, "proxy")  # computed into the temporary cache unless shipped
         for f in sorted((Path(tmp) / "geometry").glob("*-proxy-*.npz")):
             shutil.copy(f, BUILTIN_GEOMETRY_DIR / f.name)
         for robot in ("fetch", "panda"):

@@ -190,6 +190,15 @@ def load_object(object_id: str, source: str = "auto", ycb_root: str | os.PathLik
     raise SrMjxError(f"unknown object source {source!r}; expected 'auto', 'ycb' or 'proxy'")
 
 
+def geometry_entry_name(object_id: str, source: str, mesh_path: str | os.PathLike) -> str:
+    """The file name of an object's derived geometry in the cache (and in ``BUILTIN_GEOMETRY_DIR``):
+    keyed by the mesh bytes and every parameter the collision parts and stable poses depend on."""
+    entry = CATALOGUE[object_id]
+    key = cache.cache_key(Path(mesh_path).read_bytes(), source, str(entry.mass), str(MAX_HULL_VERTICES), entry.collision,
+                          str(entry.parts), str(GEOMETRY_VERSION))
+    return f"{object_id}-{source}-{key}.npz"
+
+
 @lru_cache(maxsize=64)
 def _load_cached(object_id: str, source: str, mesh_path: str) -> ObjectModel:
     entry = CATALOGUE[object_id]
@@ -199,12 +208,13 @@ def _load_cached(object_id: str, source: str, mesh_path: str) -> ObjectModel:
     else:
         visual = centre_mesh(load_mesh(path))
         parts = None
-    key = cache.cache_key(path.read_bytes(), source, str(entry.mass), str(MAX_HULL_VERTICES), entry.collision, str(entry.parts),
-                          str(GEOMETRY_VERSION))
-    cache_file = cache.geometry_cache_dir() / f"{object_id}-{source}-{key}.npz"
-    shipped = BUILTIN_GEOMETRY_DIR / cache_file.name  # the proxies' entries ship with the package
-    if not cache_file.is_file() and shipped.is_file():
-        cache_file = shipped
+    name = geometry_entry_name(object_id, source, path)
+    shipped = BUILTIN_GEOMETRY_DIR / name  # the proxies' entries ship with the package
+    # A shipped entry wins over the user's cache under the same key: the stable poses of a
+    # symmetric proxy are a tie-break among equivalent poses (probabilities equal to the last
+    # bits), so a recomputation may store another, equivalent one, and the shipped grasp sets
+    # are scored in the shipped poses.
+    cache_file = shipped if shipped.is_file() else cache.geometry_cache_dir() / name
     poses = None
     if cache_file.is_file():
         try:

@@ -87,6 +87,34 @@ def test_geometry_cache_is_reused(tmp_path, monkeypatch):
     objects._load_cached.cache_clear()
 
 
+def test_shipped_geometry_wins_over_a_user_cache_entry_of_the_same_key(tmp_path, monkeypatch):
+    """A proxy's shipped geometry is read even where the user's cache holds an entry under the
+    same key (its stable poses an equivalent tie-break, say): the shipped grasp sets are scored
+    in the shipped poses."""
+    import shutil
+
+    from sr_mjx.assets import objects
+
+    monkeypatch.setenv("SR_MJX_CACHE_DIR", str(tmp_path))
+    objects._load_cached.cache_clear()
+    try:
+        shipped = objects.load_object("009_gelatin_box", "proxy")
+        name = objects.geometry_entry_name("009_gelatin_box", "proxy", objects.PROXY_DIR / "009_gelatin_box.obj")
+        user = tmp_path / "geometry" / name
+        user.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(objects.BUILTIN_GEOMETRY_DIR / name, user)
+        with np.load(user) as z:
+            arrays = dict(z)
+        arrays["pose_T"] = arrays["pose_T"].copy()
+        arrays["pose_T"][:, :3, :3] = arrays["pose_T"][:, :3, :3] @ np.diag([-1.0, -1.0, 1.0])  # each pose turned 180 deg
+        np.savez(user, **arrays)
+        objects._load_cached.cache_clear()
+        again = objects.load_object("009_gelatin_box", "proxy")
+        np.testing.assert_array_equal(again.stable_poses.transforms, shipped.stable_poses.transforms)
+    finally:
+        objects._load_cached.cache_clear()
+
+
 MAX_DEVIATION_MM = 6.0
 
 
