@@ -3,21 +3,25 @@
 backends' grasp trials part, is it the contact geometry?
 
 World and trials: ``study_mjx_settings.trial_setup`` (the grasp-trial world of the sugar-box
-proxy, 128 table-free perturbed trials of 16 grasps). Native MuJoCo runs every trial; at two of
+proxy, or ``--object`` / ``--ycb-root``'s, 128 table-free perturbed trials of 16 grasps). Native MuJoCo runs every trial; at two of
 its states (the "closed" mark: fingers squeezing, object on the table; and halfway from there to
 the end of the lift) each state's contacts are computed by ``mj_forward`` and by ``mjx.forward``
 (traced with the grasp trials' edge-contact rules, ``common.mjx_settings.GRASP_TRIALS``, or the
 rule ``SR_MJX_MJX_SAT`` forces), so no dynamics enter. Per geom pair and state: the penetrating
 contacts each backend reports, their centroid, their spread (largest extent of the points, any
-axis), and whether MJX reports one point more than once (``repeats``).
+axis), whether MJX reports one point more than once (``repeats``), and the angle between the two
+backends' normals of their deepest contact (``normal_gap_deg``).
 
     python benchmarks/study_mjx_contacts.py                               # the trials' rules
     SR_MJX_MJX_SAT=matmul SR_MJX_MJX_MANIFOLD=upstream python benchmarks/study_mjx_contacts.py
+    python benchmarks/study_mjx_contacts.py --object 008_pudding_box --ycb-root ../shared/ycb
 
-Writes ``benchmarks/results/mjx_contacts_<edge stage>_<manifold points>.json``.
+Writes ``benchmarks/results/mjx_contacts_<edge stage>_<manifold points>[_<source>_<object>].json``
+(the suffix for any world but the sugar-box proxy's).
 """
 from __future__ import annotations
 
+import argparse
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -36,57 +40,75 @@ RESULTS = Path(__file__).resolve().parent / "results"
 
 
 def native_contacts(m, d) -> dict:
-    """geom-name pair -> [(dist m, position (3,))] of the penetrating contacts of ``d``."""
+    """geom-name pair -> [(dist m, position (3,), normal (3,))] of the penetrating contacts of
+    ``d``; the normal points from the pair's first name's geom to the second's."""
     out = defaultdict(list)
     for c in d.contact[: d.ncon]:
         if c.dist < 0:
-            out[tuple(sorted((m.geom(c.geom1).name, m.geom(c.geom2).name)))].append((float(c.dist), c.pos.copy()))
+            names = (m.geom(c.geom1).name, m.geom(c.geom2).name)
+            sign = 1.0 if names[0] <= names[1] else -1.0
+            out[tuple(sorted(names))].append((float(c.dist), c.pos.copy(), sign * c.frame[:3].copy()))
     return out
 
 
-def mjx_contacts(m, dist, geom, pos) -> dict:
+def mjx_contacts(m, dist, geom, pos, normal) -> dict:
+    """``native_contacts`` of MJX's contact arrays (``normal``: each contact frame's first row)."""
     out = defaultdict(list)
     for j in np.flatnonzero(dist < 0):
-        out[tuple(sorted((m.geom(int(geom[j, 0])).name, m.geom(int(geom[j, 1])).name)))].append((float(dist[j]), pos[j]))
+        names = (m.geom(int(geom[j, 0])).name, m.geom(int(geom[j, 1])).name)
+        sign = 1.0 if names[0] <= names[1] else -1.0
+        out[tuple(sorted(names))].append((float(dist[j]), pos[j], sign * normal[j]))
     return out
 
 
 def compare(a: list, b: list) -> dict:
     """One pair at one state: native's contacts ``a`` against MJX's ``b``."""
-    pa, pb = (np.array([p for _, p in x]) for x in (a, b))
+    pa, pb = (np.array([c[1] for c in x]) for x in (a, b))
     row = {"native": len(a), "mjx": len(b), "mjx_distinct": int(len(np.unique(pb, axis=0))) if len(b) else 0}
     if len(a) and len(b):
         row["centroid_gap_mm"] = 1e3 * float(np.linalg.norm(pa.mean(0) - pb.mean(0)))
         row["spread_native_mm"], row["spread_mjx_mm"] = (1e3 * float(np.ptp(p, axis=0).max()) for p in (pa, pb))
-        row["deepest_gap_um"] = 1e6 * abs(min(d for d, _ in a) - min(d for d, _ in b))
+        row["deepest_gap_um"] = 1e6 * abs(min(c[0] for c in a) - min(c[0] for c in b))
+        na, nb = (min(x, key=lambda c: c[0])[2] for x in (a, b))
+        row["normal_gap_deg"] = float(np.degrees(np.arccos(np.clip(na @ nb / (np.linalg.norm(na) * np.linalg.norm(nb)), -1.0, 1.0))))
     return row
 
 
 def summarise(rows: list[dict]) -> dict:
     both = [r for r in rows if "centroid_gap_mm" in r]
     gaps = np.array([r["centroid_gap_mm"] for r in both])
+    normals = np.array([r["normal_gap_deg"] for r in both])
     return {"pairs": len(rows), "in_contact_on_both": len(both),
             "mean_contacts": {"native": round(float(np.mean([r["native"] for r in rows])), 2), "mjx": round(float(np.mean([r["mjx"] for r in rows])), 2)},
             "mjx_one_point_where_native_spreads_5mm": sum(1 for r in both if r["mjx_distinct"] == 1 and r["spread_native_mm"] > 5.0),
             "mjx_repeats_a_point": sum(1 for r in rows if r["mjx_distinct"] < r["mjx"]),
             "centroid_gap_mm": {"median": round(float(np.median(gaps)), 3), "p90": round(float(np.percentile(gaps, 90)), 3),
                                 "max": round(float(gaps.max()), 3)} if len(gaps) else None,
-            "deepest_point_gap_um_max": round(max(r["deepest_gap_um"] for r in both), 3) if both else None}
+            "deepest_point_gap_um_max": round(max(r["deepest_gap_um"] for r in both), 3) if both else None,
+            "normal_gap_deg": {"median": round(float(np.median(normals)), 3), "p90": round(float(np.percentile(normals, 90)), 3),
+                               "max": round(float(normals.max()), 3), "share_within_0.5": round(float((normals < 0.5).mean()), 3)}
+            if len(normals) else None}
 
 
 def main() -> None:
     import jax
     import jax.numpy as jnp
 
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--object", default="004_sugar_box")
+    ap.add_argument("--ycb-root", default=None, help="the real scan's world (default: the proxy's)")
+    args = ap.parse_args()
+    source = "ycb" if args.ycb_root else "proxy"
     code = amendments(GRASP_TRIALS.edge_rules)
-    tw, batch, info = trial_setup(128)
+    tw, batch, info = trial_setup(128, args.object, source, args.ycb_root)
+    info["source"] = source
     m = tw.model
     states = native_rollout_states(m, full_physics_states(m, batch.qpos0), batch.ctrl, 2)
     mx = mjx.put_model(m)
 
     def contacts(q, v, u):
         c = mjx.forward(mx, mjx.make_data(mx).replace(qpos=q, qvel=v, ctrl=u))._impl.contact
-        return c.dist, c.geom, c.pos
+        return c.dist, c.geom, c.pos, c.frame[:, 0]
 
     with rules_for_trace(GRASP_TRIALS.edge_rules):
         forward = jax.jit(jax.vmap(contacts)).lower(*(jnp.zeros((len(states), n), jnp.float32) for n in (m.nq, m.nv, m.nu))).compile()
@@ -97,18 +119,19 @@ def main() -> None:
     for label, k in out["states"].items():
         q, v = split_state(m, states[:, k])
         u = batch.ctrl[:, k]
-        dist, geom, pos = (np.asarray(x, np.float64) for x in forward(*(jnp.asarray(x, jnp.float32) for x in (q, v, u))))
+        dist, geom, pos, normal = (np.asarray(x, np.float64) for x in forward(*(jnp.asarray(x, jnp.float32) for x in (q, v, u))))
         per_kind = defaultdict(list)
         for i in range(len(q)):
             d.qpos[:], d.qvel[:], d.ctrl[:] = q[i], v[i], u[i]
             mujoco.mj_forward(m, d)
-            nat, mj = native_contacts(m, d), mjx_contacts(m, dist[i], geom[i], pos[i])
+            nat, mj = native_contacts(m, d), mjx_contacts(m, dist[i], geom[i], pos[i], normal[i])
             for pair in set(nat) | set(mj):
                 per_kind["|".join(pair)].append(compare(nat.get(pair, []), mj.get(pair, [])))
         out["pair_kinds"][label] = {kind: summarise(rows) for kind, rows in sorted(per_kind.items())}
         for kind, s in out["pair_kinds"][label].items():
             print(label, kind, s, flush=True)
-    name = f"mjx_contacts_{code['sat_edge_stage']}_{code['manifold_points']}.json"
+    world = "" if (source, args.object) == ("proxy", "004_sugar_box") else f"_{source}_{args.object}"
+    name = f"mjx_contacts_{code['sat_edge_stage']}_{code['manifold_points']}{world}.json"
     atomic_write_json(RESULTS / name, out)
     print("wrote", RESULTS / name)
 

@@ -98,14 +98,17 @@ def drop_gripper_table_pairs(m: mujoco.MjModel, table_geom: int | None = None) -
     return m
 
 
-def trial_setup(n_trials: int):
+def trial_setup(n_trials: int, object_id: str = "004_sugar_box", source: str = "proxy", ycb_root=None):
+    """The grasp-trial world of ``object_id`` (collision parts) in the stable pose where most of
+    100 sampled Fetch grasps clear the table, and its first ``n_trials`` table-free trials (8
+    perturbations per grasp)."""
     from sr_mjx.assets.gripper import FETCH_GRIPPER
     from sr_mjx.assets.objects import load_object
     from sr_mjx.grasps.sampling import generate_grasp_set, tabletop_feasible
     from sr_mjx.grasps.trial_world import build_trial_world
     from sr_mjx.grasps.trials import make_trials, subset
 
-    obj = load_object("004_sugar_box", "proxy")
+    obj = load_object(object_id, source, ycb_root)
     gs = generate_grasp_set(obj, FETCH_GRIPPER, count=100, seed=0)
     pose = int(np.argmax(tabletop_feasible(gs.poses, obj, FETCH_GRIPPER).sum(axis=0)))
     tw = build_trial_world(FETCH_GRIPPER, obj, pose, geometry="parts")

@@ -25,12 +25,15 @@ from .poses import quat_wxyz_from_matrix
 @dataclass(frozen=True)
 class Placements:
     """Box poses against one hull: ``pos`` (N, 3) world, ``quat`` (N, 4) wxyz world, and native
-    MuJoCo's deepest box-hull distance per pose (``native_dist``, m; negative = penetrating)."""
+    MuJoCo's deepest box-hull distance per pose (``native_dist``, m; negative = penetrating) and
+    that contact's normal (``native_normal`` (N, 3), world, from the box to the hull; zero
+    without a contact)."""
 
     model: mujoco.MjModel
     pos: np.ndarray
     quat: np.ndarray
     native_dist: np.ndarray
+    native_normal: np.ndarray
 
 
 def box_hull_model(hull: trimesh.Trimesh, box_half: np.ndarray) -> mujoco.MjModel:
@@ -58,13 +61,18 @@ def _placed(centred: trimesh.Trimesh, box_half: np.ndarray, pos: np.ndarray, rot
     model = box_hull_model(centred, box_half)
     data = mujoco.MjData(model)
     quat = np.array([quat_wxyz_from_matrix(R) for R in rotations])
-    dist = np.zeros(len(pos))
+    dist, normal = np.zeros(len(pos)), np.zeros((len(pos), 3))
+    box = model.geom("box").id
     for i in range(len(pos)):
         data.qpos[:] = [0, 0, 0, 1, 0, 0, 0]
         data.mocap_pos[0], data.mocap_quat[0] = pos[i], quat[i]
         mujoco.mj_forward(model, data)
-        dist[i] = min((float(c.dist) for c in data.contact[: data.ncon]), default=np.inf)
-    return Placements(model, pos, quat, dist)
+        contacts = list(data.contact[: data.ncon])
+        dist[i] = min((float(c.dist) for c in contacts), default=np.inf)
+        if contacts:
+            deepest = min(contacts, key=lambda c: c.dist)
+            normal[i] = deepest.frame[:3] * (1.0 if deepest.geom1 == box else -1.0)
+    return Placements(model, pos, quat, dist, normal)
 
 
 def sample_placements(hull: trimesh.Trimesh, box_half: np.ndarray, n: int, seed: int = 0, max_depth: float = 0.001,
@@ -130,6 +138,27 @@ def mjx_contacts(placements: Placements) -> tuple[np.ndarray, np.ndarray, np.nda
 
     out = jax.jit(jax.vmap(contacts))(jnp.asarray(placements.pos, jnp.float32), jnp.asarray(placements.quat, jnp.float32))
     return tuple(np.asarray(x, np.float64) for x in out)
+
+
+def mjx_deepest_normals(placements: Placements) -> np.ndarray:
+    """MJX's normal (world, from the box to the hull; unit) of its deepest box-hull contact per
+    placement, traced as ``mjx_contacts`` is."""
+    import jax
+    import jax.numpy as jnp
+
+    from .mjx import mjx
+
+    m = placements.model
+    mx, d0 = mjx.put_model(m), mjx.make_data(m)
+    box = m.geom("box").id
+
+    def normal(p, q):
+        c = mjx.forward(mx, d0.replace(mocap_pos=p[None], mocap_quat=q[None]))._impl.contact
+        k = jnp.argmin(c.dist)
+        return c.frame[k, 0] * jnp.where(c.geom[k, 0] == box, 1.0, -1.0)
+
+    out = jax.jit(jax.vmap(normal))(jnp.asarray(placements.pos, jnp.float32), jnp.asarray(placements.quat, jnp.float32))
+    return np.asarray(out, np.float64)
 
 
 def mjx_distances(placements: Placements) -> np.ndarray:

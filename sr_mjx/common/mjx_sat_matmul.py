@@ -38,9 +38,21 @@ chosen face axis, ``segments`` keeps an edge contact only where the two segments
 (README, "The separating-axis test's edge stage as matrix products"): ``segments`` settles closer
 to native MuJoCo; on the grasp trials both agreed slightly less with native until MJX's repeated
 manifold points were fixed (``common.mjx_manifold_points``), after which ``faces`` gives a flat
-pad native's contact patch and agrees as well or better (README, "MJX's contact manifolds"). So the rules are a
+pad native's contact patch and agrees as well or better (README, "MJX's contact manifolds").
+
+A third, ``native_faces``, follows native MuJoCo's multi-contact (``mjc_multicontact`` of
+``engine_collision_gjk.c``), where MJX's choice of normal differs from it: natively the axis of
+least penetration (EPA's, an edge axis included) picks the features, and two faces there within
+``mjFACE_TOL`` (~5.1 deg) of facing each other make a face-face contact whose normal is the second
+geom's face; MJX takes the face axis of least overlap and its own edge test. A pad pressed onto a
+scan's rounded corner got a normal 4-26 deg from native's that way and squeezed the box out of the
+fingers (README, "MJX's contact normal, as native MuJoCo chooses it"). The rule takes ``b``'s face
+as the second geom's: for a box against a mesh (the trials' pad and table pairs) ``b`` is the
+mesh, as natively; for two meshes MJX makes ``b`` the one with more vertices, natively the second
+geom of the pair, so the two may differ there. Not emulated: native's face-edge contact (an edge
+within ~5 deg of lying in a face: two points on that face) stays MJX's one edge point. So the rules are a
 per-workload setting (``common.mjx_settings.MjxSettings.edge_rules``: the settle takes
-``segments``, the grasp trials ``faces``, the execution ``matmul``, MJX's decisions): a step function traced
+``segments``, the grasp trials ``native_faces``, the execution ``matmul``, MJX's decisions): a step function traced
 inside ``rules_for_trace(name)`` runs that rule, one traced outside runs ``matmul``.
 
 ``install`` swaps ``collision_convex._sat_gaussmap`` for this module's dispatcher (the rule in
@@ -60,11 +72,13 @@ import os
 from .errors import SrMjxError
 
 ENV = "SR_MJX_MJX_SAT"
-RULES = ("matmul", "faces", "segments")  # this module's edge stage: MJX's decisions, and the two optional rules
+RULES = ("matmul", "faces", "segments", "native_faces")  # this module's edge stage: MJX's decisions, and the optional rules
 MODES = RULES + ("upstream",)
 SEGMENT_GAP = 1e-3  # m: an edge contact's two segments may lie this much farther apart than its depth
 PARALLEL_DEG = 1.0  # "faces": an edge axis this close to the chosen face axis is that face's
 PARALLEL_COS = math.cos(math.radians(PARALLEL_DEG))
+NATIVE_FACE_COS = 0.996  # MuJoCo's mjFACE_TOL (~5.1 deg): two faces this aligned make a face-face contact natively
+DEPTH_TOL = 1e-5  # m: "native_faces": an edge axis is the axis of least penetration when it penetrates this much less
 _state = {"previous": None, "verify_edge": False, "forced": None, "tracing": None}  # set by install, rules_for_trace
 
 
@@ -129,13 +143,13 @@ def _installed_sat_gaussmap(*args):
     the rule in force at trace time (``edge_stage``'s) and the convex fix's verified distance
     when that fix is installed."""
     rules = _state["forced"] or _state["tracing"] or "matmul"
-    return sat_gaussmap(*args, verify_edge=_state["verify_edge"], face_on_parallel=rules == "faces",
-                        edge_on_segments=rules == "segments")
+    return sat_gaussmap(*args, verify_edge=_state["verify_edge"], face_on_parallel=rules in ("faces", "native_faces"),
+                        edge_on_segments=rules == "segments", second_face_ref=rules == "native_faces")
 
 
 def sat_gaussmap(centroid_a, faces_a, faces_b, vertices_a, vertices_b, normals_a, normals_b, edges_a, edges_b,
                  edge_face_normals_a, edge_face_normals_b, verify_edge: bool = True, face_on_parallel: bool = False,
-                 edge_on_segments: bool = False):
+                 edge_on_segments: bool = False, second_face_ref: bool = False):
     """(dist (4,), pos (4, 3), normal (3,)) of hull ``a`` against hull ``b``, both in ``b``'s frame,
     as ``collision_convex._sat_gaussmap`` returns them (same arguments; ``edges_*`` (E, 2, 3) edge
     end points, ``edge_face_normals_*`` (E, 2, 3) the normals of the two faces at each edge).
@@ -144,7 +158,15 @@ def sat_gaussmap(centroid_a, faces_a, faces_b, vertices_a, vertices_b, normals_a
     ``PARALLEL_DEG`` of the chosen face axis does not replace a face manifold with a penetrating
     point (module docstring). ``edge_on_segments``: an edge contact is kept only where the two
     edge segments' closest points lie within ``SEGMENT_GAP`` plus its depth of each other (else the
-    face manifold stands)."""
+    face manifold stands). ``second_face_ref`` (native MuJoCo's multi-contact, module docstring):
+    the axis of least penetration decides, the chosen face axis's or the edge axis's where the
+    hulls penetrate ``DEPTH_TOL`` less along it (MJX compares the edge's distance with the face
+    manifold's shallowest point instead); where the two faces that meet along it (at a face axis,
+    each hull's face most aligned with it; at an edge axis, the two faces at each edge) are
+    anti-parallel within MuJoCo's ``mjFACE_TOL`` (~5.1 deg), they make a face manifold with
+    ``b``'s face as the reference and normal, as natively the second geom's face is (``b`` is that
+    geom for a box against a mesh, the grasp trials' pad-object and object-table pairs); else the
+    edge contact where the edge axis penetrates least, the face manifold where the face axis does."""
     import jax
     import jax.numpy as jp
     from mujoco.mjx._src import math as mjx_math
@@ -160,13 +182,10 @@ def sat_gaussmap(centroid_a, faces_a, faces_b, vertices_a, vertices_b, normals_a
     best_axis = axes[best_idx]
     face_a_idx, face_b_idx = (normals_a @ best_axis).argmax(), (normals_b @ -best_axis).argmax()
     on_a = best_idx < normals_a.shape[0]
-    ref_face = jp.where(on_a, faces_a[face_a_idx], faces_b[face_b_idx])
-    incident_face = jp.where(on_a, faces_b[face_b_idx], faces_a[face_a_idx])
-    ref_norm = jp.where(on_a, normals_a[face_a_idx], normals_b[face_b_idx])
-    incident_norm = jp.where(on_a, normals_b[face_b_idx], normals_a[face_a_idx])
-    dist, pos, normal = _create_contact_manifold(ref_face, incident_face, ref_norm, incident_norm, -best_axis)
-    dist = jp.where(is_face_separating, 1.0, dist)
-
+    if second_face_ref:
+        aligned = jp.dot(normals_a[face_a_idx], normals_b[face_b_idx]) < -NATIVE_FACE_COS
+        best_axis = jp.where(aligned, -normals_b[face_b_idx], best_axis)
+        on_a = on_a & ~aligned
     # edge pairs as (E_b, E_a) matrices: entry [j, i] is edge i of a against edge j of b
     n_a = edges_a.shape[0]
     a1, a2 = edge_face_normals_a[:, 0], edge_face_normals_a[:, 1]
@@ -200,7 +219,30 @@ def sat_gaussmap(centroid_a, faces_a, faces_b, vertices_a, vertices_b, normals_a
     if verify_edge:
         separation = jp.min(vertices_b @ axis) - jp.max(vertices_a @ axis)
         best_edge_dist = jp.where(jp.isinf(best_edge_dist), best_edge_dist, jp.minimum(best_edge_dist, separation))
-    is_edge_contact = jp.where(dist.max() < 0.0, best_edge_dist > dist.max() - 1e-6, (best_edge_dist < 0) & ~jp.isinf(best_edge_dist))
+    if second_face_ref:
+        # native MuJoCo follows the axis of least penetration; where that is the edge axis, the
+        # faces at the two edges that face each other within mjFACE_TOL make a face-face contact
+        edge_least = ~jp.isinf(best_edge_dist) & (best_edge_dist > -support[best_idx] + DEPTH_TOL)
+        na2, nb2 = edge_face_normals_a[ia], edge_face_normals_b[ib]
+        facing_dots = na2 @ nb2.T
+        k = facing_dots.argmin()
+        edge_faces = edge_least & (facing_dots.min() < -NATIVE_FACE_COS)
+        face_a_idx = jp.where(edge_faces, (normals_a @ na2[k // 2]).argmax(), face_a_idx)
+        face_b_idx = jp.where(edge_faces, (normals_b @ nb2[k % 2]).argmax(), face_b_idx)
+        best_axis = jp.where(edge_faces, -normals_b[face_b_idx], best_axis)
+        on_a = on_a & ~edge_faces
+    ref_face = jp.where(on_a, faces_a[face_a_idx], faces_b[face_b_idx])
+    incident_face = jp.where(on_a, faces_b[face_b_idx], faces_a[face_a_idx])
+    ref_norm = jp.where(on_a, normals_a[face_a_idx], normals_b[face_b_idx])
+    incident_norm = jp.where(on_a, normals_b[face_b_idx], normals_a[face_a_idx])
+    dist, pos, normal = _create_contact_manifold(ref_face, incident_face, ref_norm, incident_norm, -best_axis)
+    dist = jp.where(is_face_separating, 1.0, dist)
+    # where the face manifold penetrates, whether the edge contact replaces it
+    if second_face_ref:  # the edge penetrates least and no two faces at it meet
+        edge_wins = edge_least & ~edge_faces
+    else:  # MJX's: the edge's distance against the manifold's shallowest point
+        edge_wins = best_edge_dist > dist.max() - 1e-6
+    is_edge_contact = jp.where(dist.max() < 0.0, edge_wins, (best_edge_dist < 0) & ~jp.isinf(best_edge_dist))
     is_edge_contact = is_edge_contact & ~is_face_separating
     if face_on_parallel:
         parallel = jp.abs(jp.dot(axis, best_axis)) > PARALLEL_COS

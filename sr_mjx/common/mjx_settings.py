@@ -55,13 +55,17 @@ class MjxSettings:
         return out
 
 
-GRASP_TRIALS = MjxSettings(iterations=10, ls_iterations=10, edge_rules="faces")
-"""The grasp trials' (``grasps.trials.run_mjx``): Newton 10 / 10 (above) and the ``faces`` edge
-rule: a Fetch pad pressed flat on a face gets the face's contact patch, as natively, not MJX's one
-edge-edge point (compared at identical states in the README, "MJX's contact manifolds"). With each
-manifold point once, 446 trials of the 11 scans of at most 8 parts agreed with native on 96.9 %
-with ``faces`` (9 objects at 95 % or more) and 96.6 % with MJX's decisions (7 objects); 95.1 %
-(5 objects) before either (``benchmarks/results/mjx_agreement_ycb_protocol8_manifold[_faces].json``)."""
+GRASP_TRIALS = MjxSettings(iterations=10, ls_iterations=10, edge_rules="native_faces")
+"""The grasp trials' (``grasps.trials.run_mjx``): Newton 10 / 10 (above) and the ``native_faces``
+edge rule: the contact normal and face patch native MuJoCo's multi-contact chooses (the second
+geom's face where two faces at the axis of least penetration meet within ~5 deg; a pad flat on a
+face gets the face's patch, as with ``faces``). At identical native states of the trials the
+deepest contact's normal is native's within 0.5 deg for 99-100 % of the sugar-box proxy's pad and
+table pairs (``faces``: 79-95 %) and 87-100 % of the pudding-box scan's (44-87 %). With each
+manifold point once, 446 trials of the 11 scans of at most 8 parts agreed with native on 98.2 %
+(``faces`` 96.9 %, MJX's own decisions 96.6 %, neither 95.1 %;
+``benchmarks/results/mjx_agreement_ycb_protocol8_{native_faces,manifold_faces,manifold}.json``;
+README, "MJX's contact normal, as native MuJoCo chooses it")."""
 
 
 EXECUTION = MjxSettings(iterations=100, ls_iterations=50)

@@ -95,3 +95,24 @@ def test_a_can_on_a_table_gets_no_contact_off_the_can_with_segments():
     assert (far_gather[pressed] > reach).sum() > 0
     assert (far_segments[pressed] > reach).sum() == 0
     assert (d_segments[pressed] < 0).all()
+
+
+def test_native_faces_gives_native_mujocos_contact_normal_on_a_scan_like_hull():
+    """A pad pressed (tilted ~2 deg) onto a scan-like hull: native MuJoCo's multi-contact takes the
+    hull's face as the normal wherever the pad's face and a hull face at the contact lie within
+    ~5 deg, and follows an edge axis's faces where that axis penetrates least; MJX's own choice (the
+    face axis of least overlap, then its edge test) gives another normal on 40 % of the pressed
+    placements, "native_faces" on under 20 % (measured: 43 % and 12 % of 256 beyond 0.5 deg)."""
+    from sr_mjx.common.mjx_collision_check import mjx_deepest_normals
+
+    placements = sample_placements(_scan_like_hull(), PAD_HALF, 128, seed=1)
+    pressed = placements.native_dist < -1e-4
+
+    def share_like_native(rule):
+        with mjx_sat_matmul.rules_for_trace(rule):
+            n = mjx_deepest_normals(placements)
+        return float(((n * placements.native_normal).sum(1) > np.cos(np.radians(0.5)))[pressed].mean())
+
+    assert pressed.sum() > 100
+    assert share_like_native("faces") < 0.7
+    assert share_like_native("native_faces") > 0.8
