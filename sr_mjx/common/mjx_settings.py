@@ -63,9 +63,12 @@ face gets the face's patch, as with ``faces``). At identical native states of th
 deepest contact's normal is native's within 0.5 deg for 99-100 % of the sugar-box proxy's pad and
 table pairs (``faces``: 79-95 %) and 87-100 % of the pudding-box scan's (44-87 %). With each
 manifold point once, 446 trials of the 11 scans of at most 8 parts agreed with native on 98.2 %
-(``faces`` 96.9 %, MJX's own decisions 96.6 %, neither 95.1 %;
-``benchmarks/results/mjx_agreement_ycb_protocol8_{native_faces,manifold_faces,manifold}.json``;
-README, "MJX's contact normal, as native MuJoCo chooses it")."""
+(``faces`` 96.9 %, MJX's own decisions 96.6 %, neither 95.1 %), the 16 proxies' 617 on 98.1 %
+(``faces`` 96.9 %), the settings study's 128 sugar-box proxy trials on 93.0 % (``faces`` 94.5 %);
+the step runs at ``faces``' speed
+(``benchmarks/results/mjx_agreement_ycb_protocol8_{native_faces,manifold_faces,manifold}.json``,
+``mjx_settings_{native_faces,faces_same_hour}.json``; README, "MJX's contact normal, as native
+MuJoCo chooses it")."""
 
 
 EXECUTION = MjxSettings(iterations=100, ls_iterations=50)
