@@ -39,15 +39,20 @@ from sr_mjx.world.sim import full_physics_states, native_rollout_states, split_s
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
+def _add_contact(out: dict, m, g1: int, g2: int, dist: float, pos, normal) -> None:
+    """File one penetrating contact under its geom-name pair (sorted), its normal (from ``g1`` to
+    ``g2``) turned to point from the pair's first name's geom to the second's."""
+    names = (m.geom(g1).name, m.geom(g2).name)
+    out[tuple(sorted(names))].append((dist, pos, (1.0 if names[0] <= names[1] else -1.0) * normal))
+
+
 def native_contacts(m, d) -> dict:
     """geom-name pair -> [(dist m, position (3,), normal (3,))] of the penetrating contacts of
-    ``d``; the normal points from the pair's first name's geom to the second's."""
+    ``d`` (``_add_contact``)."""
     out = defaultdict(list)
     for c in d.contact[: d.ncon]:
         if c.dist < 0:
-            names = (m.geom(c.geom1).name, m.geom(c.geom2).name)
-            sign = 1.0 if names[0] <= names[1] else -1.0
-            out[tuple(sorted(names))].append((float(c.dist), c.pos.copy(), sign * c.frame[:3].copy()))
+            _add_contact(out, m, c.geom1, c.geom2, float(c.dist), c.pos.copy(), c.frame[:3].copy())
     return out
 
 
@@ -55,9 +60,7 @@ def mjx_contacts(m, dist, geom, pos, normal) -> dict:
     """``native_contacts`` of MJX's contact arrays (``normal``: each contact frame's first row)."""
     out = defaultdict(list)
     for j in np.flatnonzero(dist < 0):
-        names = (m.geom(int(geom[j, 0])).name, m.geom(int(geom[j, 1])).name)
-        sign = 1.0 if names[0] <= names[1] else -1.0
-        out[tuple(sorted(names))].append((float(dist[j]), pos[j], sign * normal[j]))
+        _add_contact(out, m, int(geom[j, 0]), int(geom[j, 1]), float(dist[j]), pos[j], normal[j])
     return out
 
 

@@ -222,7 +222,7 @@ def _load_cached(object_id: str, source: str, mesh_path: str) -> ObjectModel:
         except Exception:
             if cache_file != shipped:
                 cache_file.unlink(missing_ok=True)  # a torn or stale entry is recomputed
-            cache_file = cache.geometry_cache_dir() / shipped.name
+            cache_file = cache.geometry_cache_dir() / name
             poses = None
     if poses is None:
         if parts is None:

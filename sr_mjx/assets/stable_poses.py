@@ -106,16 +106,22 @@ def same_up_to_yaw(a: np.ndarray, b: np.ndarray, tol: float, yaw_steps: int = 12
     return bool(cKDTree(a @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T).query(b)[0].mean() < tol)
 
 
+def equivalence_tolerance(parts: list[trimesh.Trimesh], n: int = 1500) -> float:
+    """The mean point distance (m) under which two poses' clouds of ``n`` surface samples are one
+    pose (``same_up_to_yaw``): twice the sampling noise (two independent samples' mean
+    nearest-neighbour distance) plus 0.5 mm."""
+    from scipy.spatial import cKDTree
+
+    return 2.0 * float(cKDTree(surface_samples(parts, n, 1)).query(surface_samples(parts, n, 0))[0].mean()) + 0.0005
+
+
 def merge_equivalent(parts: list[trimesh.Trimesh], transforms: np.ndarray, probs: np.ndarray, n: int = 1500) -> tuple[np.ndarray, np.ndarray]:
     """Predicted poses grouped by ``same_up_to_yaw`` (so a pose that differs from another only by
     a turn about the vertical, or by the object's own symmetry, is not a second pose): one
-    representative per group, its most probable member, with the group's summed probability. The
-    tolerance is twice the sampling noise (two independent samples' mean nearest-neighbour
-    distance) plus 0.5 mm."""
-    from scipy.spatial import cKDTree
-
+    representative per group, its most probable member, with the group's summed probability, at
+    ``equivalence_tolerance``."""
     pts = surface_samples(parts, n, 0)
-    tol = 2.0 * float(cKDTree(surface_samples(parts, n, 1)).query(pts)[0].mean()) + 0.0005
+    tol = equivalence_tolerance(parts, n)
     clouds = [pts @ T[:3, :3].T + T[:3, 3] for T in transforms]
     reps, mass = [], []
     for i in np.argsort(-probs):

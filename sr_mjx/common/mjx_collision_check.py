@@ -117,48 +117,49 @@ def support_placements(hull: trimesh.Trimesh, box_half: np.ndarray, n: int, seed
     return _placed(centred, box_half, pos, rotations)
 
 
-def mjx_contacts(placements: Placements) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(MJX's deepest box-hull distance (m), its number of penetrating contact points, the
-    farthest of those points from the hull's centre (m; 0 without one)) per placement, one
+def _per_placement(placements: Placements, measure):
+    """``measure(contact, box_geom_id)`` of MJX's contacts at every placement, one
     ``jit(vmap(mjx.forward))`` traced here, so it uses whichever convex code is installed at the
-    call (``mjx_convex_fix``, ``mjx_sat_matmul``) and the face cap in force at the call
-    (``mjx_hull_faces``)."""
+    call (``mjx_convex_fix``, ``mjx_sat_matmul`` and the rule traced with it) and the face cap in
+    force at the call (``mjx_hull_faces``); outputs as float64 arrays."""
     import jax
     import jax.numpy as jnp
 
     from .mjx import mjx
 
     m = placements.model
-    mx, d0 = mjx.put_model(m), mjx.make_data(m)
+    mx, d0, box = mjx.put_model(m), mjx.make_data(m), m.geom("box").id
 
-    def contacts(p, q):
-        c = mjx.forward(mx, d0.replace(mocap_pos=p[None], mocap_quat=q[None]))._impl.contact
+    def one(p, q):
+        return measure(mjx.forward(mx, d0.replace(mocap_pos=p[None], mocap_quat=q[None]))._impl.contact, box)
+
+    out = jax.jit(jax.vmap(one))(jnp.asarray(placements.pos, jnp.float32), jnp.asarray(placements.quat, jnp.float32))
+    return jax.tree_util.tree_map(lambda x: np.asarray(x, np.float64), out)
+
+
+def mjx_contacts(placements: Placements) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(MJX's deepest box-hull distance (m), its number of penetrating contact points, the
+    farthest of those points from the hull's centre (m; 0 without one)) per placement
+    (``_per_placement``)."""
+    import jax.numpy as jnp
+
+    def measure(c, box):
         farthest = jnp.where(c.dist < 0, jnp.linalg.norm(c.pos, axis=-1), 0.0).max()  # the hull rests centred at the origin
         return c.dist.min(), (c.dist < 0).sum(), farthest
 
-    out = jax.jit(jax.vmap(contacts))(jnp.asarray(placements.pos, jnp.float32), jnp.asarray(placements.quat, jnp.float32))
-    return tuple(np.asarray(x, np.float64) for x in out)
+    return tuple(_per_placement(placements, measure))
 
 
 def mjx_deepest_normals(placements: Placements) -> np.ndarray:
     """MJX's normal (world, from the box to the hull; unit) of its deepest box-hull contact per
-    placement, traced as ``mjx_contacts`` is."""
-    import jax
+    placement (``_per_placement``)."""
     import jax.numpy as jnp
 
-    from .mjx import mjx
-
-    m = placements.model
-    mx, d0 = mjx.put_model(m), mjx.make_data(m)
-    box = m.geom("box").id
-
-    def normal(p, q):
-        c = mjx.forward(mx, d0.replace(mocap_pos=p[None], mocap_quat=q[None]))._impl.contact
+    def measure(c, box):
         k = jnp.argmin(c.dist)
         return c.frame[k, 0] * jnp.where(c.geom[k, 0] == box, 1.0, -1.0)
 
-    out = jax.jit(jax.vmap(normal))(jnp.asarray(placements.pos, jnp.float32), jnp.asarray(placements.quat, jnp.float32))
-    return np.asarray(out, np.float64)
+    return _per_placement(placements, measure)
 
 
 def mjx_distances(placements: Placements) -> np.ndarray:

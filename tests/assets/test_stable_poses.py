@@ -79,14 +79,12 @@ def test_recomputed_proxy_poses_are_the_shipped_ones_up_to_symmetry(object_id):
     equivalent poses (here a box or can turned 180 deg: trimesh gives them probabilities equal to
     the last bits), but each recomputed pose is the shipped one up to a turn about the vertical or
     the object's own symmetry, with the same probability: why the shipped entry is kept."""
-    from scipy.spatial import cKDTree
-
-    from sr_mjx.assets.stable_poses import compute_stable_poses, same_up_to_yaw, surface_samples
+    from sr_mjx.assets.stable_poses import compute_stable_poses, equivalence_tolerance, same_up_to_yaw, surface_samples
 
     m = load_object(object_id, "proxy")
     fresh = compute_stable_poses(list(m.collision_parts), m.mass)
     np.testing.assert_allclose(fresh.probabilities, m.stable_poses.probabilities, atol=1e-9)
     pts = surface_samples(list(m.collision_parts), 1500, 0)
-    tol = 2.0 * float(cKDTree(surface_samples(list(m.collision_parts), 1500, 1)).query(pts)[0].mean()) + 0.0005
+    tol = equivalence_tolerance(list(m.collision_parts))
     for a, b in zip(fresh.transforms, m.stable_poses.transforms):
         assert same_up_to_yaw(pts @ a[:3, :3].T + a[:3, 3], pts @ b[:3, :3].T + b[:3, 3], tol)

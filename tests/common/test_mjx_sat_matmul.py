@@ -101,8 +101,8 @@ def test_native_faces_gives_native_mujocos_contact_normal_on_a_scan_like_hull():
     """A pad pressed (tilted ~2 deg) onto a scan-like hull: native MuJoCo's multi-contact takes the
     hull's face as the normal wherever the pad's face and a hull face at the contact lie within
     ~5 deg, and follows an edge axis's faces where that axis penetrates least; MJX's own choice (the
-    face axis of least overlap, then its edge test) gives another normal on 40 % of the pressed
-    placements, "native_faces" on under 20 % (measured: 43 % and 12 % of 256 beyond 0.5 deg)."""
+    face axis of least overlap, then its edge test) gives another normal on over 30 % of the
+    pressed placements, "native_faces" on under 20 % (a probe of 256: 43 % and 12 % beyond 0.5 deg)."""
     from sr_mjx.common.mjx_collision_check import mjx_deepest_normals
 
     placements = sample_placements(_scan_like_hull(), PAD_HALF, 128, seed=1)
