@@ -88,6 +88,21 @@ class EpisodeState:
         source = {o.object_id: np.asarray(o.pose, float) for o in self.scene.objects} if reset_between_picks else self.poses
         return {o: source[o] for o in self.on_table()}
 
+    def replay(self, row: dict, where: str) -> None:
+        """Advance past the current pick by its stored record ``row`` (``records.parse_row``'s),
+        refused (an error starting with ``where``) when the record is not of this episode's pick:
+        another episode's label, another object than the pick order has here, or ids the scene
+        does not hold."""
+        if row["episode"] != self.key.name:
+            raise SrMjxError(f"{where} is labelled episode {row['episode']!r}")
+        if self.done or row["object"] != self.target:
+            raise SrMjxError(f"{where} records object {row['object']!r}; the episode's pick order has "
+                             f"{self.target if not self.done else 'no such pick'!r} there")
+        strangers = sorted((set(row["poses_after"]) | set(row["removed_after"])) - set(self.poses))
+        if strangers:
+            raise SrMjxError(f"{where} names object(s) {strangers} that scene {self.key.scene_id} does not hold")
+        self.advance(row["poses_after"], row["removed_after"])
+
     def advance(self, poses_after: dict, removed_after) -> None:
         """Move past the current pick: the objects' poses after it (id -> pose) and the removed ids."""
         self.poses.update({o: np.asarray(p, float) for o, p in poses_after.items()})

@@ -30,10 +30,11 @@ from pathlib import Path
 import numpy as np
 
 from ..common.errors import SrMjxError
-from ..common.files import atomic_write_json, read_json
+from ..common.files import atomic_write_json, check_writable_dir, file_sha256
 from ..common.jsonl import read_jsonl
 from ..common.poses import pose_to_xyzquat, xyzquat_to_pose
 from ..perception.estimate_files import FORMAT_VERSION, GRASPS_FORMAT, POSES_FORMAT, StepKey, state_digest
+from .settings import read_run_settings
 
 EXPORT_FORMAT, TRUTH_FORMAT, EXPORT_VERSION = "sr_mjx.bench_export", "sr_mjx.bench_export_truth", 1
 
@@ -71,10 +72,13 @@ def export_run(run_dir, out, ycb_root=None, progress: bool = True) -> dict:
     run_dir, out = Path(run_dir), Path(out)
     if not (run_dir / "run.json").is_file() or not (run_dir / "picks.jsonl").is_file():
         raise SrMjxError(f"{run_dir} is not a benchmark run directory (run.json and picks.jsonl expected)")
-    settings = read_json(run_dir / "run.json", "benchmark run file")
+    settings = read_run_settings(run_dir)
+    if not Path(settings["scenes"]).is_file() or file_sha256(settings["scenes"]) != settings["scenes_sha256"]:
+        raise SrMjxError(f"{run_dir} was run on {settings['scenes']}, which is missing or has changed since (its sha256 differs "
+                         "from the run's record); an export must show the scenes the picks were run on")
     scenes, _ = load_scenes(settings["scenes"], ycb_root=ycb_root)
     steps = list(run_steps(run_dir, scenes, bool(settings.get("reset_between_picks"))))
-    out.mkdir(parents=True, exist_ok=True)
+    check_writable_dir(out, "export directory (--out)")
     worlds: dict[int, ExecutionWorld] = {}
     index, truth_rows, pose_steps, grasp_steps = [], [], [], []
     t0 = time.perf_counter()

@@ -25,20 +25,57 @@ def round_pose(p) -> list[float]:
 
 
 def parse_row(f: Field) -> dict:
-    """A ``picks.jsonl`` record, checked for the fields resuming needs."""
+    """A ``picks.jsonl`` record, every field checked for its type and range (a report or a resume
+    reads them all); the episode's consistency (its object, the scene's ids) is the resuming run's
+    check (``run.BenchmarkRun._restore``)."""
     d = f.dict(required=ROW_KEYS, optional=OPTIONAL_ROW_KEYS)
     d["format_version"].int(ROW_FORMAT_VERSION, ROW_FORMAT_VERSION)
-    d["scene_id"].int(0)
-    d["order"].str()
-    d["seed"].int(0)
+    for k in ("episode", "order", "pipeline", "object", "reason"):
+        d[k].str()
+    for k in ("phase", "grasp", "plan_failure"):
+        d[k].optional("str")
+    for k in ("scene_id", "seed", "grasps_available", "grasps_tried", "touching_fingers", "rng_seed"):
+        d[k].int(0)
     d["order_index"].int(0, 64)
+    d["believed_stable_pose"].optional("int", 0)
+    d["outcome"].str(choices=OUTCOMES)
     d["type"].str(choices=TYPES)
-    for oid, pose in d["poses_after"].dict(optional=tuple(d["poses_after"].value or ())).items():
+    for k in ("grasp_success", "pick_place_success", "disturbed", "target_missed", "obstacle_missed"):
+        d[k].bool()
+    d["predicted_success"].optional("float", 0.0, 1.0)
+    if "predicted_success_exact" in d:
+        d["predicted_success_exact"].optional("float", 0.0, 1.0)
+    for k in ("slip_after_lift_m", "slip_at_dropoff_m", "target_add_s_m", "worst_obstacle_add_s_m"):
+        d[k].optional("float", 0.0, unit="m")
+    d["rise_m"].optional("float", unit="m")
+    d["plan_s"].float(0.0, unit="s")
+    if d["release_xy_m"].value is not None:
+        d["release_xy_m"].vector(2)
+    for oid, m in _objects(d["estimates"]).items():
+        md = m.dict(required=("missed", "add_m", "add_s_m", "rotation_deg", "translation_m"), optional=("pixels", "visible_fraction"))
+        md["missed"].bool()
+        for k in ("add_m", "add_s_m", "rotation_deg", "translation_m"):
+            md[k].optional("float", 0.0)
+        if "pixels" in md:
+            md["pixels"].int(0)
+        if "visible_fraction" in md:
+            md["visible_fraction"].optional("float", 0.0, 1.0)
+    for v in _objects(d["displacement_m"]).values():
+        v.float(0.0, unit="m")
+    for pose in _objects(d["poses_after"]).values():
         pose.pose()
-    d["removed_after"].list(max_len=64)
+    for k in ("removed_after", "fell_off_table"):
+        for v in d[k].list(max_len=64):
+            v.str(max_len=128)
     if "execution" in d and d["execution"].value is not None:
         d["execution"].dict(optional=EXECUTION_KEYS)
+    d["versions"].dict(required=("sr_mjx", "grasp_protocols"))
     return f.value
+
+
+def _objects(f: Field) -> dict[str, Field]:
+    """A ``{object id: value}`` field (any ids; the run checks them against its scene)."""
+    return f.dict(optional=tuple(f.value)) if isinstance(f.value, dict) else f.dict()
 
 
 ROW_KEYS = ("format_version", "episode", "scene_id", "order", "pipeline", "seed", "object", "order_index", "outcome", "type", "phase",
@@ -47,6 +84,7 @@ ROW_KEYS = ("format_version", "episode", "scene_id", "order", "pipeline", "seed"
             "estimates", "rise_m", "release_xy_m", "touching_fingers", "displacement_m", "fell_off_table", "poses_after", "removed_after", "rng_seed",
             "versions")
 OPTIONAL_ROW_KEYS = ("execution", "estimate_file", "predicted_success_exact")  # added later: rows written before it still read
+OUTCOMES = ("success", "failure", "error")
 
 
 def execution_facts(trace, ew, target: str, truth: dict, robot: str) -> tuple[dict, dict]:

@@ -19,9 +19,10 @@ from pathlib import Path
 
 from ..common.charts import pyplot, save_figure
 from ..common.errors import SrMjxError
-from ..common.files import atomic_write_text, read_json
+from ..common.files import atomic_write_text
 from ..common.jsonl import read_jsonl
 from .run import parse_row
+from .settings import read_run_settings
 from .taxonomy import TYPES
 
 PHASE_COLUMNS = (("PEF", "pre"), ("PEF", "during"), ("PLF", "pre"), ("PLF", "during"), ("EF", "post"))
@@ -47,7 +48,7 @@ def load_run(out: str | Path) -> tuple[dict, list[dict]]:
     rows = read_jsonl(out / "picks.jsonl", parse_row)
     if not rows:
         raise SrMjxError(f"{out}/picks.jsonl holds no picks yet; run the benchmark first")
-    return read_json(out / "run.json", "benchmark run file"), rows
+    return read_run_settings(out), rows
 
 
 def _csv(rows: list[list]) -> str:

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common.errors import SrMjxError
-from ..common.files import atomic_write_json, file_sha256
+from ..common.files import atomic_write_json, check_writable_dir, file_sha256
 from ..common.jsonl import append_jsonl, read_jsonl
 from .episodes import EpisodeKey, EpisodeState, episode_keys, parse_orders
 from .execution import ExecutionWorld, PickRun, check_backend, execute, pick_controls
@@ -104,7 +104,7 @@ class BenchmarkRun:
             if (key, r["order_index"]) in seen or r["order_index"] != st.next_pick:
                 raise SrMjxError(f"{self.out / 'picks.jsonl'}: episode {key.name} pick {r['order_index']} is repeated or out of order")
             seen.add((key, r["order_index"]))
-            st.advance(r["poses_after"], r["removed_after"])
+            st.replay(r, f"{self.out / 'picks.jsonl'}: episode {key.name} pick {r['order_index']}")
         return states
 
     # ----------------------------------------------------------------- one round
@@ -159,7 +159,7 @@ class BenchmarkRun:
         """Run (or continue) every episode; returns a summary. Records stream to ``picks.jsonl``."""
         from tqdm import tqdm
 
-        self.out.mkdir(parents=True, exist_ok=True)
+        check_writable_dir(self.out, "benchmark run directory (--out)")
         check_settings(self.out, self.settings, resume)
         versions = self._grasp_sets()
         atomic_write_json(self.out / "run.json", self.settings.to_dict())

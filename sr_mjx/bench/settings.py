@@ -6,8 +6,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import __version__
-from ..common.errors import SrMjxError
+from ..common.errors import FileFormatError, SrMjxError
 from ..common.files import read_json
+from ..common.validate import Field
 from .taxonomy import DEFAULT_THRESHOLD
 
 FORMAT = "sr_mjx.bench_run"
@@ -41,6 +42,48 @@ class RunSettings:
         return d
 
 
+RUN_KEYS = ("format", "format_version", "sr_mjx", "scenes", "scenes_sha256", "pipeline", "orders", "seeds", "backend",
+            "reset_between_picks", "threshold_m", "grasp_dir", "grip_force_scale", "dropoff_pan_shift_rad")
+PIPELINE_KEYS = ("name", "perception", "grasps", "standoff_m", "max_grasps", "topdown", "description")
+PIPELINE_EXTRA_KEYS = ("mask_noise_px", "min_visible_fraction", "pose_file", "grasp_file", "seed_name")
+
+
+def read_run_settings(out: str | Path) -> dict:
+    """The settings of the run in directory ``out`` (its ``run.json``), every field checked: a
+    file that is not one sr_mjx wrote is refused naming the field, not read half-way."""
+    path = Path(out) / "run.json"
+    f = Field(read_json(path, "benchmark run file"), str(path), error=FileFormatError)
+    f.expect_format(FORMAT, "benchmark run")
+    d = f.dict(required=RUN_KEYS, optional=("estimate_files",))
+    d["format_version"].int(FORMAT_VERSION, FORMAT_VERSION)
+    for k in ("sr_mjx", "scenes", "scenes_sha256", "grasp_dir"):
+        d[k].str()
+    d["backend"].str(choices=("native", "mjx"))
+    d["seeds"].int(1)
+    d["reset_between_picks"].bool()
+    d["threshold_m"].float(0.0, unit="m")
+    d["grip_force_scale"].float(0.0)
+    d["dropoff_pan_shift_rad"].float(unit="rad")
+    for o in d["orders"].list(min_len=1):
+        o.str()
+    p = d["pipeline"].dict(required=PIPELINE_KEYS, optional=PIPELINE_EXTRA_KEYS)
+    for k in ("name", "grasps", "description"):
+        p[k].str()
+    p["perception"].dict(optional=tuple(p["perception"].value or ()) if isinstance(p["perception"].value, dict) else ())
+    p["standoff_m"].float(0.0, unit="m")
+    p["max_grasps"].optional("int", 1)
+    p["topdown"].bool()
+    if "estimate_files" in d:
+        for entry in d["estimate_files"].dict(optional=("poses", "grasps")).values():
+            e = entry.dict(required=("path", "sha256"))
+            e["path"].str()
+            e["sha256"].str()
+    return f.value
+
+
+STAGES = ("perception", "planning", "execution", "judging")
+
+
 @dataclass
 class Timing:
     """Seconds spent per stage of a run, summed over its sessions."""
@@ -55,17 +98,23 @@ class Timing:
 
     @classmethod
     def load(cls, path: Path) -> "Timing":
-        """The timings so far of a run (zero when ``path`` does not exist)."""
+        """The timings so far of a run (zero when ``path`` does not exist), every field checked."""
         out = cls()
         if Path(path).is_file():
-            old = read_json(path, "timing file")
-            for k in ("perception", "planning", "execution", "judging"):
-                setattr(out, k, float(old.get("seconds", {}).get(k, 0.0)))
-            out.picks, out.rounds, out.sessions = int(old.get("picks", 0)), int(old.get("rounds", 0)), list(old.get("sessions", []))
+            f = Field(read_json(path, "timing file"), str(path), error=FileFormatError)
+            d = f.dict(optional=("seconds", "total_s", "picks", "rounds", "sessions"))
+            if "seconds" in d:
+                for k, v in d["seconds"].dict(optional=STAGES).items():
+                    setattr(out, k, v.float(0.0, unit="s"))
+            out.picks = d["picks"].int(0) if "picks" in d else 0
+            out.rounds = d["rounds"].int(0) if "rounds" in d else 0
+            for session in d["sessions"].list() if "sessions" in d else []:
+                sd = session.dict(required=("picks", "wall_s"))
+                out.sessions.append({"picks": sd["picks"].int(0), "wall_s": sd["wall_s"].float(0.0, unit="s")})
         return out
 
     def to_dict(self) -> dict:
-        stages = {k: round(getattr(self, k), 3) for k in ("perception", "planning", "execution", "judging")}
+        stages = {k: round(getattr(self, k), 3) for k in STAGES}
         return {"seconds": stages, "total_s": round(sum(stages.values()), 3), "picks": self.picks, "rounds": self.rounds,
                 "sessions": self.sessions}
 
@@ -77,7 +126,7 @@ def check_settings(out: Path, settings: RunSettings, resume: bool) -> None:
         if (out / "picks.jsonl").is_file():
             raise SrMjxError(f"{out}: picks.jsonl without run.json; not a run directory sr_mjx wrote")
         return
-    old = read_json(path, "benchmark run file")
+    old = read_run_settings(out)
     new = settings.to_dict()
     differ = sorted(k for k in set(new) | set(old) if k != "sr_mjx" and old.get(k) != new.get(k))
     if not resume:

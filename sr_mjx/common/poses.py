@@ -41,8 +41,11 @@ def xyzquat_to_pose(v) -> np.ndarray:
     v = np.asarray(v, dtype=np.float64)
     if v.shape != (7,) or not np.all(np.isfinite(v)):
         raise SrMjxError(f"a pose must be 7 finite numbers [x y z qx qy qz qw], got {v.tolist()}")
+    n = float(np.linalg.norm(v[3:]))
+    if n < 1e-9:
+        raise SrMjxError(f"a pose's quaternion [qx qy qz qw] must not be zero, got {v[3:].tolist()} (|q| = {n:.3g})")
     T = np.eye(4)
-    T[:3, :3] = matrix_from_quat_wxyz([v[6], v[3], v[4], v[5]] / np.linalg.norm(v[3:]))
+    T[:3, :3] = matrix_from_quat_wxyz(np.array([v[6], v[3], v[4], v[5]]) / n)
     T[:3, 3] = v[:3]
     return T
 

@@ -39,7 +39,8 @@ class Field:
     def dict(self, required=(), optional=()) -> dict[str, "Field"]:
         """The value as a dict with exactly the ``required`` keys and some of the ``optional`` ones."""
         if not isinstance(self.value, dict):
-            self.fail(f"expected an object with keys {sorted(required)}, got {_kind(self.value)}")
+            keys = sorted(set(required) | set(optional))
+            self.fail(f"expected an object{f' with keys {keys}' if keys else ''}, got {_kind(self.value)}")
         missing = [k for k in required if k not in self.value]
         if missing:
             self.fail(f"missing key(s) {missing}")

@@ -162,6 +162,8 @@ def load_estimates(path: str | os.PathLike, kind: str) -> EstimateFile:
             cam = d["camera_to_world"].matrix(4, 4, 4)
             if not (np.allclose(cam[3], [0, 0, 0, 1]) and np.allclose(cam[:3, :3] @ cam[:3, :3].T, np.eye(3), atol=1e-4)):
                 d["camera_to_world"].fail("is not a rigid transform (rotation and last row [0 0 0 1])")
+            if np.linalg.det(cam[:3, :3]) < 0.0:
+                d["camera_to_world"].fail("is a reflection (its 3 x 3 part has determinant -1), not a rotation")
         digest = d["state_digest"].str(max_len=64) if "state_digest" in d else None
         objects = d[entry_key]
         if not isinstance(objects.value, dict):

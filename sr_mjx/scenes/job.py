@@ -166,18 +166,24 @@ class Screener:
 
 def open_job_dir(out: Path, cfg: JobConfig, header: dict, resume: bool, outputs) -> None:
     """Start or resume the job in ``out``: resuming needs ``job.json`` to hold ``cfg`` (an error
-    names the settings that differ); a new job deletes the ``outputs`` files of any earlier one
-    and writes ``header`` as ``job.json``."""
+    names the settings that differ); a new job writes ``header`` as ``job.json`` in a directory
+    that holds no earlier job (its ``job.json`` or any of the ``outputs`` files): finished work is
+    never deleted, the caller resumes it or chooses another directory."""
     job_path = out / "job.json"
+    left = [Path(p).name for p in outputs if Path(p).is_file()]
     if resume and job_path.is_file():
         old = load_job_config(out)
         if old != cfg:
             diff = {k: (getattr(old, k), getattr(cfg, k)) for k in asdict(cfg) if getattr(old, k) != getattr(cfg, k)}
             raise SrMjxError(f"--resume with other settings than the run in {str(out)!r} (recorded, asked): {diff}")
-    else:
-        for p in outputs:
-            Path(p).unlink(missing_ok=True)
-        atomic_write_json(job_path, header)
+        return
+    if left and resume:
+        raise SrMjxError(f"{out} holds {', '.join(left)} without job.json: not a job directory sr_mjx wrote, so it cannot be "
+                         "resumed; choose another --out")
+    if job_path.is_file() or left:
+        raise SrMjxError(f"{out} already holds a scene job ({', '.join(['job.json'] * job_path.is_file() + left)}); pass --resume "
+                         "to continue it or choose another --out")
+    atomic_write_json(job_path, header)
 
 
 def generate(cfg: JobConfig, out: str | Path, resume: bool = False, progress: bool = True, stop_after_chunks: int | None = None) -> dict:

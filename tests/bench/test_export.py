@@ -3,6 +3,7 @@ apart, and the round trip of the truth through ``--poses`` / ``--grasps``."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -126,3 +127,20 @@ def test_grasps_from_a_file_are_the_grasps_planned(open_file, oracle_run, export
     r = rows[0]
     assert (r["grasp"], r["type"]) == ("file:0", "S") and r["pipeline"] == "model_based_oracle+grasps"
     assert rows[1]["grasp"] is None and "no grasp" in rows[1]["plan_failure"]
+
+
+def test_a_run_whose_scene_file_changed_since_is_not_exported(oracle_run, tmp_path):
+    """The export renders the scenes the picks ran on, or refuses: a scene file edited after the run
+    (its sha256 no longer the run's record) is an error, not images of other scenes."""
+    import shutil
+
+    from sr_mjx.common.errors import SrMjxError
+
+    run_dir = tmp_path / "run"
+    shutil.copytree(oracle_run, run_dir)
+    settings = _json(run_dir / "run.json")
+    changed = tmp_path / "scenes.json"
+    changed.write_text(Path(settings["scenes"]).read_text().replace("0.6", "0.61", 1))
+    (run_dir / "run.json").write_text(json.dumps({**settings, "scenes": str(changed)}))
+    with pytest.raises(SrMjxError, match="has changed since"):
+        export_run(run_dir, tmp_path / "export", progress=False)

@@ -41,3 +41,16 @@ def test_unknown_execution_diagnostic_is_refused(oracle_run):
     row["execution"] = {"grasp_position_error_m": 0.001, "made_up_n": 1.0}
     with pytest.raises(FileFormatError, match="made_up_n"):
         parse_row(Field(row, "picks.jsonl"))
+
+
+@pytest.mark.parametrize("field, value", [
+    ("grasp_success", "yes"), ("pipeline", [1]), ("removed_after", [[1]]), ("predicted_success", "high"),
+    ("estimates", {"005_tomato_soup_can": "x"}), ("estimates", [1, 2]), ("rise_m", float("nan")), ("order_index", -1),
+    ("displacement_m", {"009_gelatin_box": -1.0}), ("versions", {}),
+])
+def test_a_wrongly_typed_field_is_refused_naming_it(oracle_run, field, value):
+    """Every field is checked as a report or a resume reads it, not only the ones resuming needs."""
+    row = dict(rows_of(oracle_run)[0])
+    row[field] = value
+    with pytest.raises(FileFormatError, match=field):
+        parse_row(Field(row, "picks.jsonl"))

@@ -12,7 +12,7 @@ from sr_mjx.common.errors import SrMjxError
 from sr_mjx.grasps.trials import PROTOCOL
 from sr_mjx.perception.pose_noise import PoseNoise
 
-from .conftest import CAN, GELATIN, TUNA, rows_of, run_bench
+from .conftest import CAN, GELATIN, GRASPS as GRASPS_DIR, TUNA, rows_of, run_bench
 
 
 def first(out):
@@ -117,6 +117,38 @@ def test_directory_with_another_run_is_refused(open_file, oracle_run):
     with pytest.raises(SrMjxError, match="other settings.*seeds"):
         BenchmarkRun(open_file, oracle_run, "model_based_oracle", orders="nearest_first,random", seeds=2,
                      grasp_dir="assets/grasps/proxy").run(resume=True)
+
+
+@pytest.mark.parametrize("mutate, message", [
+    (lambda r: r.update(object="003_cracker_box"), "records object '003_cracker_box'"),
+    (lambda r: r.update(episode="bogus"), "labelled episode 'bogus'"),
+    (lambda r: r["poses_after"].update({"999_nothing": r["poses_after"][next(iter(r["poses_after"]))]}), "999_nothing"),
+    (lambda r: r.update(removed_after=["zzz"]), "zzz"),
+])
+def test_a_record_that_does_not_fit_its_episode_is_refused_on_resume(open_file, oracle_run, tmp_path, mutate, message):
+    """Resuming replays the records through the episodes: a record of another object, another
+    episode, or objects the scene does not hold is an error naming it, not a silently wrong state."""
+    import shutil
+
+    from sr_mjx.bench.run import BenchmarkRun
+
+    run_dir = tmp_path / "run"
+    shutil.copytree(oracle_run, run_dir)
+    lines = (run_dir / "picks.jsonl").read_text().splitlines()
+    first = json.loads(lines[0])
+    mutate(first)
+    (run_dir / "picks.jsonl").write_text("\n".join([json.dumps(first)] + lines[1:]) + "\n")
+    with pytest.raises(SrMjxError, match=message):
+        BenchmarkRun(open_file, run_dir, "model_based_oracle", orders="nearest_first,random", grasp_dir=GRASPS_DIR,
+                     workers=1).run(resume=True, progress=False)
+
+
+def test_an_output_path_that_is_a_file_is_refused_naming_it(open_file, tmp_path):
+    from sr_mjx.bench.run import BenchmarkRun
+
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(SrMjxError, match="benchmark run directory"):
+        BenchmarkRun(open_file, tmp_path / "afile", "model_based_oracle", grasp_dir=GRASPS_DIR).run(progress=False)
 
 
 def test_grasp_directory_without_a_set_is_refused(open_file, tmp_path):

@@ -80,6 +80,8 @@ def test_digest_mismatch_marks_the_step_diverged(tmp_path):
     (lambda d: d.update(frame="camera"), "needs camera_to_world"),
     (lambda d: (d.update(frame="camera"), d["steps"][0].update(camera_to_world=[[2, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])),
      "not a rigid transform"),
+    (lambda d: (d.update(frame="camera"), d["steps"][0].update(camera_to_world=[[1, 0, 0, 0.5], [0, 1, 0, 0], [0, 0, -1, 1.5], [0, 0, 0, 1]])),
+     "reflection"),
     (lambda d: d["steps"][0].pop("step"), "missing key"),
 ])
 def test_malformed_pose_file_gets_the_projects_error(tmp_path, mutate, message):

@@ -1,4 +1,7 @@
 """The scene job: filter counts add up, a resumed run equals an uninterrupted one, same seed same files."""
+import pytest
+
+from sr_mjx.common.errors import SrMjxError
 from sr_mjx.common.jsonl import read_jsonl
 from sr_mjx.scenes.files import load_scenes
 from sr_mjx.scenes.job import generate, select_stage
@@ -75,3 +78,20 @@ def test_shipped_reach_maps_match_the_current_code(tmp_path, monkeypatch):
     for robot in ("fetch", "panda"):
         name = f"{robot}-{reach_cache_key(robot, TableSpec(), ReachConfig(resolution=0.01))}"
         assert (BUILTIN_REACH_DIR / f"{name}.npz").is_file(), f"no shipped {robot} reach map for the current code"
+
+
+def test_a_new_job_in_a_directory_with_an_earlier_one_is_refused_not_deleted(full_run):
+    """A rerun that forgot --resume keeps the finished work: the call is refused, the files stay."""
+    d, _ = full_run
+    before = (d / "survivors.jsonl").read_text()
+    with pytest.raises(SrMjxError, match="already holds a scene job.*--resume"):
+        generate(CFG, d, progress=False)
+    assert (d / "survivors.jsonl").read_text() == before
+
+
+def test_resuming_progress_files_without_their_job_file_is_refused(tmp_path, coarse_reach_dir):
+    r = job_dir(tmp_path, coarse_reach_dir, "orphan")
+    (r / "progress.jsonl").write_text('{"chunk": 0}\n')
+    with pytest.raises(SrMjxError, match="without job.json"):
+        generate(CFG, r, resume=True, progress=False)
+    assert (r / "progress.jsonl").read_text() == '{"chunk": 0}\n'
