@@ -27,13 +27,14 @@ class Placements:
     """Box poses against one hull: ``pos`` (N, 3) world, ``quat`` (N, 4) wxyz world, and native
     MuJoCo's deepest box-hull distance per pose (``native_dist``, m; negative = penetrating) and
     that contact's normal (``native_normal`` (N, 3), world, from the box to the hull; zero
-    without a contact)."""
+    without a contact) and native's number of penetrating contact points (``native_count``)."""
 
     model: mujoco.MjModel
     pos: np.ndarray
     quat: np.ndarray
     native_dist: np.ndarray
     native_normal: np.ndarray
+    native_count: np.ndarray
 
 
 def box_hull_model(hull: trimesh.Trimesh, box_half: np.ndarray) -> mujoco.MjModel:
@@ -57,11 +58,12 @@ def _centred(hull: trimesh.Trimesh) -> trimesh.Trimesh:
 
 def _placed(centred: trimesh.Trimesh, box_half: np.ndarray, pos: np.ndarray, rotations: np.ndarray) -> Placements:
     """The box at ``pos`` (N, 3) with ``rotations`` (N, 3, 3) against ``centred`` at rest, with
-    native MuJoCo's deepest box-hull distance (m; inf without contact) for each."""
+    native MuJoCo's deepest box-hull distance (m; inf without contact), its normal and the number
+    of penetrating contact points for each."""
     model = box_hull_model(centred, box_half)
     data = mujoco.MjData(model)
     quat = np.array([quat_wxyz_from_matrix(R) for R in rotations])
-    dist, normal = np.zeros(len(pos)), np.zeros((len(pos), 3))
+    dist, normal, count = np.zeros(len(pos)), np.zeros((len(pos), 3)), np.zeros(len(pos), int)
     box = model.geom("box").id
     for i in range(len(pos)):
         data.qpos[:] = [0, 0, 0, 1, 0, 0, 0]
@@ -69,10 +71,11 @@ def _placed(centred: trimesh.Trimesh, box_half: np.ndarray, pos: np.ndarray, rot
         mujoco.mj_forward(model, data)
         contacts = list(data.contact[: data.ncon])
         dist[i] = min((float(c.dist) for c in contacts), default=np.inf)
+        count[i] = sum(float(c.dist) < 0 for c in contacts)
         if contacts:
             deepest = min(contacts, key=lambda c: c.dist)
             normal[i] = deepest.frame[:3] * (1.0 if deepest.geom1 == box else -1.0)
-    return Placements(model, pos, quat, dist, normal)
+    return Placements(model, pos, quat, dist, normal, count)
 
 
 def sample_placements(hull: trimesh.Trimesh, box_half: np.ndarray, n: int, seed: int = 0, max_depth: float = 0.001,

@@ -49,8 +49,14 @@ scan's rounded corner got a normal 4-26 deg from native's that way and squeezed 
 fingers (README, "MJX's contact normal, as native MuJoCo chooses it"). The rule takes ``b``'s face
 as the second geom's: for a box against a mesh (the trials' pad and table pairs) ``b`` is the
 mesh, as natively; for two meshes MJX makes ``b`` the one with more vertices, natively the second
-geom of the pair, so the two may differ there. Not emulated: native's face-edge contact (an edge
-within ~5 deg of lying in a face: two points on that face) stays MJX's one edge point. So the rules are a
+geom of the pair, so the two may differ there. A fourth, ``native_manifold``, adds native's point
+count where the two hulls' faces at that axis are not within ``mjFACE_TOL``: natively an edge at
+the other hull's deepest vertex within ``mjEDGE_TOL`` (~5.1 deg) of the face's plane gives two
+points (the edge clipped to the face), else the one deepest point; MJX clips the other hull's
+whole face and keeps every point of it that penetrates (a pad tilted 8-20 deg on a box: MJX's
+count native's on a third of the placements, ``native_manifold``'s on 77-85 %). Not emulated:
+native's face-face clipping where it keeps fewer points than MJX's (the pudding-box scan's pads
+at the trials' close: 1.8-2.2 native points against MJX's 2.4-2.7 with either rule). So the rules are a
 per-workload setting (``common.mjx_settings.MjxSettings.edge_rules``: the settle takes
 ``segments``, the grasp trials ``native_faces``, the execution ``matmul``, MJX's decisions): a step function traced
 inside ``rules_for_trace(name)`` runs that rule, one traced outside runs ``matmul``.
@@ -72,12 +78,13 @@ import os
 from .errors import SrMjxError
 
 ENV = "SR_MJX_MJX_SAT"
-RULES = ("matmul", "faces", "segments", "native_faces")  # this module's edge stage: MJX's decisions, and the optional rules
+RULES = ("matmul", "faces", "segments", "native_faces", "native_manifold")  # this module's edge stage: MJX's decisions, and the optional rules
 MODES = RULES + ("upstream",)
 SEGMENT_GAP = 1e-3  # m: an edge contact's two segments may lie this much farther apart than its depth
 PARALLEL_DEG = 1.0  # "faces": an edge axis this close to the chosen face axis is that face's
 PARALLEL_COS = math.cos(math.radians(PARALLEL_DEG))
 NATIVE_FACE_COS = 0.996  # MuJoCo's mjFACE_TOL (~5.1 deg): two faces this aligned make a face-face contact natively
+NATIVE_EDGE_SIN = 0.0888  # MuJoCo's mjEDGE_TOL (~5.1 deg): an edge this close to a face's plane makes a face-edge contact natively
 DEPTH_TOL = 1e-5  # m: "native_faces": an edge axis is the axis of least penetration when it penetrates this much less
 _state = {"previous": None, "verify_edge": False, "forced": None, "tracing": None}  # set by install, rules_for_trace
 
@@ -143,13 +150,14 @@ def _installed_sat_gaussmap(*args):
     the rule in force at trace time (``edge_stage``'s) and the convex fix's verified distance
     when that fix is installed."""
     rules = _state["forced"] or _state["tracing"] or "matmul"
-    return sat_gaussmap(*args, verify_edge=_state["verify_edge"], face_on_parallel=rules in ("faces", "native_faces"),
-                        edge_on_segments=rules == "segments", second_face_ref=rules == "native_faces")
+    return sat_gaussmap(*args, verify_edge=_state["verify_edge"], face_on_parallel=rules in ("faces", "native_faces", "native_manifold"),
+                        edge_on_segments=rules == "segments", second_face_ref=rules in ("native_faces", "native_manifold"),
+                        face_edge_points=rules == "native_manifold")
 
 
 def sat_gaussmap(centroid_a, faces_a, faces_b, vertices_a, vertices_b, normals_a, normals_b, edges_a, edges_b,
                  edge_face_normals_a, edge_face_normals_b, verify_edge: bool = True, face_on_parallel: bool = False,
-                 edge_on_segments: bool = False, second_face_ref: bool = False):
+                 edge_on_segments: bool = False, second_face_ref: bool = False, face_edge_points: bool = False):
     """(dist (4,), pos (4, 3), normal (3,)) of hull ``a`` against hull ``b``, both in ``b``'s frame,
     as ``collision_convex._sat_gaussmap`` returns them (same arguments; ``edges_*`` (E, 2, 3) edge
     end points, ``edge_face_normals_*`` (E, 2, 3) the normals of the two faces at each edge).
@@ -166,7 +174,12 @@ def sat_gaussmap(centroid_a, faces_a, faces_b, vertices_a, vertices_b, normals_a
     anti-parallel within MuJoCo's ``mjFACE_TOL`` (~5.1 deg), they make a face manifold with
     ``b``'s face as the reference and normal, as natively the second geom's face is (``b`` is that
     geom for a box against a mesh, the grasp trials' pad-object and object-table pairs); else the
-    edge contact where the edge axis penetrates least, the face manifold where the face axis does."""
+    edge contact where the edge axis penetrates least, the face manifold where the face axis does.
+    ``face_edge_points`` (with ``second_face_ref``; native's point count): where no face of the
+    other hull faces that axis's face within ``mjFACE_TOL``, native's face-edge contact (an edge
+    at the other hull's deepest vertex within ``mjEDGE_TOL`` of the face's plane, clipped to the
+    face: ``_edge_on_face``) replaces the manifold, or, without such an edge, its deepest point
+    alone (native's one vertex contact)."""
     import jax
     import jax.numpy as jp
     from mujoco.mjx._src import math as mjx_math
@@ -182,6 +195,7 @@ def sat_gaussmap(centroid_a, faces_a, faces_b, vertices_a, vertices_b, normals_a
     best_axis = axes[best_idx]
     face_a_idx, face_b_idx = (normals_a @ best_axis).argmax(), (normals_b @ -best_axis).argmax()
     on_a = best_idx < normals_a.shape[0]
+    aligned = False
     if second_face_ref:
         aligned = jp.dot(normals_a[face_a_idx], normals_b[face_b_idx]) < -NATIVE_FACE_COS
         best_axis = jp.where(aligned, -normals_b[face_b_idx], best_axis)
@@ -231,12 +245,25 @@ def sat_gaussmap(centroid_a, faces_a, faces_b, vertices_a, vertices_b, normals_a
         face_b_idx = jp.where(edge_faces, (normals_b @ nb2[k % 2]).argmax(), face_b_idx)
         best_axis = jp.where(edge_faces, -normals_b[face_b_idx], best_axis)
         on_a = on_a & ~edge_faces
+        aligned = aligned | edge_faces
     ref_face = jp.where(on_a, faces_a[face_a_idx], faces_b[face_b_idx])
     incident_face = jp.where(on_a, faces_b[face_b_idx], faces_a[face_a_idx])
     ref_norm = jp.where(on_a, normals_a[face_a_idx], normals_b[face_b_idx])
     incident_norm = jp.where(on_a, normals_b[face_b_idx], normals_a[face_a_idx])
     dist, pos, normal = _create_contact_manifold(ref_face, incident_face, ref_norm, incident_norm, -best_axis)
     dist = jp.where(is_face_separating, 1.0, dist)
+    if face_edge_points:
+        # a face axis with no face of the other hull within mjFACE_TOL of it: natively an edge of
+        # that hull lying in the face (within mjEDGE_TOL) gives two points, else one point
+        edge_b, edge_a = _edge_on_face(ref_face, ref_norm, vertices_b, edges_b), _edge_on_face(ref_face, ref_norm, vertices_a, edges_a)
+        edge_dist, edge_pos, has_edge = (jp.where(on_a, x, y) for x, y in zip(edge_b, edge_a))
+        unaligned = ~aligned & (dist.min() < 0.0)
+        dist = jp.where(unaligned & has_edge, edge_dist, dist)
+        pos = jp.where(unaligned & has_edge, edge_pos, pos)
+        deepest = dist.argmin()
+        one_point = unaligned & ~has_edge
+        dist = jp.where(one_point, jp.full_like(dist, dist[deepest]), dist)
+        pos = jp.where(one_point, jp.tile(pos[deepest], (4, 1)), pos)
     # where the face manifold penetrates, whether the edge contact replaces it
     if second_face_ref:  # the edge penetrates least and no two faces at it meet
         edge_wins = edge_least & ~edge_faces
@@ -255,6 +282,45 @@ def sat_gaussmap(centroid_a, faces_a, faces_b, vertices_a, vertices_b, normals_a
     dist = jp.where(is_edge_contact, jp.array([best_edge_dist, 1, 1, 1]), dist)
     pos = jp.where(is_edge_contact, jp.tile(0.5 * (a_closest + b_closest), (4, 1)), pos)
     return dist, pos, normal
+
+
+def _edge_on_face(ref_face, ref_norm, inc_vertices, inc_edges):
+    """Native MuJoCo's face-edge contact (``mjc_multicontact``'s ``alignedFaceEdge`` and
+    ``polygonClip``) of an incident hull against the reference face ``ref_face`` (V, 3) with
+    outward normal ``ref_norm``, both in the pair's frame: among the incident hull's edges
+    (``inc_edges`` (E, 2, 3) end points) at its vertex deepest into the face, the one within
+    ``mjEDGE_TOL`` of lying in the face's plane, clipped by the face's side planes. Returns
+    (dist (4,), pos (4, 3), found): the clipped ends' signed distances to the face plane (m,
+    negative = penetrating) and their projections onto it, as MJX's face manifold reports them
+    (each penetrating end in its slots, repeated: ``common.mjx_manifold_points`` reports it once);
+    ``found`` when such an edge has a penetrating clipped end."""
+    import jax.numpy as jp
+
+    deepest = inc_vertices[jp.argmin(inc_vertices @ ref_norm)]
+    e0, e1 = inc_edges[:, 0], inc_edges[:, 1]
+    at_deepest = (jp.sum((e0 - deepest) ** 2, axis=1) < 1e-12) | (jp.sum((e1 - deepest) ** 2, axis=1) < 1e-12)
+    length = jp.linalg.norm(e1 - e0, axis=1)
+    tilt = jp.abs((e1 - e0) @ ref_norm) / jp.where(length > 0.0, length, 1.0)
+    candidate = at_deepest & (length > 0.0) & (tilt < NATIVE_EDGE_SIN)
+    k = jp.argmin(jp.where(candidate, tilt, jp.inf))
+    p, q = e0[k], e1[k]
+    # the face's side planes (MJX's clipping planes: cross(edge, normal), outward for its winding)
+    prev = jp.roll(ref_face, 1, axis=0)
+    side = jp.cross(ref_face - prev, ref_norm)
+    f0, f1 = jp.sum((p - prev) * side, axis=1), jp.sum((q - prev) * side, axis=1)
+    rate = f1 - f0  # inside where f0 + t * rate <= 0
+    safe = jp.where(rate == 0.0, 1.0, rate)
+    t_lo = jp.max(jp.where(rate < 0.0, -f0 / safe, 0.0), initial=0.0)
+    t_hi = jp.min(jp.where(rate > 0.0, -f0 / safe, 1.0), initial=1.0)
+    inside = (t_lo <= t_hi) & jp.all((rate != 0.0) | (f0 <= 0.0))
+    ends = p + jp.stack([t_lo, t_hi])[:, None] * (q - p)
+    d = (ends - ref_face[0]) @ ref_norm
+    on_plane = ends - d[:, None] * ref_norm
+    first = jp.where(d[0] < 0.0, 0, 1)
+    last = jp.where(d[1] < 0.0, 1, 0)
+    order = jp.stack([first, last, last, last])
+    found = jp.any(candidate) & inside & (d.min() < 0.0)
+    return d[order], on_plane[order], found
 
 
 def install() -> None:

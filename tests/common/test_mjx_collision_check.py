@@ -14,5 +14,5 @@ def test_untilted_placements_press_the_box_between_zero_and_max_depth_into_a_box
 def test_census_counts_mjx_separated_where_native_penetrates():
     native = np.array([-0.0005, -0.0005, -0.00005, 0.001])
     mjx = np.array([-0.0005, 0.002, 0.001, 0.001])
-    row = census(Placements(None, np.zeros((4, 3)), np.zeros((4, 4)), native, np.zeros((4, 3))), mjx)
+    row = census(Placements(None, np.zeros((4, 3)), np.zeros((4, 4)), native, np.zeros((4, 3)), np.zeros(4, int)), mjx)
     assert (row["penetrating"], row["false_separation"], row["depth_error_over_1mm"]) == (2, 1, 1)

@@ -116,3 +116,17 @@ def test_native_faces_gives_native_mujocos_contact_normal_on_a_scan_like_hull():
     assert pressed.sum() > 100
     assert share_like_native("faces") < 0.7
     assert share_like_native("native_faces") > 0.8
+
+
+def test_native_manifold_gives_native_mujocos_point_count_for_a_tilted_pad():
+    """A pad tilted ~10 deg on a box: natively an edge lying in the box's face (within ~5 deg)
+    makes two contact points and a corner one; MJX clips the pad's whole face and reports every
+    penetrating point, its count native's on under half of the pressed placements (a probe: a
+    third at 8 and 20 deg), "native_manifold" on over 70 % (77-85 %) at the same depths."""
+    placements = sample_placements(BOX, PAD_HALF, 128, seed=1, tilt_deg=10.0)
+    pressed = placements.native_dist < -1e-4
+    (d_faces, n_faces, _), (d_manifold, n_manifold, _) = _with("native_faces", placements), _with("native_manifold", placements)
+    assert pressed.sum() > 100
+    assert (n_faces == placements.native_count)[pressed].mean() < 0.5
+    assert (n_manifold == placements.native_count)[pressed].mean() > 0.7
+    assert np.abs(d_manifold - d_faces)[pressed].max() < 1e-6  # the deepest point stays
