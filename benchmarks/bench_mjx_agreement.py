@@ -21,7 +21,11 @@ on the same trials with the object's start moved 10 nm (``native_vs_native_shift
 agreement the outcomes' own sensitivity leaves to any second backend (``--floor-only`` adds it
 to objects already measured).
 
-    python benchmarks/bench_mjx_agreement.py [--ycb-root ../shared/ycb] [--trials 48] [--out FILE]
+    python benchmarks/bench_mjx_agreement.py [--ycb-root ../shared/ycb] [--trials 48] [--grasps 24] [--seed 0] [--out FILE]
+    python benchmarks/bench_mjx_agreement.py --pool FILE [FILE ...] [--out POOLED.json]
+
+``--pool`` sums the trials and agreeing trials per object over result files of independent
+samples (other seeds) and writes each object's pooled agreement with its Wilson 95 % interval.
 """
 from __future__ import annotations
 
@@ -38,6 +42,7 @@ from sr_mjx.common.files import atomic_write_json, read_json
 from sr_mjx.common.mjx import amendments  # importing it installs sr_mjx's MJX fixes unless the environment says otherwise
 from sr_mjx.common.mjx_hull_faces import UPSTREAM_CAP
 from sr_mjx.common.mjx_settings import GRASP_TRIALS
+from sr_mjx.grasps.graspability import wilson_interval
 from sr_mjx.grasps.sampling import generate_grasp_set
 from sr_mjx.grasps.trial_world import TrialPhysics, trial_world
 from sr_mjx.grasps.trials import OUTCOMES, PROTOCOL, TrialBatch, make_trials, run_trials, subset
@@ -103,26 +108,69 @@ def object_agreement(model, n_grasps: int, n_trials: int, seed: int = 0) -> dict
             **native_floor(batches, seed, ref=nat)}
 
 
+def pool(paths: list[str]) -> dict:
+    """Per object, the trials and agreeing trials summed over the result files ``paths`` (samples
+    with other seeds, so other grasps and perturbations), the pooled agreement and its Wilson 95 %
+    interval; the files must be of one source, protocol and MJX code."""
+    files = [read_json(Path(p)) for p in paths]
+    keys = ("source", "protocol", "physics") + tuple(k for k in files[0] if k.startswith("mjx_"))
+    for p, f in zip(paths[1:], files[1:]):
+        differ = [k for k in keys if f.get(k) != files[0].get(k)]
+        if differ:
+            raise SystemExit(f"{p} differs from {paths[0]} in {differ}: not samples of one setup")
+    objects = {}
+    for p, f in zip(paths, files):
+        for oid, row in f["objects"].items():
+            if not row.get("trials"):
+                continue
+            o = objects.setdefault(oid, {"parts": row["parts"], "trials": 0, "agreeing": 0, "success_agreeing": 0, "files": []})
+            n = row["trials"]
+            o["trials"] += n
+            o["agreeing"] += round(row["agreement"] * n)
+            o["success_agreeing"] += round(row["success_agreement"] * n)
+            o["files"].append(Path(p).name)
+    for o in objects.values():
+        lo, hi = wilson_interval(o["agreeing"], o["trials"])
+        o |= {"agreement": round(o["agreeing"] / o["trials"], 3), "wilson95": [round(float(lo), 3), round(float(hi), 3)],
+              "success_agreement": round(o["success_agreeing"] / o["trials"], 3)}
+    n, k = sum(o["trials"] for o in objects.values()), sum(o["agreeing"] for o in objects.values())
+    return {**{k: files[0].get(k) for k in keys}, "pooled_files": [Path(p).name for p in paths], "objects": objects,
+            "overall_agreement": round(k / max(1, n), 3), "trials": n,
+            "objects_at_95": sum(o["agreement"] >= 0.95 for o in objects.values()),
+            "objects_below_95_by_interval": sorted(oid for oid, o in objects.items() if o["wilson95"][1] < 0.95)}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--ycb-root", default=None)
     ap.add_argument("--grasps", type=int, default=24)
     ap.add_argument("--trials", type=int, default=48)
     ap.add_argument("--max-parts", type=int, default=8)
+    ap.add_argument("--seed", type=int, default=0, help="the grasps' and perturbations' seed (another seed: an independent sample)")
     ap.add_argument("--objects", nargs="*", default=object_ids())
     ap.add_argument("--out", default=None)
     ap.add_argument("--floor-only", action="store_true", help="only add the native sensitivity floor to objects already measured")
+    ap.add_argument("--pool", nargs="+", default=None, metavar="FILE", help="pool result files of independent samples (see above)")
     args = ap.parse_args()
+    if args.pool:
+        pooled = pool(args.pool)
+        for oid, o in pooled["objects"].items():
+            print(f"{oid:24s} {o['agreeing']:4d} / {o['trials']:4d}  {100 * o['agreement']:5.1f} %  Wilson 95 % {o['wilson95']}")
+        print("overall", pooled["overall_agreement"], "of", pooled["trials"])
+        if args.out:
+            atomic_write_json(Path(args.out), pooled)
+        return
     source = "ycb" if args.ycb_root else "proxy"
     out_path = Path(args.out or RESULTS / f"mjx_agreement_{source}.json")
     out = read_json(out_path) if out_path.is_file() else {}
     code = amendments(GRASP_TRIALS.edge_rules)
     header = {"source": source, "protocol": PROTOCOL, "physics": repr(TrialPhysics()), "trials_requested": args.trials,
+              "grasps_requested": args.grasps, "seed": args.seed,
               "mjx_convex": "fixed" if code["convex_edge_fix"] else "upstream", "mjx_hull_face_vertex_cap": code["hull_face_vertex_cap"],
               "mjx_sat_edge_stage": code["sat_edge_stage"], "mjx_clamped_actuators": code["clamped_actuators"],
               "mjx_manifold_points": code["manifold_points"], "mjx_float": np.dtype(mjx_float()).name}
     # files from before an amendment have no key for it: they ran MJX's own code (and float32)
-    before = {"mjx_convex": "upstream", "mjx_hull_face_vertex_cap": UPSTREAM_CAP, "mjx_sat_edge_stage": "upstream",
+    before = {"grasps_requested": 24, "seed": 0, "mjx_convex": "upstream", "mjx_hull_face_vertex_cap": UPSTREAM_CAP, "mjx_sat_edge_stage": "upstream",
               "mjx_clamped_actuators": "upstream", "mjx_manifold_points": "upstream", "mjx_float": "float32"}
     if any(out.get(k, before.get(k)) != v for k, v in header.items() if k != "source"):
         out = {**header, "objects": {}}
@@ -130,7 +178,7 @@ def main() -> None:
         if args.floor_only:
             row = out["objects"].get(oid)
             if row and row.get("trials") and "native_vs_native_shifted_10nm" not in row:
-                row.update(native_floor(pose_batches(load_object(oid, source, args.ycb_root), args.grasps, args.trials)))
+                row.update(native_floor(pose_batches(load_object(oid, source, args.ycb_root), args.grasps, args.trials, args.seed), args.seed))
                 print(oid, row, flush=True)
                 atomic_write_json(out_path, out)
             continue
@@ -141,7 +189,7 @@ def main() -> None:
         if n_parts > args.max_parts:
             row = {"parts": n_parts, "trials": 0, "note": f"not run: {n_parts} convex parts exceed --max-parts {args.max_parts} (MJX CPU cost)"}
         else:
-            row = {"parts": n_parts} | object_agreement(model, args.grasps, args.trials)
+            row = {"parts": n_parts} | object_agreement(model, args.grasps, args.trials, args.seed)
         out["objects"][oid] = row | {"date": time.strftime("%Y-%m-%d")}
         print(oid, row, flush=True)
         run = [r for r in out["objects"].values() if r.get("trials")]
