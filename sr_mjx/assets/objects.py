@@ -14,6 +14,7 @@ Sources:
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -116,7 +117,11 @@ def load_mesh(path: str | os.PathLike) -> trimesh.Trimesh:
     """Read a mesh file as one triangle mesh (metres) and check that it is usable."""
     path = Path(path)
     try:
-        loaded = trimesh.load(str(path), force="mesh", process=True)
+        with warnings.catch_warnings():
+            # a scan's NaN vertex normal (the YCB tuna can's OBJ has one "vn nan nan nan") makes
+            # trimesh's vertex merge cast NaN to an integer key; file normals are not used here
+            warnings.filterwarnings("ignore", "invalid value encountered in cast", RuntimeWarning)
+            loaded = trimesh.load(str(path), force="mesh", process=True)
     except Exception as exc:
         raise MeshError(f"cannot read mesh {str(path)!r}: {exc}") from exc
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:

@@ -71,6 +71,24 @@ def test_malformed_mesh_gives_mesh_error(tmp_path):
         load_mesh(bad / "textured.obj")
 
 
+def test_a_scan_with_a_nan_vertex_normal_loads_without_a_warning(tmp_path):
+    """The YCB tuna can's OBJ carries one "vn nan nan nan": the mesh loads with its geometry intact
+    and without trimesh's NaN-cast warning (the file's normals are not used)."""
+    import warnings
+
+    import trimesh
+
+    box = trimesh.creation.box([0.05, 0.05, 0.05])
+    lines = [f"v {x} {y} {z}" for x, y, z in box.vertices] + ["vn nan nan nan"] + ["vn 0 0 1"] * 7
+    lines += [f"f {a + 1}//{a + 1} {b + 1}//{b + 1} {c + 1}//{c + 1}" for a, b, c in box.faces]
+    path = tmp_path / "nan_normal.obj"
+    path.write_text("\n".join(lines) + "\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        mesh = load_mesh(path)
+    assert len(mesh.vertices) == 8 and np.isclose(mesh.volume, 0.05 ** 3)
+
+
 def test_geometry_cache_is_reused(tmp_path, monkeypatch):
     """Collision parts and stable poses are written to the cache once and read back identically."""
     from sr_mjx.assets import objects
