@@ -26,8 +26,8 @@ def round_pose(p) -> list[float]:
 
 def parse_row(f: Field) -> dict:
     """A ``picks.jsonl`` record, every field checked for its type and range (a report or a resume
-    reads them all); the episode's consistency (its object, the scene's ids) is the resuming run's
-    check (``run.BenchmarkRun._restore``)."""
+    reads them all); whether it fits its episode (its object, the scene's ids) is checked when a
+    resumed run replays it (``episodes.EpisodeState.replay``)."""
     d = f.dict(required=ROW_KEYS, optional=OPTIONAL_ROW_KEYS)
     d["format_version"].int(ROW_FORMAT_VERSION, ROW_FORMAT_VERSION)
     for k in ("episode", "order", "pipeline", "object", "reason"):
