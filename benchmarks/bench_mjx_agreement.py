@@ -17,8 +17,9 @@ the implicit integrator as natively (``common.mjx_clamped_actuators``, ``mjx_cla
 unless ``SR_MJX_MJX_IMPLICIT=upstream``, and with each point of a convex contact manifold reported
 once (``common.mjx_manifold_points``, ``mjx_manifold_points``) unless ``SR_MJX_MJX_MANIFOLD=upstream``. MJX steps in float32, or float64 with ``JAX_ENABLE_X64=1``
 (``world.sim.mjx_float``, recorded as ``mjx_float``). Beside each object's agreement: native against native
-on the same trials with the object's start moved 10 nm (``native_vs_native_shifted_10nm``), the
-agreement the outcomes' own sensitivity leaves to any second backend (``--floor-only`` adds it
+on the same trials with the object's start moved 10 nm and 100 nm (``native_vs_native_shifted_10nm``,
+``..._100nm``: about float32's resolution at 1 m), the agreement the outcomes' own sensitivity
+leaves to any second backend (``--floor-only`` adds what is missing
 to objects already measured).
 
     python benchmarks/bench_mjx_agreement.py [--ycb-root ../shared/ycb] [--trials 48] [--grasps 24] [--seed 0] [--out FILE]
@@ -51,7 +52,11 @@ from sr_mjx.world.sim import mjx_float
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
-FLOOR_SHIFT_M = 1e-8  # the native sensitivity floor's object shift: 10 nm, below float32's resolution at 1 m (~0.1 um)
+FLOOR_SHIFTS_M = (1e-8, 1e-7)  # the native sensitivity floor's object shifts: 10 nm (below float32's resolution at 1 m, ~0.1 um) and 100 nm (about it)
+
+
+def floor_key(shift: float) -> str:
+    return f"native_vs_native_shifted_{round(shift * 1e9)}nm"
 
 
 def pose_batches(model, n_grasps: int, n_trials: int, seed: int = 0) -> list:
@@ -77,14 +82,18 @@ def shifted(tw, batch: TrialBatch, shift: float, seed: int) -> TrialBatch:
     return TrialBatch(q, batch.ctrl, batch.marks, batch.grasp_world, batch.table_hit)
 
 
-def native_floor(batches: list, seed: int = 0, ref: np.ndarray | None = None) -> dict:
-    """Native against native on the same trials with the object shifted ``FLOOR_SHIFT_M``: the
-    agreement the outcomes' own sensitivity allows any second backend. ``ref``: native's
-    outcomes on the unshifted ``batches`` when already run."""
+def native_floor(batches: list, seed: int = 0, ref: np.ndarray | None = None, shifts=FLOOR_SHIFTS_M) -> dict:
+    """Native against native on the same trials with the object shifted by each of ``shifts`` (m):
+    the agreement the outcomes' own sensitivity allows any second backend (at 100 nm, about
+    float32's resolution at 1 m: what a float32 backend's rounding alone may move). ``ref``:
+    native's outcomes on the unshifted ``batches`` when already run."""
     if ref is None:
         ref = np.concatenate([run_trials(tw, b, "native") for tw, b in batches])
-    moved = np.concatenate([run_trials(tw, shifted(tw, b, FLOOR_SHIFT_M, seed + i), "native") for i, (tw, b) in enumerate(batches)])
-    return {"native_vs_native_shifted_10nm": round(float((ref == moved).mean()), 3)}
+    out = {}
+    for shift in shifts:
+        moved = np.concatenate([run_trials(tw, shifted(tw, b, shift, seed + i), "native") for i, (tw, b) in enumerate(batches)])
+        out[floor_key(shift)] = round(float((ref == moved).mean()), 3)
+    return out
 
 
 def object_agreement(model, n_grasps: int, n_trials: int, seed: int = 0) -> dict:
@@ -177,8 +186,10 @@ def main() -> None:
     for oid in args.objects:
         if args.floor_only:
             row = out["objects"].get(oid)
-            if row and row.get("trials") and "native_vs_native_shifted_10nm" not in row:
-                row.update(native_floor(pose_batches(load_object(oid, source, args.ycb_root), args.grasps, args.trials, args.seed), args.seed))
+            missing = [x for x in FLOOR_SHIFTS_M if floor_key(x) not in (row or {})]
+            if row and row.get("trials") and missing:
+                batches = pose_batches(load_object(oid, source, args.ycb_root), args.grasps, args.trials, args.seed)
+                row.update(native_floor(batches, args.seed, shifts=missing))
                 print(oid, row, flush=True)
                 atomic_write_json(out_path, out)
             continue
