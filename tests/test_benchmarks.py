@@ -1,5 +1,5 @@
 """The benchmark scripts that tests can afford: the GPU benchmark at a tiny batch on the CPU (so it
-cannot rot) and the trial tracer."""
+cannot rot), the trial tracer and the MJX agreement's pooling of samples."""
 from __future__ import annotations
 
 import json
@@ -66,3 +66,33 @@ def test_trial_trace_at_the_judge_gives_the_trials_verdict(monkeypatch):
     outcome = OUTCOMES[int(run_trials(tw, batch, "native")[0])]
     held = held_through_lift(rows[-1]["object_rise_m"], LIFT_M, rows[-1]["slip_m"], 1)
     assert outcome == ("success" if held else "slipped") and outcome == "slipped"
+
+
+def _agreement_file(path, seed: int, rows: dict) -> str:
+    header = {"source": "ycb", "protocol": 8, "physics": "p", "trials_requested": 48, "grasps_requested": 24, "seed": seed,
+              "mjx_convex": "fixed", "mjx_sat_edge_stage": "native_faces"}
+    path.write_text(json.dumps({**header, "objects": rows}))
+    return str(path)
+
+
+def test_agreement_pooling_sums_trials_per_object_with_a_wilson_interval(tmp_path, monkeypatch):
+    """``bench_mjx_agreement --pool``: two samples' trials and agreeing trials add up per object
+    (objects not run are left out), with the pooled share's Wilson 95 % interval; files of another
+    setup are refused."""
+    monkeypatch.syspath_prepend(str(REPO / "benchmarks"))
+    from bench_mjx_agreement import pool
+
+    from sr_mjx.grasps.graspability import wilson_interval
+
+    a = _agreement_file(tmp_path / "a.json", 0, {"x": {"parts": 1, "trials": 40, "agreement": 0.925, "success_agreement": 0.95},
+                                                 "y": {"parts": 32, "trials": 0, "note": "not run"}})
+    b = _agreement_file(tmp_path / "b.json", 1, {"x": {"parts": 1, "trials": 120, "agreement": 0.975, "success_agreement": 1.0}})
+    out = pool([a, b])
+    x = out["objects"]["x"]
+    assert (x["trials"], x["agreeing"], x["success_agreeing"]) == (160, 37 + 117, 38 + 120) and "y" not in out["objects"]
+    lo, hi = wilson_interval(154, 160)
+    assert x["wilson95"] == [round(float(lo), 3), round(float(hi), 3)] and out["overall_agreement"] == round(154 / 160, 3)
+    other = json.loads(Path(b).read_text()) | {"mjx_sat_edge_stage": "faces"}
+    (tmp_path / "c.json").write_text(json.dumps(other))
+    with pytest.raises(SystemExit, match="mjx_sat_edge_stage"):
+        pool([a, str(tmp_path / "c.json")])
