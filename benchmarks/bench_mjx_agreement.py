@@ -133,10 +133,10 @@ def pool(paths: list[str]) -> dict:
             if not row.get("trials"):
                 continue
             o = objects.setdefault(oid, {"parts": row["parts"], "trials": 0, "agreeing": 0, "success_agreeing": 0, "files": []})
-            n = row["trials"]
-            o["trials"] += n
-            o["agreeing"] += round(row["agreement"] * n)
-            o["success_agreeing"] += round(row["success_agreement"] * n)
+            swaps = row["disagreements"]  # "native->mjx" outcome counts: the counts behind the rounded shares
+            o["trials"] += row["trials"]
+            o["agreeing"] += row["trials"] - sum(swaps.values())
+            o["success_agreeing"] += row["trials"] - sum(c for k, c in swaps.items() if "success" in k.split("->"))
             o["files"].append(Path(p).name)
     for o in objects.values():
         lo, hi = wilson_interval(o["agreeing"], o["trials"])

@@ -84,9 +84,11 @@ def test_agreement_pooling_sums_trials_per_object_with_a_wilson_interval(tmp_pat
 
     from sr_mjx.grasps.graspability import wilson_interval
 
-    a = _agreement_file(tmp_path / "a.json", 0, {"x": {"parts": 1, "trials": 40, "agreement": 0.925, "success_agreement": 0.95},
+    a = _agreement_file(tmp_path / "a.json", 0, {"x": {"parts": 1, "trials": 40, "agreement": 0.925, "success_agreement": 0.95,
+                                                       "disagreements": {"success->slipped": 1, "missed->success": 1, "slipped->missed": 1}},
                                                  "y": {"parts": 32, "trials": 0, "note": "not run"}})
-    b = _agreement_file(tmp_path / "b.json", 1, {"x": {"parts": 1, "trials": 120, "agreement": 0.975, "success_agreement": 1.0}})
+    b = _agreement_file(tmp_path / "b.json", 1, {"x": {"parts": 1, "trials": 120, "agreement": 0.975, "success_agreement": 1.0,
+                                                       "disagreements": {"slipped->missed": 2, "missed->slipped": 1}}})
     out = pool([a, b])
     x = out["objects"]["x"]
     assert (x["trials"], x["agreeing"], x["success_agreeing"]) == (160, 37 + 117, 38 + 120) and "y" not in out["objects"]

@@ -51,7 +51,7 @@ def parse_row(f: Field) -> dict:
     d["plan_s"].float(0.0, unit="s")
     if d["release_xy_m"].value is not None:
         d["release_xy_m"].vector(2)
-    for oid, m in _objects(d["estimates"]).items():
+    for oid, m in d["estimates"].mapping().items():
         md = m.dict(required=("missed", "add_m", "add_s_m", "rotation_deg", "translation_m"), optional=("pixels", "visible_fraction"))
         md["missed"].bool()
         for k in ("add_m", "add_s_m", "rotation_deg", "translation_m"):
@@ -60,9 +60,9 @@ def parse_row(f: Field) -> dict:
             md["pixels"].int(0)
         if "visible_fraction" in md:
             md["visible_fraction"].optional("float", 0.0, 1.0)
-    for v in _objects(d["displacement_m"]).values():
+    for v in d["displacement_m"].mapping().values():
         v.float(0.0, unit="m")
-    for pose in _objects(d["poses_after"]).values():
+    for pose in d["poses_after"].mapping().values():
         pose.pose()
     for k in ("removed_after", "fell_off_table"):
         for v in d[k].list(max_len=64):
@@ -71,11 +71,6 @@ def parse_row(f: Field) -> dict:
         d["execution"].dict(optional=EXECUTION_KEYS)
     d["versions"].dict(required=("sr_mjx", "grasp_protocols"))
     return f.value
-
-
-def _objects(f: Field) -> dict[str, Field]:
-    """A ``{object id: value}`` field (any ids; the run checks them against its scene)."""
-    return f.dict(optional=tuple(f.value)) if isinstance(f.value, dict) else f.dict()
 
 
 ROW_KEYS = ("format_version", "episode", "scene_id", "order", "pipeline", "seed", "object", "order_index", "outcome", "type", "phase",

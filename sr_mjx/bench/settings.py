@@ -69,7 +69,7 @@ def read_run_settings(out: str | Path) -> dict:
     p = d["pipeline"].dict(required=PIPELINE_KEYS, optional=PIPELINE_EXTRA_KEYS)
     for k in ("name", "grasps", "description"):
         p[k].str()
-    p["perception"].dict(optional=tuple(p["perception"].value or ()) if isinstance(p["perception"].value, dict) else ())
+    p["perception"].mapping()
     p["standoff_m"].float(0.0, unit="m")
     p["max_grasps"].optional("int", 1)
     p["topdown"].bool()

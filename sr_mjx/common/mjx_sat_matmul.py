@@ -78,7 +78,14 @@ import os
 from .errors import SrMjxError
 
 ENV = "SR_MJX_MJX_SAT"
-RULES = ("matmul", "faces", "segments", "native_faces", "native_manifold")  # this module's edge stage: MJX's decisions, and the optional rules
+RULE_FLAGS = {  # this module's edge stage: MJX's decisions, and the optional rules as ``sat_gaussmap``'s switches
+    "matmul": {},
+    "faces": {"face_on_parallel": True},
+    "segments": {"edge_on_segments": True},
+    "native_faces": {"face_on_parallel": True, "second_face_ref": True},
+    "native_manifold": {"face_on_parallel": True, "second_face_ref": True, "face_edge_points": True},
+}
+RULES = tuple(RULE_FLAGS)
 MODES = RULES + ("upstream",)
 SEGMENT_GAP = 1e-3  # m: an edge contact's two segments may lie this much farther apart than its depth
 PARALLEL_DEG = 1.0  # "faces": an edge axis this close to the chosen face axis is that face's
@@ -150,9 +157,7 @@ def _installed_sat_gaussmap(*args):
     the rule in force at trace time (``edge_stage``'s) and the convex fix's verified distance
     when that fix is installed."""
     rules = _state["forced"] or _state["tracing"] or "matmul"
-    return sat_gaussmap(*args, verify_edge=_state["verify_edge"], face_on_parallel=rules in ("faces", "native_faces", "native_manifold"),
-                        edge_on_segments=rules == "segments", second_face_ref=rules in ("native_faces", "native_manifold"),
-                        face_edge_points=rules == "native_manifold")
+    return sat_gaussmap(*args, verify_edge=_state["verify_edge"], **RULE_FLAGS[rules])
 
 
 def sat_gaussmap(centroid_a, faces_a, faces_b, vertices_a, vertices_b, normals_a, normals_b, edges_a, edges_b,

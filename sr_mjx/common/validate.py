@@ -49,6 +49,11 @@ class Field:
             self.fail(f"unknown key(s) {sorted(map(str, unknown))[:5]}; expected {sorted(set(required) | set(optional))}")
         return {k: self._child(v, k) for k, v in self.value.items()}
 
+    def mapping(self, required=()) -> dict[str, "Field"]:
+        """The value as a dict with the ``required`` keys and any others (ids, versions, notes:
+        keys the reader checks itself)."""
+        return self.dict(required=required, optional=tuple(self.value) if isinstance(self.value, dict) else ())
+
     def list(self, min_len: int = 0, max_len: int | None = None, length: int | None = None) -> list["Field"]:
         if not isinstance(self.value, list):
             self.fail(f"expected a list, got {_kind(self.value)}")

@@ -94,11 +94,11 @@ def parse_grasp_set(f: Field) -> GraspSet:
     d["format_version"].int(FORMAT_VERSION, FORMAT_VERSION)
     for k in ("sr_mjx", "frame", "pose_format"):
         d[k].str()
-    d["versions"].dict(optional=tuple(d["versions"].value) if isinstance(d["versions"].value, dict) else ())
+    d["versions"].mapping()
     meta = d["meta"]
     if not isinstance(meta.value, dict):
         meta.fail("expected an object")
-    m = meta.dict(optional=tuple(meta.value))
+    m = meta.mapping()
     if "geometry_digest" in m:
         m["geometry_digest"].str(max_len=64)
     if "topdown_success_pose" in m:
@@ -107,11 +107,11 @@ def parse_grasp_set(f: Field) -> GraspSet:
         gr = m["graspability"]
         if not isinstance(gr.value, dict):
             gr.fail("expected an object")
-        gd = gr.dict(required=("min_success", "confidence", "poses"), optional=tuple(gr.value))
+        gd = gr.mapping(required=("min_success", "confidence", "poses"))
         gd["min_success"].float(0.0, 1.0)
         gd["confidence"].float(0.5, 1.0)
         for p in gd["poses"].list(max_len=64):
-            pd = p.dict(required=("graspable", "successes", "trials", "lower_bound"), optional=tuple(p.value) if isinstance(p.value, dict) else ())
+            pd = p.mapping(required=("graspable", "successes", "trials", "lower_bound"))
             pd["graspable"].bool()
             n = pd["trials"].int(0, 10**6)
             pd["successes"].int(0, n)
@@ -120,7 +120,7 @@ def parse_grasp_set(f: Field) -> GraspSet:
         sc = m["scoring"]
         if not isinstance(sc.value, dict):
             sc.fail("expected an object")
-        sd = sc.dict(required=("protocol",), optional=tuple(sc.value))
+        sd = sc.mapping(required=("protocol",))
         sd["protocol"].int(0, 10**6)
     grasps = d["grasps"].list(max_len=MAX_GRASPS)
     keys = sorted(grasps[0].value) if grasps and isinstance(grasps[0].value, dict) else ["pose", "width"]

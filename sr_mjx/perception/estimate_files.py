@@ -169,7 +169,7 @@ def load_estimates(path: str | os.PathLike, kind: str) -> EstimateFile:
         if not isinstance(objects.value, dict):
             objects.fail("expected an object mapping object ids to " + ("poses" if kind == "poses" else "grasp lists"))
         entries = {}
-        for oid, v in objects.dict(optional=tuple(objects.value)).items():
+        for oid, v in objects.mapping().items():
             if oid not in known:
                 objects.fail(f"unknown object id {oid!r} (expected SceneReplica's YCB ids, e.g. 005_tomato_soup_can)")
             if kind == "poses":

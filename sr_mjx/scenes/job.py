@@ -180,9 +180,9 @@ def open_job_dir(out: Path, cfg: JobConfig, header: dict, resume: bool, outputs)
     if left and resume:
         raise SrMjxError(f"{out} holds {', '.join(left)} without job.json: not a job directory sr_mjx wrote, so it cannot be "
                          "resumed; choose another --out")
-    if job_path.is_file() or left:
-        raise SrMjxError(f"{out} already holds a scene job ({', '.join(['job.json'] * job_path.is_file() + left)}); pass --resume "
-                         "to continue it or choose another --out")
+    held = (["job.json"] if job_path.is_file() else []) + left
+    if held:
+        raise SrMjxError(f"{out} already holds a scene job ({', '.join(held)}); pass --resume to continue it or choose another --out")
     atomic_write_json(job_path, header)
 
 

@@ -57,7 +57,7 @@ def parse_planned_row(f: Field) -> dict:
     if not isinstance(objects.value, dict) or not objects.value or not all(k in CATALOGUE for k in objects.value):
         objects.fail("expected a non-empty object keyed by object ids")
     verdicts = {}
-    for k, v in objects.dict(optional=tuple(objects.value)).items():
+    for k, v in objects.mapping().items():
         vd = v.dict(required=("feasible", "reason"), optional=("seconds",))
         verdicts[k] = {"feasible": vd["feasible"].bool(), "reason": vd["reason"].str(max_len=100_000)}
         if "seconds" in vd:
