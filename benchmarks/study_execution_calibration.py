@@ -321,7 +321,6 @@ def plan_triple(t: dict, pose, seed: int = 5):
     from sr_mjx.bench.planning import PLANNER_OPTIONS
     from sr_mjx.common.poses import xyzquat_to_pose
     from sr_mjx.plan.description import WorldDescription
-    from sr_mjx.plan.ompl_space import seed_ompl
     from sr_mjx.plan.pick import PickConfig, plan_pick
     from sr_mjx.plan.planner import WorldPlanner
     from sr_mjx.scenes.grasp_pool import grasp_set_poses
@@ -329,7 +328,6 @@ def plan_triple(t: dict, pose, seed: int = 5):
     poses, _ = grasp_set_poses(GRASPS, "fetch", t["object"], t["stable_pose"])
     desc = WorldDescription("fetch", t["table"], [(t["object"], "proxy", tuple(pose))])
     planner = WorldPlanner.from_description(desc, **PLANNER_OPTIONS)
-    seed_ompl(seed, force=True)
     planner.reseed(seed)
     gw = xyzquat_to_pose(np.asarray(pose, float)) @ poses[t["grasp"]]
     return plan_pick(planner, t["object"], gw[None], config=PickConfig(standoff=get_pipeline("model_based_trial_noise").standoff))

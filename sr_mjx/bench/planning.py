@@ -103,7 +103,6 @@ def offline_grasps(grasp_dir: str, robot: str, object_id: str, estimated_pose, s
 def plan_request(req: PickRequest, planner_options: dict | None = None) -> PickPlan:
     """Plan ``req`` (see the module docstring); never raises for an infeasible pick."""
     from ..grasps.topdown import topdown_grasp
-    from ..plan.ompl_space import seed_ompl
     from ..plan.planner import WorldPlanner
 
     t0 = time.perf_counter()
@@ -113,7 +112,6 @@ def plan_request(req: PickRequest, planner_options: dict | None = None) -> PickP
     objects = [(oid, req.source, tuple(p)) for oid, p in req.estimates.items() if p is not None]
     desc = WorldDescription(req.robot, req.table, objects, req.ycb_root, boxes=dict(req.boxes or {}))
     planner = WorldPlanner.from_description(desc, **{**PLANNER_OPTIONS, **(planner_options or {})})
-    seed_ompl(req.seed, force=True)
     planner.reseed(req.seed)
     config = PickConfig(standoff=req.pipeline.standoff, max_grasps=req.pipeline.max_grasps, dropoff_pan_shift=req.dropoff_pan_shift)
     if req.pipeline.grasp_file:
@@ -132,7 +130,6 @@ def plan_request(req: PickRequest, planner_options: dict | None = None) -> PickP
     if not result.success and req.pipeline.topdown and req.target not in TOPDOWN_EXCLUDED:
         td = topdown_grasp(planner.world.body_points(req.target), planner.world.table.top_z, req.robot)
         if td.ok and td.width <= TOPDOWN_MAX_WIDTH.get(req.robot, np.inf):
-            seed_ompl(req.seed + 1, force=True)
             planner.reseed(req.seed + 1)
             top = plan_pick(planner, req.target, td.pose[None], config=config)
             tried += 1

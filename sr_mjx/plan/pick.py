@@ -142,20 +142,20 @@ def plan_pick(planner: WorldPlanner, object_name: str, grasps_world, start_q=Non
     best = None
     for choice in feasible_grasps(planner, object_name, grasps_world, start_q, config.standoff, config.max_grasps,
                                   min_fraction=config.min_fraction, max_shortfall=config.max_shortfall):
+        for i, reason in choice.failures.items():  # grasps that failed their standoff or approach so far
+            if all(a["index"] != i for a in out.attempts):
+                out.attempts.append({"index": int(i), "failed_stage": reason.split(":")[0].split(" ")[0], "reason": reason})
         if not choice.success:
-            for i, reason in choice.failures.items():
-                if all(a["index"] != i for a in out.attempts):
-                    out.attempts.append({"index": int(i), "failed_stage": reason.split(":")[0].split(" ")[0], "reason": reason})
             if best is None:
                 out.failed_stage, out.reason = choice.furthest_stage, choice.reason
             break
         attempt = _after_grasp(planner, object_name, choice, config, goal)
-        failed_at = attempt.failed_stage
-        out.attempts.append({"index": int(choice.index), "failed_stage": failed_at, "reason": attempt.reason})
-        if best is None or STAGES.index(failed_at or "home") > STAGES.index(best.failed_stage or "home"):
-            best = attempt
+        out.attempts.append({"index": int(choice.index), "failed_stage": attempt.failed_stage, "reason": attempt.reason})
         if attempt.success:
+            best = attempt
             break
+        if best is None or STAGES.index(attempt.failed_stage) > STAGES.index(best.failed_stage):
+            best = attempt  # the failure that got furthest
     if best is not None:
         attempts, out = out.attempts, best
         out.attempts = attempts

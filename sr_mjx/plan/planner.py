@@ -100,9 +100,11 @@ class WorldPlanner:
         self.space = JointSpace(self.limits, self.checker.valid_state, self.resolution)
 
     def reseed(self, seed: int) -> None:
-        """Restart the generator of the IK seeds from ``seed``. (OMPL's own generator is
-        process-wide and takes a seed only before its first use: ``ompl_space.seed_ompl``.)"""
+        """Restart the generator of the IK seeds and OMPL's process-wide generator from ``seed``
+        (``ompl_space.seed_ompl`` forced), so the next plans do not depend on what was planned
+        before in this process."""
         self.rng = np.random.default_rng(seed)
+        seed_ompl(seed, force=True)
 
     @classmethod
     def from_description(cls, description: WorldDescription, **options) -> "WorldPlanner":

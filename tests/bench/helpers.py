@@ -47,7 +47,6 @@ def plan_grasps(scene: Scene, target: str, grasps_world, seed: int = 5, obstacle
     from sr_mjx.bench.pipelines import get_pipeline
     from sr_mjx.bench.planning import PLANNER_OPTIONS
     from sr_mjx.plan.description import WorldDescription
-    from sr_mjx.plan.ompl_space import seed_ompl
     from sr_mjx.plan.pick import PickConfig, plan_pick
     from sr_mjx.plan.planner import WorldPlanner
 
@@ -56,6 +55,5 @@ def plan_grasps(scene: Scene, target: str, grasps_world, seed: int = 5, obstacle
     objects += [(name, "proxy", (*centre, 0.0, 0.0, 0.0, 1.0)) for name, (centre, _) in obstacles.items()]
     desc = WorldDescription(scene.robot, scene.table.to_dict(), objects, boxes={n: half for n, (_, half) in obstacles.items()})
     planner = WorldPlanner.from_description(desc, **PLANNER_OPTIONS)
-    seed_ompl(seed, force=True)
     planner.reseed(seed)
     return plan_pick(planner, target, np.asarray(grasps_world, float), config=PickConfig(standoff=get_pipeline("model_based_oracle").standoff))

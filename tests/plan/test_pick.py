@@ -109,3 +109,35 @@ def test_a_grasp_whose_lift_fails_gives_way_to_the_next(planner, monkeypatch):
     assert result.success, result.reason
     assert [a["failed_stage"] for a in result.attempts] == ["lift", None]
     assert result.grasp_index == result.attempts[1]["index"]
+
+
+def test_attempts_list_the_grasps_screened_out_before_the_taken_one(planner):
+    """A grasp whose standoff fails before the taken grasp is listed in the attempts with its
+    stage, as a failed pick lists it."""
+    blocked = pose_matrix([BOX_XY[0] - 0.06, 0.0, box_grasp()[2, 3]], np.array([[-1.0, 0, 0], [0, 1, 0], [0, 0, -1]]).T)
+    result = plan_pick(planner, BOX, np.stack([blocked, box_grasp()]))
+    assert result.success, result.reason
+    assert [(a["index"], a["failed_stage"]) for a in result.attempts] == [(0, "standoff"), (1, None)]
+
+
+def test_a_pick_that_plans_in_full_wins_over_one_that_failed_at_home(planner, monkeypatch):
+    """The last stage failing for the first grasp does not outrank the next grasp's full plan."""
+    grasp = box_grasp()
+    turned = grasp.copy()
+    turned[:3, 1:3] *= -1
+    calls = []
+    real = planner.plan
+
+    def home_fails_once(goal, start=None, **kw):
+        if np.shape(goal) == planner.home.shape and np.allclose(goal, planner.home) and not calls:
+            calls.append(1)
+            from sr_mjx.plan.planner import PlanResult
+
+            return PlanResult(False, "no plan found; forced")
+        return real(goal, start, **kw)
+
+    monkeypatch.setattr(planner, "plan", home_fails_once)
+    result = plan_pick(planner, BOX, np.stack([grasp, turned]))
+    assert [a["failed_stage"] for a in result.attempts] == ["home", None]
+    assert result.success and result.failed_stage is None
+    assert result.grasp_index == result.attempts[1]["index"]

@@ -75,3 +75,23 @@ def test_unknown_planner_is_a_clear_error(world, planner):
         WorldPlanner(world, planner="Dijkstra")
     with pytest.raises(SrMjxError, match="unknown planner"):
         planner.plan(planner.home, planner="nope")
+
+
+def test_reseed_makes_a_plan_independent_of_earlier_plans(planner):
+    """After ``reseed(s)`` the same query gives the same unsimplified OMPL path, whatever was
+    planned before it in the process (the scene filter's verdicts rely on it)."""
+    rng = np.random.default_rng(0)
+    lo, hi = planner.limits[:, 0], planner.limits[:, 1]
+    goal = None
+    while goal is None:  # a goal that the straight joint-space line does not reach
+        q = rng.uniform(lo, hi)
+        if planner.is_valid(q) and not planner.check_motion(planner.home, q):
+            goal = q
+    paths = []
+    for _ in range(3):
+        planner.reseed(7)
+        result = planner.plan(goal, simplify="none")
+        assert result.success, result.reason
+        paths.append(np.round(result.path, 9))
+        planner.plan(goal, simplify="none")  # something planned in between
+    assert all(p.shape == paths[0].shape and np.array_equal(p, paths[0]) for p in paths[1:])
