@@ -242,7 +242,7 @@ def _rollout_group_mjx(runs: list[PickRun]) -> list[PickTrace]:
 def _trace(run: PickRun, states: np.ndarray) -> PickTrace:
     model = run.world.world.model
     qpos = states[:, 1:1 + model.nq]
-    bad = ~np.all(np.isfinite(states), axis=1)
+    bad = ~np.all(np.isfinite(states[: len(run.ctrl)]), axis=1)  # the pick's own steps, not the group's padding after them
     if bad.any():
         step = int(np.argmax(bad))
         stage = next((k for k, v in run.marks.items() if step < v), "end")

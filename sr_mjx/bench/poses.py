@@ -1,7 +1,7 @@
 """``sr-mjx bench poses DIR``: how good the run's perception was. Every estimate the benchmark made
 (each pick perceives every object still on the table) from ``picks.jsonl``: ADD and ADD-S
 accuracy-threshold curves up to 0.1 m with their areas (a miss counts as an infinite error and
-stays in the denominator), per object and overall; the share under 2 cm ADD-S; a rotation-error
+stays in the denominator), per object and overall; the share within 2 cm ADD-S (the taxonomy's threshold: an error of exactly 2 cm is correct); a rotation-error
 histogram in 10 deg bins. Writes ``poses.md``, ``poses.csv``, ``pose_curves.png``.
 """
 from __future__ import annotations
@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common.charts import pyplot, save_figure
+from ..common.errors import SrMjxError
 from ..common.files import atomic_write_text
 from ..perception.curves import MAX_THRESHOLD, accuracy_curve, auc, rotation_histogram
 from .report import _csv, _md, load_run
@@ -32,12 +33,12 @@ def _err(ms: list[dict], key: str) -> list[float]:
 
 
 def pose_table(by_object: dict[str, list[dict]]) -> list[list]:
-    out = [["object", "estimates", "missed", "AUC ADD", "AUC ADD-S", "ADD-S < 2 cm", "median rotation deg"]]
+    out = [["object", "estimates", "missed", "AUC ADD", "AUC ADD-S", "ADD-S <= 2 cm", "median rotation deg"]]
     everything = [m for ms in by_object.values() for m in ms]
     for name, ms in [*by_object.items(), ("ALL", everything)]:
         rot = [m["rotation_deg"] for m in ms if not m["missed"]]
         out.append([name, len(ms), sum(m["missed"] for m in ms), round(auc(_err(ms, "add_m")), 4), round(auc(_err(ms, "add_s_m")), 4),
-                    round(float(np.mean(np.asarray(_err(ms, "add_s_m")) < 0.02)), 4), round(float(np.median(rot)), 2) if rot else None])
+                    round(float(np.mean(np.asarray(_err(ms, "add_s_m")) <= 0.02)), 4), round(float(np.median(rot)), 2) if rot else None])
     return out
 
 
@@ -74,6 +75,9 @@ def write_pose_report(out: str | Path) -> dict:
     out = Path(out)
     settings, rows = load_run(out)
     by_object = estimates_by_object(rows)
+    if not any(not m["missed"] for ms in by_object.values() for m in ms):
+        raise SrMjxError(f"{str(out)!r} holds no pose estimate (pipeline {settings['pipeline']['name']!r}, {len(rows)} picks): "
+                         "ADD / ADD-S curves need a model-based run (model-free pipelines see objects but estimate no pose)")
     table = pose_table(by_object)
     name = settings["pipeline"]["name"]
     md = [f"# Pose estimates: {out}", "", f"Pipeline `{name}`, perception {settings['pipeline']['perception']}; every estimate of "

@@ -58,9 +58,12 @@ def _csv(rows: list[list]) -> str:
 
 
 def _md(rows: list[list]) -> str:
+    """A Markdown table; a zero count past the second column is "-" as in the supplement's tables
+    (a zero rate, area or bound stays a number)."""
     head, *body = rows
+    dash = lambda i, v: i > 1 and type(v) is int and v == 0  # noqa: E731
     lines = ["| " + " | ".join(map(str, head)) + " |", "|" + "---|" * len(head)]
-    lines += ["| " + " | ".join("-" if v == 0 and i > 1 else str(v) for i, v in enumerate(r)) + " |" for r in body]
+    lines += ["| " + " | ".join("-" if dash(i, v) else str(v) for i, v in enumerate(r)) + " |" for r in body]
     return "\n".join(lines)
 
 

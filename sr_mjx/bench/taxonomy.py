@@ -13,8 +13,8 @@ Rules, in order (Table 1, and where sr_mjx adds a rule it says so):
    (``no_plan:<stage>``, the furthest stage that failed);
 3. planned but not lifted (the object did not rise with the hand and sit between the fingers
    after the lift): if another object moved more than ``HIT_DISTANCE`` before the end of the lift
-   it ``hit_obstacle`` -> PEF during when the obstacles' error exceeds the threshold, else PLF
-   during; otherwise ``failed_to_lift`` -> PEF during when the target's error exceeds the
+   it ``hit_obstacle`` -> PEF during when the obstacles' or the target's error exceeds the
+   threshold (Table 1's planning failure needs "no perception failure"), else PLF during; otherwise ``failed_to_lift`` -> PEF during when the target's error exceeds the
    threshold, else PLF during;
 4. lifted but not released inside the bin -> EF post, ``dropped_in_transit`` (not with the hand
    when it reached the drop-off) or ``released_outside_bin``;
@@ -89,7 +89,7 @@ def judge(f: PickFacts, threshold: float = DEFAULT_THRESHOLD) -> Verdict:
         return Verdict("SIM", None, f"simulation_error: {f.simulation_error}", False, False, disturbed)
     if not lifted(f):
         if f.moved_before_lift > HIT_DISTANCE:
-            return Verdict("PEF" if bad_obstacle else "PLF", "during", "hit_obstacle", False, False, True)
+            return Verdict("PEF" if bad_obstacle or bad_target else "PLF", "during", "hit_obstacle", False, False, True)
         return Verdict("PEF" if bad_target else "PLF", "during", "failed_to_lift", False, False, disturbed)
     if not f.in_bin:
         dropped = f.slip_at_dropoff is None or f.slip_at_dropoff > HELD_SLIP

@@ -11,12 +11,22 @@ from scipy.spatial import cKDTree
 _POINTS: dict = {}  # (object id, source, mesh file) -> model points
 
 
-def model_points(model, n: int = 1000) -> np.ndarray:
-    """Up to ``n`` vertices of the object's visual mesh (object frame): the ADD-S model points."""
-    key = (model.object_id, model.source, model.mesh_path)
+MODEL_POINTS = 1000  # ADD / ADD-S model points per object
+MODEL_POINTS_SEED = 0
+
+
+def model_points(model, n: int = MODEL_POINTS) -> np.ndarray:
+    """``n`` points (object frame, m) spread uniformly by area over the object's visual mesh, with
+    a fixed seed: the ADD / ADD-S model points. (The mesh's vertices would not do: a box proxy has
+    8, so a slide along a face, which ADD-S should forgive, counted in full.) The points' spacing
+    leaves ADD-S a floor of a few mm: a 1 cm slide along the cracker-box proxy's longest edge
+    scores 6.2 mm (5.2 mm with 2,000 points; ~1.7 mm of it is the end faces moving)."""
+    import trimesh
+
+    key = (model.object_id, model.source, model.mesh_path, n)
     if key not in _POINTS:
-        v = np.asarray(model.visual.vertices, float)
-        _POINTS[key] = v[:: max(1, len(v) // n)][:n]
+        points, _ = trimesh.sample.sample_surface(model.visual, n, seed=MODEL_POINTS_SEED)
+        _POINTS[key] = np.asarray(points, float)
     return _POINTS[key]
 
 
@@ -49,7 +59,7 @@ def translation_error(T_true: np.ndarray, T_est: np.ndarray) -> float:
 
 def estimate_metrics(points: np.ndarray, true_pose, estimated_pose, symmetry_axis: np.ndarray | None = None) -> dict:
     """Every metric of one estimate (poses ``[x y z qx qy qz qw]``; None: missed), rounded to
-    0.1 mm / 0.01 deg: ``{"missed", "add_m", "add_s_m", "rotation_deg", "translation_m"}``.
+    0.01 mm / 0.01 deg: ``{"missed", "add_m", "add_s_m", "rotation_deg", "translation_m"}``.
     With the object's ``symmetry_axis`` (object frame, ``symmetry.symmetry_axis``) the rotation
     error ignores turns about it."""
     from ..common.poses import xyzquat_to_pose

@@ -1,7 +1,8 @@
 """How much of each object the robot's camera sees: the visible fraction of an object is its
 pixels in the segmentation of the scene over its pixels with the *other objects* taken out of the
 world (the robot, stowed, and the table stay: they are in both renders, so only occlusion by other
-objects and the image border lower it). Occluded objects get worse pose estimates
+objects lowers it; the image border crops both renders alike, so an object half out of view
+counts as fully visible). Occluded objects get worse pose estimates
 (``perception.pose_noise``, ``visibility_scaled``) and masks below a visible fraction are dropped
 (``perception.model_free``). Fractions lie in [0, 1]; an object with no pixel even alone has 0.
 """

@@ -41,7 +41,7 @@ def camera_record(camera: CameraSpec, **extra) -> dict:
     if bad:
         raise RenderError(f"camera record keys {bad} are not part of the camera file format ({INFORMATIVE})")
     rec = {"width": camera.width, "height": camera.height, "fx": camera.fx, "fy": camera.fy, "cx": camera.cx, "cy": camera.cy,
-           "camera_to_world": np.round(camera.pose, 6).tolist(), "axes": AXES}
+           "camera_to_world": np.round(camera.pose, 9).tolist(), "axes": AXES}  # 1e-9: a rotation rounded to 1e-6 can miss the reader's orthonormality check
     rec.update(extra)
     return rec
 

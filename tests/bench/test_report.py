@@ -108,3 +108,10 @@ def test_calibration_verdicts_refuse_an_unknown_prediction_field():
 
     with pytest.raises(SrMjxError, match="unknown prediction field"):
         calibration_verdicts([], "predicted")
+
+
+def test_markdown_tables_dash_zero_counts_but_keep_zero_rates():
+    from sr_mjx.bench.report import _md
+
+    line = _md([["object", "count", "S", "rate"], ["mug", 0, 0, 0.0]]).splitlines()[-1]
+    assert line == "| mug | 0 | - | 0.0 |"

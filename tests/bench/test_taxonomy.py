@@ -41,9 +41,9 @@ def test_failed_lift_type_follows_the_target_error(error, expected):
     assert (v.type, v.phase, v.reason, v.grasp_success) == (expected, "during", "failed_to_lift", False)
 
 
-@pytest.mark.parametrize("error,expected", [(0.05, "PEF"), (0.0, "PLF")])
-def test_hitting_an_obstacle_type_follows_the_obstacle_error(error, expected):
-    v = verdict(obstacle_error=error, rise=0.0, in_bin=False, moved_before_lift=0.03)
+@pytest.mark.parametrize("obstacle,target,expected", [(0.05, 0.0, "PEF"), (0.0, 0.05, "PEF"), (0.0, 0.01, "PLF")])
+def test_hitting_an_obstacle_is_a_planning_failure_only_without_a_perception_failure(obstacle, target, expected):
+    v = verdict(obstacle_error=obstacle, target_error=target, rise=0.0, in_bin=False, moved_before_lift=0.03)
     assert (v.type, v.phase, v.reason) == (expected, "during", "hit_obstacle")
 
 

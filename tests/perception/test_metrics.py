@@ -47,3 +47,21 @@ def test_estimate_metrics_of_a_miss_and_of_a_shift():
     assert estimate_metrics(CUBE, [0, 0, 0, 0, 0, 0, 1], None)["missed"]
     m = estimate_metrics(CUBE, [0, 0, 0, 0, 0, 0, 1], [0.03, 0.04, 0, 0, 0, 0, 1])
     assert np.isclose(m["add_m"], 0.05) and np.isclose(m["translation_m"], 0.05) and m["rotation_deg"] == 0.0
+
+
+def test_model_points_cover_the_surface_of_a_box_proxy():
+    """The cracker-box proxy (an 8-vertex box): 1,000 points spread over its faces, so a 1 cm slide
+    along its longest edge is an ADD-S error of a few mm (its end faces' share of the surface
+    times the slide, plus the points' spacing), where its 8 corners would count the whole slide."""
+    from sr_mjx.assets.objects import load_object
+    from sr_mjx.perception.metrics import model_points
+
+    model = load_object("003_cracker_box", "proxy")
+    points = model_points(model)
+    assert len(model.visual.vertices) == 8 and points.shape == (1000, 3)
+    assert np.array_equal(points, model_points(model))  # fixed seed
+    assert np.abs(model.visual.nearest.signed_distance(points)).max() < 1e-6  # on the surface
+    slide = pose(0.01 * np.eye(3)[np.argmax(np.ptp(points, axis=0))])  # along the box's longest edge
+    corners = np.asarray(model.visual.vertices, float)
+    assert add(points, pose(), slide) > 0.0099 and np.isclose(add_s(corners, pose(), slide), 0.01)
+    assert add_s(points, pose(), slide) < 0.007

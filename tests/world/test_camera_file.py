@@ -35,3 +35,15 @@ def test_a_rotation_that_is_not_one_is_refused(tmp_path):
     (tmp_path / "c.json").write_text(json.dumps(rec))
     with pytest.raises(CameraFileError, match="rotation"):
         load_camera_file(tmp_path / "c.json")
+
+
+def test_written_camera_files_read_back_for_any_orientation(tmp_path):
+    """Rounded as written, 500 random camera orientations still pass the reader's rotation check."""
+    from scipy.spatial.transform import Rotation
+
+    path = tmp_path / "camera.json"
+    for R in Rotation.random(500, random_state=0).as_matrix():
+        pose = np.eye(4)
+        pose[:3, :3], pose[:3, 3] = R, [1.2, -0.4, 1.5]
+        path.write_text(json.dumps(camera_record(CameraSpec(64, 48, 60.0, 60.0, 31.5, 23.5, pose))))
+        assert np.allclose(load_camera_file(path).pose, pose, atol=1e-8)
