@@ -111,7 +111,10 @@ def polygons_overlap(a, b, clearance: float = 0.0):
     (separating axis theorem: two convex polygons are apart iff one of them has an edge with the
     other entirely on its outer side; only each polygon's vertices against the other's edges are
     projected, 2 K^2 products). Exact for ``clearance`` 0; with a clearance it is exact when an
-    edge faces the gap and conservative corner to corner (up to sqrt(2) x ``clearance`` asked)."""
+    edge faces the gap and conservative corner to corner: there it asks ``clearance`` divided by
+    the cosine of the angle between the gap and the nearest edge normal, a little more for the
+    footprints' obtuse corners, without bound for acute ones (two 11 deg corners tip to tip are refused 9 cm
+    apart at a 1 cm clearance)."""
     return overlap_with_edges(a, *_edges(a), b, *_edges(b), clearance)
 
 

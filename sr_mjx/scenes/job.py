@@ -30,13 +30,14 @@ from ..common.files import atomic_write_json, check_writable_dir
 from ..common.jsonl import append_jsonl, read_jsonl, rewrite_jsonl, sum_fields
 from ..reach.map import ReachConfig, ReachMap, compute_reach_map
 from ..world.table import TableSpec
-from .config import JobConfig, load_job_config
+from .config import JobConfig, job_sampler_version, load_job_config
 from .files import Scene, SceneObject, near_to_far, random_order, save_scenes
 from .grasp_pool import ensure_grasp_sets
 from .rows import parse_planned_row, parse_progress_row, parse_survivor_row
 from .sampler import (
     REJECT_FOOTPRINT,
     REJECT_REACH,
+    SAMPLER_VERSION,
     SamplerConfig,
     build_tables,
     sample_candidates,
@@ -176,6 +177,10 @@ def open_job_dir(out: Path, cfg: JobConfig, header: dict, resume: bool, outputs)
         if old != cfg:
             diff = {k: (getattr(old, k), getattr(cfg, k)) for k in asdict(cfg) if getattr(old, k) != getattr(cfg, k)}
             raise SrMjxError(f"--resume with other settings than the run in {str(out)!r} (recorded, asked): {diff}")
+        sampler = job_sampler_version(out)
+        if sampler != SAMPLER_VERSION:
+            raise SrMjxError(f"the job in {str(out)!r} sampled its candidates with sampler version {sampler}, this sr_mjx samples with "
+                             f"{SAMPLER_VERSION}: resuming would mix two candidate distributions; start a new job in another --out")
         return
     if left and resume:
         raise SrMjxError(f"{out} holds {', '.join(left)} without job.json: not a job directory sr_mjx wrote, so it cannot be "
@@ -183,7 +188,7 @@ def open_job_dir(out: Path, cfg: JobConfig, header: dict, resume: bool, outputs)
     held = (["job.json"] if job_path.is_file() else []) + left
     if held:
         raise SrMjxError(f"{out} already holds a scene job ({', '.join(held)}); pass --resume to continue it or choose another --out")
-    atomic_write_json(job_path, header)
+    atomic_write_json(job_path, {**header, "sampler": SAMPLER_VERSION})
 
 
 def generate(cfg: JobConfig, out: str | Path, resume: bool = False, progress: bool = True, stop_after_chunks: int | None = None) -> dict:

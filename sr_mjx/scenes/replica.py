@@ -19,6 +19,7 @@ from .config import JobConfig
 from .files import near_to_far, save_scenes
 from .job import Screener, survivor_scene
 from .plan_filter import plan_survivor
+from .sampler import N_OBJECTS
 from .scene_checks import MAX_PUBLISHED_SWAPS
 
 
@@ -31,15 +32,15 @@ def order_disagreement(order: list[str], reference: list[str]) -> int:
 
 def load_reference(path: str | Path) -> list[dict]:
     """The published scene list: ``{"scenes": [{"scene_id", "nearest_first", "random"}]}`` with
-    5 distinct catalogue objects per scene, both orders listing the same objects, distinct ids."""
+    ``N_OBJECTS`` (5) distinct catalogue objects per scene (the sampler's scene size), both orders listing the same objects, distinct ids."""
     top = Field(read_json(path, "SceneReplica scene list (pass --reference FILE)"), str(path)).dict(required=("scenes",), optional=("description",))
     if "description" in top:
         top["description"].str(max_len=100_000)
     out = []
     for e in top["scenes"].list(min_len=1, max_len=1000):
         d = e.dict(required=("scene_id", "nearest_first", "random"))
-        near = [o.str(choices=CATALOGUE) for o in d["nearest_first"].list(min_len=1, max_len=16)]
-        rand = [o.str(choices=CATALOGUE) for o in d["random"].list(min_len=1, max_len=16)]
+        near = [o.str(choices=CATALOGUE) for o in d["nearest_first"].list(min_len=N_OBJECTS, max_len=N_OBJECTS)]
+        rand = [o.str(choices=CATALOGUE) for o in d["random"].list(min_len=N_OBJECTS, max_len=N_OBJECTS)]
         if len(set(near)) != len(near) or sorted(near) != sorted(rand):
             e.fail("nearest_first and random must list the same distinct objects")
         out.append({"scene_id": d["scene_id"].int(0, 10**6), "nearest_first": near, "random": rand})

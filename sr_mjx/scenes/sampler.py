@@ -32,6 +32,7 @@ from .footprints import (
 )
 
 N_OBJECTS = 5
+SAMPLER_VERSION = 2  # recorded in job.json; 2: the anchor distance's two terms are independent draws (1 drew both from one key)
 
 
 MAX_POSES = 8
@@ -207,11 +208,11 @@ def sample_candidate(t: SamplerTables, cfg: SamplerConfig, key, fixed_objects=No
     reject = code0
     keys = jax.random.split(k_place, N_OBJECTS)
     for i in range(1, N_OBJECTS):  # static unroll over the 5 objects
-        ka, kt, kd = jax.random.split(keys[i], 3)
+        ka, kt, kd, ks = jax.random.split(keys[i], 4)
         anchor = jax.random.randint(ka, (cfg.tries,), 0, i)
         theta = jax.random.uniform(kt, (cfg.tries,), maxval=2 * jnp.pi)
         rsum = radii[i] + radii[anchor]
-        dist = jax.random.uniform(kd, (cfg.tries,), minval=0.6, maxval=1.0) * rsum + jax.random.uniform(kd, (cfg.tries,), maxval=cfg.spread)
+        dist = jax.random.uniform(kd, (cfg.tries,), minval=0.6, maxval=1.0) * rsum + jax.random.uniform(ks, (cfg.tries,), maxval=cfg.spread)
         raw = xy[anchor] + dist[:, None] * jnp.stack([jnp.cos(theta), jnp.sin(theta)], axis=1)
         snapped = jnp.round((raw - origin) / res) * res + origin
         pi, polyi, ni, di, oki, codei = choose(snapped, i, placed_poly, placed_n, placed_d, i)

@@ -123,9 +123,11 @@ class Selection:
     n_candidates: int
 
     def summary(self) -> dict:
-        r = np.array(self.random_scores) if self.random_scores else np.array([np.nan])
-        return {"score_nats": round(self.score, 4), "random_valid_mean": round(float(np.nanmean(r)), 4),
-                "random_valid_max": round(float(np.nanmax(r)), 4), "random_valid_draws": len(self.random_scores),
+        """The score beside random valid selections' mean and best (None when no random draw was
+        a valid selection: a narrow count range can leave none)."""
+        r = np.asarray(self.random_scores, float)
+        return {"score_nats": round(self.score, 4), "random_valid_mean": round(float(r.mean()), 4) if len(r) else None,
+                "random_valid_max": round(float(r.max()), 4) if len(r) else None, "random_valid_draws": len(r),
                 "n_candidates": self.n_candidates}
 
 

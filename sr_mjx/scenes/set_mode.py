@@ -99,7 +99,7 @@ class _Checks:
         survivors, verdicts = [], []
         for r, passed, poses, reason in zip(rows, ok, final, reasons):
             key = (r["chunk"], r["index"])
-            if passed:
+            if passed and key not in self.survivors:  # present already: a run killed between the two appends below
                 s = {"chunk": r["chunk"], "index": r["index"], "objects": r["objects"], "stable_poses": r["stable_poses"],
                      "yaws": r["yaws"], "poses": np.asarray(poses).tolist(), "cells": r["cells"]}
                 survivors.append(s)

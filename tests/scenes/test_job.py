@@ -95,3 +95,18 @@ def test_resuming_progress_files_without_their_job_file_is_refused(tmp_path, coa
     with pytest.raises(SrMjxError, match="without job.json"):
         generate(CFG, r, resume=True, progress=False)
     assert (r / "progress.jsonl").read_text() == '{"chunk": 0}\n'
+
+
+def test_resuming_a_job_of_another_sampler_version_is_refused(full_run, tmp_path):
+    """A job.json from before the sampler's version was recorded (version 1) is not resumed with
+    today's sampler: the candidates would mix two distributions."""
+    import json
+    import shutil
+
+    d, _ = full_run
+    old = shutil.copytree(d, tmp_path / "old_sampler")
+    header = json.loads((old / "job.json").read_text())
+    assert header.pop("sampler") >= 2
+    (old / "job.json").write_text(json.dumps(header))
+    with pytest.raises(SrMjxError, match="sampler version 1"):
+        generate(CFG, old, resume=True, progress=False)

@@ -40,3 +40,15 @@ def test_order_disagreement_counts_swapped_pairs():
     assert order_disagreement(ref, ref) == 0
     assert order_disagreement(["b", "a", "c", "d"], ref) == 1
     assert order_disagreement(ref[::-1], ref) == 6
+
+
+def test_a_reference_scene_of_two_objects_is_refused_naming_the_field(tmp_path):
+    import json
+
+    from sr_mjx.common.errors import SrMjxError
+    from sr_mjx.scenes.replica import load_reference
+
+    objs = ["003_cracker_box", "024_bowl"]
+    (tmp_path / "ref.json").write_text(json.dumps({"scenes": [{"scene_id": 1, "nearest_first": objs, "random": objs}]}))
+    with pytest.raises(SrMjxError, match="nearest_first"):
+        load_reference(tmp_path / "ref.json")

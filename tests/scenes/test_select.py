@@ -98,3 +98,13 @@ def test_twenty_starts_stop_below_the_optimum_of_small_pools(pool_seed):
     stops below the exhaustive optimum on these pools."""
     objs, poses, universe, best = _small_pool(pool_seed)
     assert select_scenes(objs, poses, universe, 3, (0, 3), seed=0, restarts=20).score < best - 1e-6
+
+
+def test_a_selection_without_random_valid_draws_writes_no_baseline(tmp_path):
+    """No random valid draw (a narrow count range): the summary says None and can be written."""
+    from sr_mjx.common.files import atomic_write_json, read_json
+    from sr_mjx.scenes.select import Selection
+
+    s = Selection([0, 1], 1.5, {"a": 1}, [], 10).summary()
+    assert s["random_valid_draws"] == 0 and s["random_valid_mean"] is None and s["random_valid_max"] is None
+    assert read_json(atomic_write_json(tmp_path / "s.json", s)) == s

@@ -92,3 +92,34 @@ def test_set_mode_score_is_at_least_screening_modes(set_run, tmp_path, coarse_re
     plan_stage(cfg, d, progress=False)
     screening = select_stage(cfg, d, n=N, count_range=COUNTS, require_plan=True)
     assert summary["score_nats"] >= screening["score_nats"] - 1e-9
+
+
+def test_a_settle_killed_between_its_two_appends_resumes_without_a_duplicate_survivor(tmp_path, monkeypatch):
+    """Killed after the survivors' append and before the verdicts': the resumed settle writes the
+    verdict and not the survivor row again, as an uninterrupted run would."""
+    import numpy as np
+
+    import sr_mjx.scenes.set_mode as sm
+    from sr_mjx.scenes.config import JobConfig
+
+    class Screener:  # every candidate settles where it was put
+        def settle_rows(self, rows):
+            return np.ones(len(rows), bool), np.tile([0.7, 0, 0.8, 0, 0, 0, 1.0], (len(rows), 5, 1)), ["ok"] * len(rows)
+
+    row = {"chunk": 0, "index": 3, "objects": ["003_cracker_box", "004_sugar_box", "005_tomato_soup_can", "006_mustard_bottle",
+                                               "007_tuna_fish_can"], "stable_poses": [0] * 5, "yaws": [0.0] * 5, "cells": [[1, 1]] * 5,
+           "xy": [[0.7, 0.0]] * 5}
+    real = sm.append_jsonl
+
+    def killed_after_survivors(path, rows):
+        real(path, rows)
+        if path.name == "survivors.jsonl":
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(sm, "append_jsonl", killed_after_survivors)
+    with pytest.raises(KeyboardInterrupt):
+        sm._Checks(Screener(), JobConfig(plan_workers=1), tmp_path).settle([row])
+    monkeypatch.setattr(sm, "append_jsonl", real)
+    sm._Checks(Screener(), JobConfig(plan_workers=1), tmp_path).settle([row])
+    assert len((tmp_path / "survivors.jsonl").read_text().splitlines()) == 1
+    assert len((tmp_path / "settled.jsonl").read_text().splitlines()) == 1
