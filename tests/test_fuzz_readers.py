@@ -197,8 +197,9 @@ def _job_doc():
 
 
 def _reference_doc():
-    return {"description": "x", "scenes": [{"scene_id": 10, "nearest_first": ["024_bowl", "004_sugar_box"], "random": ["004_sugar_box", "024_bowl"]},
-                                           {"scene_id": 11, "nearest_first": ["025_mug"], "random": ["025_mug"]}]}
+    five = ["024_bowl", "004_sugar_box", "025_mug", "011_banana", "037_scissors"]
+    return {"description": "x", "scenes": [{"scene_id": 10, "nearest_first": five, "random": five[::-1]},
+                                           {"scene_id": 11, "nearest_first": five[1:] + five[:1], "random": five}]}
 
 
 def _world_doc():

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from sr_mjx.assets.robots import FETCH
 from sr_mjx.common.poses import pose_matrix
@@ -141,3 +142,34 @@ def test_a_pick_that_plans_in_full_wins_over_one_that_failed_at_home(planner, mo
     assert [a["failed_stage"] for a in result.attempts] == ["home", None]
     assert result.success and result.failed_stage is None
     assert result.grasp_index == result.attempts[1]["index"]
+
+
+def _edited_plan(path, edit):
+    d = json.loads(path.read_text())
+    edit(d)
+    path.write_text(json.dumps(d))
+    return path
+
+
+def _set(d, **values):
+    d.update(values)
+
+
+@pytest.mark.parametrize("edit,message", [
+    (lambda d: _set(d, success=False, failed_stage="standoff"), "failed pick names the stage"),
+    (lambda d: _set(d, success=False, failed_stage=None), "failed pick names the stage"),
+    (lambda d: _set(d, object="not_an_object"), "object"),
+    (lambda d: _set(d, ee_T_object=None), "ee_T_object"),
+    (lambda d: d["stages"].pop(3), "gap"),
+    (lambda d: d["stages"][4]["q"].__setitem__(0, [x + 1.0 for x in d["stages"][4]["q"][0]]), "does not start where"),
+])
+def test_a_contradictory_pick_plan_file_is_refused(planner, tmp_path, edit, message):
+    """Files that contradict themselves (a failure with every later stage, no stage named, an
+    unknown object, a success without the carried pose, a missing stage, stages that do not join)."""
+    from sr_mjx.common.errors import FileFormatError
+
+    result = plan_pick(planner, BOX, box_grasp()[None])
+    assert result.success, result.reason
+    path = _edited_plan(result.save(tmp_path / "pick.json", FETCH), edit)
+    with pytest.raises(FileFormatError, match=message):
+        PickResult.load(path)
