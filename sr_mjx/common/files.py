@@ -82,6 +82,15 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
+def atomic_write_png(path: str | os.PathLike, image) -> Path:
+    """A PIL image as PNG, written atomically (``atomic_write_bytes``)."""
+    import io
+
+    buf = io.BytesIO()
+    image.save(buf, format="PNG")
+    return atomic_write_bytes(path, buf.getvalue())
+
+
 def atomic_write_json(path: str | os.PathLike, obj, indent: int | None = 1) -> Path:
     """``obj`` as JSON (NaN and infinities refused: they are not JSON), written atomically."""
     try:

@@ -2,8 +2,10 @@
 it: a turn of a can about its own axis changes nothing a camera or a gripper can tell, so it is
 no rotation error (SceneReplica's cans, the bowl and the marker).
 
-``symmetry_axis`` tests each principal axis of the object's surface (PCA of surface samples,
-object frame): the axis is a continuous symmetry axis when turning the surface about it by 30,
+``symmetry_axis`` tests each principal axis of the object's surface (the eigenvectors of its
+exact area-weighted second moment, summed over the triangles, object frame: a surface of
+revolution, or a regular prism, has its axis exactly among them, where a PCA of 2,000 samples put
+the proxy soup can's 2.7 deg off): the axis is a continuous symmetry axis when turning the surface about it by 30,
 60, 90 and 135 deg leaves 99 % of the turned samples within the sampling tolerance of the
 surface (99th percentile of the nearest-neighbour distance; tolerance twice that of two
 independent samplings plus 1 mm, so a many-sided proxy cylinder counts as round, while a box,
@@ -45,12 +47,26 @@ def _axis(model) -> tuple[float, ...] | None:
     c = np.asarray(trimesh.sample.sample_surface(mesh, 4000, seed=2)[0])
     tree = cKDTree(b)
     tol = 2.0 * float(np.percentile(cKDTree(c).query(a)[0], 99)) + 0.001
-    centre = a.mean(axis=0)
-    _, _, vt = np.linalg.svd(a - centre, full_matrices=False)
-    for axis in vt:
+    centre, second = surface_moments(mesh)
+    _, vecs = np.linalg.eigh(second)
+    for axis in vecs.T[::-1]:  # largest spread first, as the samples' principal axes were tried
         if all(np.percentile(tree.query((a - centre) @ _rotation(axis, np.radians(t)).T + centre)[0], 99) < tol for t in TEST_ANGLES_DEG):
             return tuple(float(x) for x in axis)
     return None
+
+
+def surface_moments(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """The area-weighted centroid (3,) and central second moment (3, 3) of a triangle surface
+    (m, m^2 per unit area), exact: a uniform triangle (a, b, c) of area A contributes
+    A / 12 (a a^T + b b^T + c c^T + s s^T), s = a + b + c, to the integral of x x^T."""
+    tri = np.asarray(mesh.triangles, float)  # (F, 3, 3)
+    area = np.asarray(mesh.area_faces, float)
+    total = area.sum()
+    centre = (area[:, None] * tri.mean(axis=1)).sum(axis=0) / total
+    t = tri - centre
+    s = t.sum(axis=1)
+    raw = np.einsum("f,fvi,fvj->ij", area, t, t) + np.einsum("f,fi,fj->ij", area, s, s)
+    return centre, raw / (12.0 * total)
 
 
 def symmetric_rotation_error(T_true: np.ndarray, T_est: np.ndarray, axis: np.ndarray | None) -> float:

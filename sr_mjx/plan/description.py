@@ -48,7 +48,7 @@ class WorldDescription:
     @classmethod
     def from_dict(cls, d, where: str = "world description") -> "WorldDescription":
         """From the JSON form (``to_dict``), strictly checked: known robot, a full table, catalogue
-        objects with a source and a pose with a unit quaternion."""
+        objects each with a pose with a unit quaternion and optionally a source (default "auto")."""
         from ..assets.catalogue import CATALOGUE
         from ..assets.robots import ROBOTS
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..assets.objects import load_object
-from ..common.files import atomic_write_json
+from ..common.files import atomic_write_json, atomic_write_png
 
 
 @dataclass
@@ -101,7 +101,7 @@ def render_stage(scene_file: str | Path, out_dir: str | Path, camera=None, width
         sheet = Image.new("RGB", (cols * 320, rows_n * 240), (255, 255, 255))
         for i, t in enumerate(thumbs):
             sheet.paste(t, ((i % cols) * 320, (i // cols) * 240))
-        sheet.save(out_dir / "contact_sheet.png")
+        atomic_write_png(out_dir / "contact_sheet.png", sheet)
         written.append(str(out_dir / "contact_sheet.png"))
     written += collect_sheets(sheets, out_dir)
     return written

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..common.errors import RenderError
+from ..common.files import atomic_write_png
 
 
 def object_outlines(segmentation: np.ndarray, n_objects: int, width_px: int = 1) -> np.ndarray:
@@ -86,8 +87,5 @@ def overlay_stage(scene_file: str | Path, scene_id: int, live_image: str | Path,
     names = [o.object_id for o in chosen[0].objects]
     image = blend_overlay(res.rgb, live, res.segmentation, names, alpha)
     out_file = Path(out_file)
-    out_file.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out_file.with_name(out_file.name + ".tmp.png")
-    Image.fromarray(image).save(tmp)
-    tmp.replace(out_file)
+    atomic_write_png(out_file, Image.fromarray(image))
     return {"overlay": str(out_file), "camera": camera_record(view.camera), "objects": names, "not_in_view": view.unframed}

@@ -63,8 +63,9 @@ def parse_planned_row(f: Field) -> dict:
         if "seconds" in vd:
             verdicts[k]["seconds"] = vd["seconds"].float(0.0, 1e7, unit="s")
     feasible = d["feasible"].bool()
-    if feasible and not all(v["feasible"] for v in verdicts.values()):
-        d["feasible"].fail("the scene is marked feasible but one of its objects is not")
+    if feasible != all(v["feasible"] for v in verdicts.values()):
+        d["feasible"].fail(f"the scene is marked {'feasible' if feasible else 'infeasible'} but its object verdicts say "
+                           f"{'not every' if feasible else 'every'} object can be picked (the filter stops at the first infeasible one)")
     return {"chunk": d["chunk"].int(-10**9, 10**9), "index": d["index"].int(0, 2**31), "feasible": feasible,
             "objects": verdicts, "seconds": d["seconds"].float(0.0, 1e7, unit="s")}
 

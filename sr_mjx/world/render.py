@@ -353,23 +353,25 @@ def save_pngs(result: RenderResult, stem) -> dict[str, Path]:
     result holds; returns {"rgb"|"depth"|"seg": path}."""
     from PIL import Image
 
+    from ..common.files import atomic_write_png
+
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     paths: dict[str, Path] = {}
     if result.rgb is not None:
         p = stem.parent / f"{stem.name}_rgb.png"
-        Image.fromarray(result.rgb, mode="RGB").save(p)
+        atomic_write_png(p, Image.fromarray(result.rgb, mode="RGB"))
         paths["rgb"] = p
     if result.depth is not None:
         p = stem.parent / f"{stem.name}_depth.png"
         mm = np.where(np.isfinite(result.depth), result.depth, 0.0) * 1000.0
         mm = np.clip(np.round(mm), 0, 65535).astype(np.uint16)
-        Image.fromarray(mm).save(p)  # mode I;16
+        atomic_write_png(p, Image.fromarray(mm))  # mode I;16
         paths["depth"] = p
     if result.segmentation is not None:
         p = stem.parent / f"{stem.name}_seg.png"
         colours = segmentation_colours(len(result.object_bodies))
-        Image.fromarray(colours[result.segmentation], mode="RGB").save(p)
+        atomic_write_png(p, Image.fromarray(colours[result.segmentation], mode="RGB"))
         paths["seg"] = p
     if not paths:
         raise RenderError("the RenderResult holds no image to save")

@@ -9,9 +9,33 @@ from sr_mjx.perception.metrics import estimate_metrics, model_points
 from sr_mjx.perception.symmetry import _rotation, symmetric_rotation_error, symmetry_axis
 
 
-@pytest.mark.parametrize("oid", ["005_tomato_soup_can", "007_tuna_fish_can"])
-def test_cans_have_a_symmetry_axis(oid):
-    assert symmetry_axis(load_object(oid, "proxy")) is not None
+@pytest.mark.parametrize("oid,frame_axis", [("005_tomato_soup_can", 2), ("007_tuna_fish_can", 2), ("024_bowl", 2), ("040_large_marker", 1)])
+def test_round_proxies_have_their_exact_axis(oid, frame_axis):
+    """The proxies are built about a frame axis: found to within 0.1 deg (the surface's exact
+    second moment; a PCA of samples put the soup can's 2.7 deg off)."""
+    axis = symmetry_axis(load_object(oid, "proxy"))
+    assert axis is not None and np.degrees(np.arccos(min(1.0, abs(axis[frame_axis])))) < 0.1
+
+
+def test_surface_moments_of_a_box_are_exact():
+    """A 2 x 4 x 6 box: centroid at its centre, second moment per unit area from the faces."""
+    import trimesh
+
+    from sr_mjx.perception.symmetry import surface_moments
+
+    box = trimesh.creation.box((2.0, 4.0, 6.0))
+    centre, second = surface_moments(box)
+    sizes, area = np.array([2.0, 4.0, 6.0]), box.area
+    expected = []
+    for i in range(3):  # faces normal to j (at +-size_j/2) and the four faces along i
+        others = [j for j in range(3) if j != i]
+        m = 0.0
+        for j in others:
+            k = [x for x in others if x != j][0]
+            m += 2 * sizes[k] * sizes[i] * sizes[i] ** 2 / 12  # the two faces normal to j span i
+        m += 2 * sizes[others[0]] * sizes[others[1]] * (sizes[i] / 2) ** 2  # the two faces normal to i
+        expected.append(m / area)
+    assert np.allclose(centre, 0.0, atol=1e-12) and np.allclose(second, np.diag(expected))
 
 
 @pytest.mark.parametrize("oid", ["003_cracker_box", "035_power_drill", "025_mug"])
