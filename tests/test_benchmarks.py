@@ -98,3 +98,22 @@ def test_agreement_pooling_sums_trials_per_object_with_a_wilson_interval(tmp_pat
     (tmp_path / "c.json").write_text(json.dumps(other))
     with pytest.raises(SystemExit, match="mjx_sat_edge_stage"):
         pool([a, str(tmp_path / "c.json")])
+
+
+def test_outcome_rules_redecide_only_slipped_and_missed_trials(monkeypatch):
+    """``study_outcome_rules.reclassify``: a failed trial is missed when no finger is within the
+    rule's distance (or the fingers' opening is under it); other outcomes keep their class."""
+    import numpy as np
+
+    monkeypatch.syspath_prepend(str(REPO / "benchmarks"))
+    from study_outcome_rules import reclassify
+
+    from sr_mjx.grasps.trials import OUTCOMES
+
+    out = np.array([OUTCOMES.index(o) for o in ("success", "slipped", "missed", "missed", "unstable")])
+    opening = np.array([np.nan, 0.0, 0.0, 0.03, np.nan])
+    gap = np.array([np.nan, 0.004, 0.001, -0.001, np.nan])
+    names = lambda a: [OUTCOMES[i] for i in a]  # noqa: E731
+    assert names(reclassify(out, opening, gap, "touch")) == names(out)
+    assert names(reclassify(out, opening, gap, "within_3mm")) == ["success", "missed", "slipped", "slipped", "unstable"]
+    assert names(reclassify(out, opening, gap, "opening_1mm")) == ["success", "missed", "missed", "slipped", "unstable"]
