@@ -100,9 +100,7 @@ class WorldPlanner:
         self.space = JointSpace(self.limits, self.checker.valid_state, self.resolution)
 
     def reseed(self, seed: int) -> None:
-        """Restart the generator of the IK seeds and OMPL's process-wide generator from ``seed``
-        (``ompl_space.seed_ompl`` forced), so the next plans do not depend on what was planned
-        before in this process."""
+        """Restart the IK seeds' generator and OMPL's process-wide one (forced) from ``seed``."""
         self.rng = np.random.default_rng(seed)
         seed_ompl(seed, force=True)
 

@@ -115,3 +115,25 @@ def test_markdown_tables_dash_zero_counts_but_keep_zero_rates():
 
     line = _md([["object", "count", "S", "rate"], ["mug", 0, 0, 0.0]]).splitlines()[-1]
     assert line == "| mug | 0 | - | 0.0 |"
+
+
+def test_compare_runs_reports_and_counts_a_changed_verdict(oracle_run, tmp_path, monkeypatch):
+    """``benchmarks/compare_runs.py`` over two runs read by ``load_run``: a run against itself
+    changes nothing; one edited pick is reported with its new type and counted."""
+    import json
+    import shutil
+    from pathlib import Path
+
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parents[2] / "benchmarks"))
+    from compare_runs import compare
+
+    other = shutil.copytree(oracle_run, tmp_path / "other")
+    rows = [json.loads(line) for line in (other / "picks.jsonl").read_text().splitlines()]
+    rows[0] |= {"type": "PLF", "phase": "during", "reason": "failed_to_lift", "grasp_success": False, "pick_place_success": False}
+    (other / "picks.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    same = compare(oracle_run, oracle_run)
+    c = compare(oracle_run, other)
+    assert same["picks_changed"] == 0 and same["before"] == same["after"]
+    assert c["picks_changed"] == 1 and c["changes"][0]["new"]["type"] == "PLF"
+    assert c["after"]["types"]["PLF"] == c["before"]["types"]["PLF"] + 1
+    assert c["before"]["add_s_auc"] == 1.0
