@@ -42,7 +42,6 @@ from sr_mjx.assets.objects import load_object
 from sr_mjx.common.files import atomic_write_json, read_json
 from sr_mjx.common.mjx import amendments  # importing it installs sr_mjx's MJX fixes unless the environment says otherwise
 from sr_mjx.common.mjx_hull_faces import UPSTREAM_CAP
-from sr_mjx.common.mjx_settings import GRASP_TRIALS
 from sr_mjx.grasps.graspability import wilson_interval
 from sr_mjx.grasps.sampling import generate_grasp_set
 from sr_mjx.grasps.trial_world import TrialPhysics, trial_world
@@ -53,6 +52,11 @@ RESULTS = Path(__file__).resolve().parent / "results"
 
 
 FLOOR_SHIFTS_M = (1e-8, 1e-7)  # the native sensitivity floor's object shifts: 10 nm (below float32's resolution at 1 m, ~0.1 um) and 100 nm (about it)
+
+
+# files from before an amendment or option have no key for it: they ran MJX's own code, float32 and GRASP_TRIALS' 10 / 10 caps
+BEFORE = {"grasps_requested": 24, "seed": 0, "mjx_convex": "upstream", "mjx_hull_face_vertex_cap": UPSTREAM_CAP, "mjx_sat_edge_stage": "upstream",
+          "mjx_clamped_actuators": "upstream", "mjx_manifold_points": "upstream", "mjx_float": "float32", "mjx_solver_caps": [10, 10]}
 
 
 def floor_key(shift: float) -> str:
@@ -122,9 +126,10 @@ def pool(paths: list[str]) -> dict:
     with other seeds, so other grasps and perturbations), the pooled agreement and its Wilson 95 %
     interval; the files must be of one source, protocol and MJX code."""
     files = [read_json(Path(p)) for p in paths]
-    keys = ("source", "protocol", "physics") + tuple(k for k in files[0] if k.startswith("mjx_"))
+    keys = ("source", "protocol", "physics") + tuple(sorted({k for f in files for k in f if k.startswith("mjx_")}))
+    setup = lambda f, k: f.get(k, BEFORE.get(k))  # noqa: E731
     for p, f in zip(paths[1:], files[1:]):
-        differ = [k for k in keys if f.get(k) != files[0].get(k)]
+        differ = [k for k in keys if setup(f, k) != setup(files[0], k)]
         if differ:
             raise SystemExit(f"{p} differs from {paths[0]} in {differ}: not samples of one setup")
     objects = {}
@@ -143,7 +148,7 @@ def pool(paths: list[str]) -> dict:
         o |= {"agreement": round(o["agreeing"] / o["trials"], 3), "wilson95": [round(float(lo), 3), round(float(hi), 3)],
               "success_agreement": round(o["success_agreeing"] / o["trials"], 3)}
     n, k = sum(o["trials"] for o in objects.values()), sum(o["agreeing"] for o in objects.values())
-    return {**{k: files[0].get(k) for k in keys}, "pooled_files": [Path(p).name for p in paths], "objects": objects,
+    return {**{k: setup(files[0], k) for k in keys}, "pooled_files": [Path(p).name for p in paths], "objects": objects,
             "overall_agreement": round(k / max(1, n), 3), "trials": n,
             "objects_at_95": sum(o["agreement"] >= 0.95 for o in objects.values()),
             "objects_below_95_by_interval": sorted(oid for oid, o in objects.items() if o["wilson95"][1] < 0.95)}
@@ -160,7 +165,15 @@ def main() -> None:
     ap.add_argument("--out", default=None)
     ap.add_argument("--floor-only", action="store_true", help="only add the native sensitivity floor to objects already measured")
     ap.add_argument("--pool", nargs="+", default=None, metavar="FILE", help="pool result files of independent samples (see above)")
+    ap.add_argument("--mjx-caps", nargs=2, type=int, default=None, metavar=("ITERATIONS", "LS_ITERATIONS"),
+                    help="MJX's solver caps instead of GRASP_TRIALS' (recorded as mjx_solver_caps): is the gap the caps?")
     args = ap.parse_args()
+    if args.mjx_caps:
+        import dataclasses
+
+        from sr_mjx.common import mjx_settings
+
+        mjx_settings.GRASP_TRIALS = dataclasses.replace(mjx_settings.GRASP_TRIALS, iterations=args.mjx_caps[0], ls_iterations=args.mjx_caps[1])
     if args.pool:
         pooled = pool(args.pool)
         for oid, o in pooled["objects"].items():
@@ -172,16 +185,16 @@ def main() -> None:
     source = "ycb" if args.ycb_root else "proxy"
     out_path = Path(args.out or RESULTS / f"mjx_agreement_{source}.json")
     out = read_json(out_path) if out_path.is_file() else {}
+    from sr_mjx.common.mjx_settings import GRASP_TRIALS  # as --mjx-caps left it
+
     code = amendments(GRASP_TRIALS.edge_rules)
     header = {"source": source, "protocol": PROTOCOL, "physics": repr(TrialPhysics()), "trials_requested": args.trials,
               "grasps_requested": args.grasps, "seed": args.seed,
               "mjx_convex": "fixed" if code["convex_edge_fix"] else "upstream", "mjx_hull_face_vertex_cap": code["hull_face_vertex_cap"],
               "mjx_sat_edge_stage": code["sat_edge_stage"], "mjx_clamped_actuators": code["clamped_actuators"],
-              "mjx_manifold_points": code["manifold_points"], "mjx_float": np.dtype(mjx_float()).name}
-    # files from before an amendment have no key for it: they ran MJX's own code (and float32)
-    before = {"grasps_requested": 24, "seed": 0, "mjx_convex": "upstream", "mjx_hull_face_vertex_cap": UPSTREAM_CAP, "mjx_sat_edge_stage": "upstream",
-              "mjx_clamped_actuators": "upstream", "mjx_manifold_points": "upstream", "mjx_float": "float32"}
-    if any(out.get(k, before.get(k)) != v for k, v in header.items() if k != "source"):
+              "mjx_manifold_points": code["manifold_points"], "mjx_float": np.dtype(mjx_float()).name,
+              "mjx_solver_caps": [GRASP_TRIALS.iterations, GRASP_TRIALS.ls_iterations]}
+    if any(out.get(k, BEFORE.get(k)) != v for k, v in header.items() if k != "source"):
         out = {**header, "objects": {}}
     for oid in args.objects:
         if args.floor_only:
