@@ -19,6 +19,7 @@ RESULTS = ROOT / "benchmarks" / "results"
 
 
 def main() -> None:
+    from sr_mjx.bench.pipelines import get_pipeline
     from sr_mjx.bench.poses import write_pose_report
     from sr_mjx.bench.report import write_report
     from sr_mjx.bench.run import BenchmarkRun
@@ -43,10 +44,11 @@ def main() -> None:
             result = BenchmarkRun(scenes, out, pipeline, grasp_dir=grasps).run(progress=False)
             wall = time.perf_counter() - t0
             report = write_report(out)
-            poses = write_pose_report(out)
+            model_based = get_pipeline(pipeline).grasps == "model_based"  # a model-free run estimates no pose
+            poses = write_pose_report(out) if model_based else None
             summary["runs"][f"{set_name}_{pipeline}"] = {"picks": result["picks"], "wall_s": round(wall, 1),
                                                           "stage_s": result["timing"]["seconds"], "table2": report["table2"],
-                                                          "poses_all": poses["table"][-1]}
+                                                          "poses_all": poses["table"][-1] if poses else None}
             print(set_name, pipeline, json.dumps(report["table2"]), f"{wall:.0f} s", flush=True)
     (RESULTS / "bench_reports.json").write_text(json.dumps(summary, indent=1) + "\n")
 

@@ -2,7 +2,8 @@
 """Two benchmark run directories of the same scenes and pipeline side by side, pick by pick: per
 order the pick-and-place and grasping successes, the outcome types (S / PEF / PLF / EF / SIM), the
 ADD-S area of every estimate, and each pick whose verdict (type, phase, reason) or grasp changed,
-matched by (episode, order index). For re-made reports after a change of code: what moved.
+matched by (episode, order index), or that only one of the runs holds (other fields, such as the
+poses after a pick or the grasps tried, are not compared). For re-made reports after a change of code: what moved.
 
     python benchmarks/compare_runs.py --pair OLD_DIR NEW_DIR [--pair ...] [--out FILE.json]
 """
@@ -50,6 +51,8 @@ def compare(old_dir: Path, new_dir: Path) -> dict:
                             "old": dict(zip(("type", "phase", "reason", "grasp"), verdict(o))),
                             "new": dict(zip(("type", "phase", "reason", "grasp"), verdict(r))),
                             "target_add_s_m": [o.get("target_add_s_m"), r.get("target_add_s_m")]})
+    after = {key(r) for r in new}
+    changed += [{"episode": k[0], "order_index": k[1], "object": o["object"], "only_in": "old"} for k, o in before.items() if k not in after]
     return {"old": str(old_dir), "new": str(new_dir), "pipeline": new_settings["pipeline"]["name"],
             "before": summary(old), "after": summary(new), "picks_changed": len(changed), "changes": changed}
 

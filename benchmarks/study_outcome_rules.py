@@ -106,8 +106,12 @@ def main() -> None:
     args = ap.parse_args()
     source = "ycb" if args.ycb_root else "proxy"
     path = Path(args.out or RESULTS / f"outcome_rules_{source}_seed{args.seed}.json")
+    from sr_mjx.common.mjx_settings import GRASP_TRIALS
+    from sr_mjx.world.sim import mjx_float
+
     header = {"source": source, "protocol": PROTOCOL, "grasps_requested": args.grasps, "trials_requested": args.trials, "seed": args.seed,
-              "rules": list(RULES), "distance_cap_m": DIST_CAP_M}
+              "rules": list(RULES), "distance_cap_m": DIST_CAP_M, "mjx_float": np.dtype(mjx_float()).name,
+              "mjx_solver_caps": [GRASP_TRIALS.iterations, GRASP_TRIALS.ls_iterations]}
     out = read_json(path) if path.is_file() else {}
     if any(out.get(k) != v for k, v in header.items()):
         out = {**header, "objects": {}}

@@ -239,12 +239,18 @@ def _rollout_group_mjx(runs: list[PickRun]) -> list[PickTrace]:
     return [_trace(r, rows[i]) for i, r in enumerate(runs)]
 
 
+def first_nonfinite_step(states: np.ndarray, n_steps: int) -> int | None:
+    """The first of a pick's own ``n_steps`` rows of ``states`` (T, nstate) holding a NaN or an
+    infinity, or None; rows after them (a group's padding to its longest pick) are not the pick's."""
+    bad = ~np.all(np.isfinite(states[:n_steps]), axis=1)
+    return int(np.argmax(bad)) if bad.any() else None
+
+
 def _trace(run: PickRun, states: np.ndarray) -> PickTrace:
     model = run.world.world.model
     qpos = states[:, 1:1 + model.nq]
-    bad = ~np.all(np.isfinite(states[: len(run.ctrl)]), axis=1)  # the pick's own steps, not the group's padding after them
-    if bad.any():
-        step = int(np.argmax(bad))
+    step = first_nonfinite_step(states, len(run.ctrl))
+    if step is not None:
         stage = next((k for k, v in run.marks.items() if step < v), "end")
         return PickTrace(error=f"non-finite state at step {step} (stage {stage})")
     out = PickTrace(at={k: qpos[v - 1].copy() for k, v in run.marks.items()})

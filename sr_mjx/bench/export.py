@@ -126,9 +126,9 @@ def export_run(run_dir, out, ycb_root=None, progress: bool = True) -> dict:
 def _write_labels(res, on_table: list[str], path: Path) -> Path:
     from PIL import Image
 
+    from ..common.files import atomic_write_png
+
     labels = np.zeros(res.segmentation.shape, np.uint8)
     for i, oid in enumerate(on_table):
         labels[res.object_mask(res.object_bodies.index(oid))] = i + 1
-    path.parent.mkdir(parents=True, exist_ok=True)
-    Image.fromarray(labels, mode="L").save(path)
-    return path
+    return atomic_write_png(path, Image.fromarray(labels, mode="L"))

@@ -76,8 +76,9 @@ def write_pose_report(out: str | Path) -> dict:
     settings, rows = load_run(out)
     by_object = estimates_by_object(rows)
     if not any(not m["missed"] for ms in by_object.values() for m in ms):
-        raise SrMjxError(f"{str(out)!r} holds no pose estimate (pipeline {settings['pipeline']['name']!r}, {len(rows)} picks): "
-                         "ADD / ADD-S curves need a model-based run (model-free pipelines see objects but estimate no pose)")
+        why = ("ADD / ADD-S curves need a model-based run (model-free pipelines see objects but estimate no pose)"
+               if settings["pipeline"]["grasps"] != "model_based" else "every estimate of the run missed its object")
+        raise SrMjxError(f"{str(out)!r} holds no pose estimate (pipeline {settings['pipeline']['name']!r}, {len(rows)} picks): {why}")
     table = pose_table(by_object)
     name = settings["pipeline"]["name"]
     md = [f"# Pose estimates: {out}", "", f"Pipeline `{name}`, perception {settings['pipeline']['perception']}; every estimate of "

@@ -82,12 +82,13 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
-def atomic_write_png(path: str | os.PathLike, image) -> Path:
-    """A PIL image as PNG, written atomically (``atomic_write_bytes``)."""
+def atomic_write_png(path: str | os.PathLike, image, **options) -> Path:
+    """A PIL image as PNG (``options`` for PIL's PNG writer, e.g. ``optimize=True``), written
+    atomically (``atomic_write_bytes``)."""
     import io
 
     buf = io.BytesIO()
-    image.save(buf, format="PNG")
+    image.save(buf, format="PNG", **options)
     return atomic_write_bytes(path, buf.getvalue())
 
 

@@ -6,6 +6,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw
 
+from .files import atomic_write_png
+
 
 def _colormap(v: np.ndarray) -> np.ndarray:
     """Values in [0, 1] -> RGB uint8 (dark blue -> yellow); NaN -> grey."""
@@ -46,7 +48,4 @@ def heatmap_png(path, xs, ys, values, table, base_xy, title: str = "", px_per_m:
     draw.ellipse([bx - r, by - r, bx + r, by + r], outline=(200, 0, 0), width=3)
     draw.line([bx, by, bx, by - 2 * r], fill=(200, 0, 0), width=3)  # facing +x
     draw.text((5, 5), title + "  (colour: 0 dark blue .. 1 yellow; grey = none)", fill=(0, 0, 0))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    img.save(path)
-    return path
+    return atomic_write_png(path, img)

@@ -20,6 +20,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from ..assets.gripper import get_gripper
 from ..common.errors import SrMjxError
+from ..common.files import atomic_write_png
 
 VIEWS = {"iso": (45.0, 30.0), "top": (-90.0, 90.0)}  # name -> (azimuth, elevation), degrees
 
@@ -249,8 +250,5 @@ def save_grasp_figure(obj_model, grasp_set, path, palette: bool = True, per_pose
     """Draw with :func:`draw_grasp_set` (or, with ``per_pose``, :func:`draw_pose_panels`; ``kw``
     passed on) and save as PNG at ``path`` (with ``palette``, reduced to 128 colours: a few times
     smaller); returns the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     img = (draw_pose_panels if per_pose else draw_grasp_set)(obj_model, grasp_set, **kw)
-    (img.convert("RGB").quantize(colors=128) if palette else img).save(path, format="PNG", optimize=True)
-    return path
+    return atomic_write_png(path, img.convert("RGB").quantize(colors=128) if palette else img, optimize=True)

@@ -183,3 +183,16 @@ def test_fingers_close_at_the_gripper_finger_speed(executed):
     dofs = [m.jnt_dofadr[m.joint(j).id] for j in ew.world.robot.gripper_joints]
     qvel = split_state(m, states[0, marks["approach"]:])[1][:, dofs]
     assert np.abs(qvel).max() < 1.5 * FETCH_GRIPPER.finger_speed
+
+
+def test_a_blow_up_in_the_padding_after_a_picks_end_is_not_the_picks():
+    """A group pads shorter picks to its longest; a NaN there is not the pick's failure, one
+    within its own steps is, at its first step."""
+    from sr_mjx.bench.execution import first_nonfinite_step
+
+    states = np.zeros((10, 4))
+    states[7, 2] = np.nan
+    assert first_nonfinite_step(states, 6) is None
+    assert first_nonfinite_step(states, 8) == 7
+    states[3, 0] = np.inf
+    assert first_nonfinite_step(states, 8) == 3
