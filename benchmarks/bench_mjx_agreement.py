@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +43,7 @@ from sr_mjx.assets.objects import load_object
 from sr_mjx.common.files import atomic_write_json, read_json
 from sr_mjx.common.mjx import amendments  # importing it installs sr_mjx's MJX fixes unless the environment says otherwise
 from sr_mjx.common.mjx_hull_faces import UPSTREAM_CAP
+from sr_mjx.common.mjx_settings import GRASP_TRIALS
 from sr_mjx.grasps.graspability import wilson_interval
 from sr_mjx.grasps.sampling import generate_grasp_set
 from sr_mjx.grasps.trial_world import TrialPhysics, trial_world
@@ -100,7 +102,7 @@ def native_floor(batches: list, seed: int = 0, ref: np.ndarray | None = None, sh
     return out
 
 
-def object_agreement(model, n_grasps: int, n_trials: int, seed: int = 0) -> dict:
+def object_agreement(model, n_grasps: int, n_trials: int, seed: int = 0, mjx_settings=GRASP_TRIALS) -> dict:
     batches = pose_batches(model, n_grasps, n_trials, seed)
     if not batches:
         return {"trials": 0, "note": "no table-free trial in any stable pose"}
@@ -109,7 +111,7 @@ def object_agreement(model, n_grasps: int, n_trials: int, seed: int = 0) -> dict
     for tw, batch in batches:
         for backend in ("native", "mjx"):
             t0 = time.perf_counter()
-            rows[backend].append(run_trials(tw, batch, backend))
+            rows[backend].append(run_trials(tw, batch, backend, mjx_settings=mjx_settings))
             seconds[backend] += time.perf_counter() - t0
     nat, mjx = np.concatenate(rows["native"]), np.concatenate(rows["mjx"])
     confusion = {f"{OUTCOMES[a]}->{OUTCOMES[b]}": int(((nat == a) & (mjx == b)).sum())
@@ -168,12 +170,7 @@ def main() -> None:
     ap.add_argument("--mjx-caps", nargs=2, type=int, default=None, metavar=("ITERATIONS", "LS_ITERATIONS"),
                     help="MJX's solver caps instead of GRASP_TRIALS' (recorded as mjx_solver_caps): is the gap the caps?")
     args = ap.parse_args()
-    if args.mjx_caps:
-        import dataclasses
-
-        from sr_mjx.common import mjx_settings
-
-        mjx_settings.GRASP_TRIALS = dataclasses.replace(mjx_settings.GRASP_TRIALS, iterations=args.mjx_caps[0], ls_iterations=args.mjx_caps[1])
+    settings = replace(GRASP_TRIALS, iterations=args.mjx_caps[0], ls_iterations=args.mjx_caps[1]) if args.mjx_caps else GRASP_TRIALS
     if args.pool:
         pooled = pool(args.pool)
         for oid, o in pooled["objects"].items():
@@ -185,15 +182,13 @@ def main() -> None:
     source = "ycb" if args.ycb_root else "proxy"
     out_path = Path(args.out or RESULTS / f"mjx_agreement_{source}.json")
     out = read_json(out_path) if out_path.is_file() else {}
-    from sr_mjx.common.mjx_settings import GRASP_TRIALS  # as --mjx-caps left it
-
-    code = amendments(GRASP_TRIALS.edge_rules)
+    code = amendments(settings.edge_rules)
     header = {"source": source, "protocol": PROTOCOL, "physics": repr(TrialPhysics()), "trials_requested": args.trials,
               "grasps_requested": args.grasps, "seed": args.seed,
               "mjx_convex": "fixed" if code["convex_edge_fix"] else "upstream", "mjx_hull_face_vertex_cap": code["hull_face_vertex_cap"],
               "mjx_sat_edge_stage": code["sat_edge_stage"], "mjx_clamped_actuators": code["clamped_actuators"],
               "mjx_manifold_points": code["manifold_points"], "mjx_float": np.dtype(mjx_float()).name,
-              "mjx_solver_caps": [GRASP_TRIALS.iterations, GRASP_TRIALS.ls_iterations]}
+              "mjx_solver_caps": [settings.iterations, settings.ls_iterations]}
     if any(out.get(k, BEFORE.get(k)) != v for k, v in header.items() if k != "source"):
         out = {**header, "objects": {}}
     for oid in args.objects:
@@ -213,7 +208,7 @@ def main() -> None:
         if n_parts > args.max_parts:
             row = {"parts": n_parts, "trials": 0, "note": f"not run: {n_parts} convex parts exceed --max-parts {args.max_parts} (MJX CPU cost)"}
         else:
-            row = {"parts": n_parts} | object_agreement(model, args.grasps, args.trials, args.seed)
+            row = {"parts": n_parts} | object_agreement(model, args.grasps, args.trials, args.seed, settings)
         out["objects"][oid] = row | {"date": time.strftime("%Y-%m-%d")}
         print(oid, row, flush=True)
         run = [r for r in out["objects"].values() if r.get("trials")]

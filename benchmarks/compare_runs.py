@@ -13,6 +13,7 @@ import argparse
 from collections import Counter
 from pathlib import Path
 
+from sr_mjx.bench.poses import estimate_errors, estimates_by_object
 from sr_mjx.bench.report import load_run
 from sr_mjx.bench.taxonomy import TYPES
 from sr_mjx.common.files import atomic_write_json
@@ -26,8 +27,7 @@ def summary(rows: list[dict]) -> dict:
         by_order[order] = {"picks": len(rs), "pick_and_place": sum(r["pick_place_success"] for r in rs),
                            "grasping": sum(r["grasp_success"] for r in rs)}
     types = Counter(r["type"] for r in rows)
-    errors = [float("inf") if m["missed"] else m["add_s_m"] for r in rows for m in r["estimates"].values()
-              if m["missed"] or m.get("add_s_m") is not None]
+    errors = estimate_errors([m for ms in estimates_by_object(rows).values() for m in ms], "add_s_m")  # as ``bench poses`` counts them
     return {"orders": by_order, "types": {t: types.get(t, 0) for t in TYPES},
             "add_s_auc": round(auc(errors), 3) if any(e != float("inf") for e in errors) else None,  # None: no pose estimated (model-free)
             "estimates": len(errors)}

@@ -28,7 +28,8 @@ def estimates_by_object(rows: list[dict]) -> dict[str, list[dict]]:
     return dict(sorted(out.items()))
 
 
-def _err(ms: list[dict], key: str) -> list[float]:
+def estimate_errors(ms: list[dict], key: str) -> list[float]:
+    """Each estimate's ``key`` error (m), a miss as infinity (it stays in the curves' denominator)."""
     return [np.inf if m["missed"] else float(m[key]) for m in ms]
 
 
@@ -37,8 +38,8 @@ def pose_table(by_object: dict[str, list[dict]]) -> list[list]:
     everything = [m for ms in by_object.values() for m in ms]
     for name, ms in [*by_object.items(), ("ALL", everything)]:
         rot = [m["rotation_deg"] for m in ms if not m["missed"]]
-        out.append([name, len(ms), sum(m["missed"] for m in ms), round(auc(_err(ms, "add_m")), 4), round(auc(_err(ms, "add_s_m")), 4),
-                    round(float(np.mean(np.asarray(_err(ms, "add_s_m")) <= 0.02)), 4), round(float(np.median(rot)), 2) if rot else None])
+        out.append([name, len(ms), sum(m["missed"] for m in ms), round(auc(estimate_errors(ms, "add_m")), 4), round(auc(estimate_errors(ms, "add_s_m")), 4),
+                    round(float(np.mean(np.asarray(estimate_errors(ms, "add_s_m")) <= 0.02)), 4), round(float(np.median(rot)), 2) if rot else None])
     return out
 
 
@@ -49,10 +50,10 @@ def curves_png(by_object: dict[str, list[dict]], path: Path, title: str) -> Path
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), dpi=110)
     for ax, key, label in ((axes[0], "add_m", "ADD"), (axes[1], "add_s_m", "ADD-S")):
         for ms in by_object.values():
-            t, a = accuracy_curve(_err(ms, key))
+            t, a = accuracy_curve(estimate_errors(ms, key))
             ax.plot(t * 100, a, color="0.75", lw=0.8)
-        t, a = accuracy_curve(_err(everything, key))
-        ax.plot(t * 100, a, color="C0", lw=2.0, label=f"all objects (AUC {auc(_err(everything, key)):.3f})")
+        t, a = accuracy_curve(estimate_errors(everything, key))
+        ax.plot(t * 100, a, color="C0", lw=2.0, label=f"all objects (AUC {auc(estimate_errors(everything, key)):.3f})")
         ax.set_xlabel(f"{label} threshold (cm)")
         ax.set_ylabel("accuracy")
         ax.set_xlim(0, MAX_THRESHOLD * 100)

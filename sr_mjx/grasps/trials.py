@@ -234,14 +234,14 @@ def run_native(tw: TrialWorld, batch: TrialBatch, threads: int | None = None) ->
     return {k: split_state(m, states[:, s]) for k, s in batch.marks.items()}
 
 
-def run_mjx(tw: TrialWorld, batch: TrialBatch) -> dict:
+def run_mjx(tw: TrialWorld, batch: TrialBatch, settings=None) -> dict:
     """jit(vmap(mjx.step)) over the batch (``world.sim.mjx_rollout_states``: padded to a power of
-    two, one compiled step per 2 ms), at the grasp trials' measured solver caps
-    (``common.mjx_settings.GRASP_TRIALS``); qpos/qvel at the marks."""
+    two, one compiled step per 2 ms), at ``settings`` (a ``common.mjx_settings.MjxSettings``;
+    default the grasp trials' measured ``GRASP_TRIALS``); qpos/qvel at the marks."""
     from ..common.mjx_settings import GRASP_TRIALS
 
     m = tw.model
-    states = mjx_rollout_states(m, full_physics_states(m, batch.qpos0), batch.ctrl, GRASP_TRIALS, keep=set(batch.marks.values()))
+    states = mjx_rollout_states(m, full_physics_states(m, batch.qpos0), batch.ctrl, settings or GRASP_TRIALS, keep=set(batch.marks.values()))
     return {name: split_state(m, states[step]) for name, step in batch.marks.items()}
 
 
@@ -250,8 +250,10 @@ def subset(batch: TrialBatch, rows: np.ndarray) -> TrialBatch:
     return TrialBatch(batch.qpos0[rows], batch.ctrl[rows], batch.marks, batch.grasp_world[rows], batch.table_hit[rows])
 
 
-def run_trials(tw: TrialWorld, batch: TrialBatch, backend: str = DEFAULT_BACKEND, threads: int | None = None) -> np.ndarray:
-    """Outcome indices (into ``OUTCOMES``) of every trial in ``batch`` on ``backend``.
+def run_trials(tw: TrialWorld, batch: TrialBatch, backend: str = DEFAULT_BACKEND, threads: int | None = None,
+               mjx_settings=None) -> np.ndarray:
+    """Outcome indices (into ``OUTCOMES``) of every trial in ``batch`` on ``backend`` (MJX at
+    ``mjx_settings``, default ``GRASP_TRIALS``).
 
     Trials whose commanded grasp drives the open gripper into the table (``batch.table_hit``) are
     ``table_collision`` without being simulated; the others are simulated and classified."""
@@ -261,7 +263,7 @@ def run_trials(tw: TrialWorld, batch: TrialBatch, backend: str = DEFAULT_BACKEND
     free = np.flatnonzero(~batch.table_hit)
     if len(free):
         sub = subset(batch, free)
-        states = run_native(tw, sub, threads) if backend == "native" else run_mjx(tw, sub)
+        states = run_native(tw, sub, threads) if backend == "native" else run_mjx(tw, sub, mjx_settings)
         out[free] = classify(tw, sub, states)
     return out
 

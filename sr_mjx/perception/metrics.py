@@ -20,7 +20,7 @@ def model_points(model, n: int = MODEL_POINTS) -> np.ndarray:
     a fixed seed: the ADD / ADD-S model points. (The mesh's vertices would not do: a box proxy has
     8, so a slide along a face, which ADD-S should forgive, counted in full.) The points' spacing
     leaves ADD-S a floor of a few mm: a 1 cm slide along the cracker-box proxy's longest edge
-    scores 6.2 mm (5.2 mm with 2,000 points; ~1.7 mm of it is the end faces moving)."""
+    scores 6.2 mm (5.2 mm with 2,000 points, 2.4 mm with 100,000: the slide's own share)."""
     import trimesh
 
     key = (model.object_id, model.source, model.mesh_path, n)

@@ -140,10 +140,12 @@ def plan_pick(planner: WorldPlanner, object_name: str, grasps_world, start_q=Non
     out = PickResult(False, object_name=object_name)
     goal = None if dropoff is None else np.asarray(dropoff, float)
     best = None
+    screened = set()  # grasps whose screening failure is listed
     for choice in feasible_grasps(planner, object_name, grasps_world, start_q, config.standoff, config.max_grasps,
                                   min_fraction=config.min_fraction, max_shortfall=config.max_shortfall):
-        for i, reason in choice.failures.items():  # grasps that failed their standoff or approach so far
-            if all(a["index"] != i for a in out.attempts):
+        for i, reason in choice.failures.items():  # every grasp that failed its standoff or approach so far
+            if i not in screened:
+                screened.add(i)
                 out.attempts.append({"index": int(i), "failed_stage": reason.split(":")[0].split(" ")[0], "reason": reason})
         if not choice.success:
             if best is None:

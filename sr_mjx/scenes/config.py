@@ -47,22 +47,18 @@ def parse_job_config(f: Field) -> JobConfig:
 
 def load_job_config(out) -> JobConfig:
     """The settings of the job in directory ``out`` (its ``job.json``, written by ``generate``)."""
+    return load_job_header(out)[0]
+
+
+def load_job_header(out) -> tuple[JobConfig, int]:
+    """The job's settings and the candidate sampler's version it was started with
+    (``sampler.SAMPLER_VERSION``; 1 for a job.json from before the version was recorded), from
+    one read of ``out``'s ``job.json``."""
     path = Path(out) / "job.json"
     if not path.is_file():
         raise FileFormatError(f"no job in {str(out)!r} ({path.name} is missing): run `sr-mjx scenes generate --out {out}` first")
-    return parse_job_config(_job_file(path)["job"])
-
-
-def job_sampler_version(out) -> int:
-    """The candidate sampler's version the job in ``out`` was started with (``sampler.SAMPLER_VERSION``;
-    1 for a job.json from before the version was recorded)."""
-    top = _job_file(Path(out) / "job.json")
-    return top["sampler"].int(1, 1000) if "sampler" in top else 1
-
-
-def _job_file(path: Path) -> dict:
     top = Field(read_json(path, "job file"), str(path)).dict(required=("job", "sr_mjx"), optional=("mode", "sampler"))
     if "mode" in top:
         top["mode"].str(choices=("set", "screening"))
     top["sr_mjx"].str(max_len=100)
-    return top
+    return parse_job_config(top["job"]), top["sampler"].int(1, 1000) if "sampler" in top else 1

@@ -30,7 +30,7 @@ from ..common.files import atomic_write_json, check_writable_dir
 from ..common.jsonl import append_jsonl, read_jsonl, rewrite_jsonl, sum_fields
 from ..reach.map import ReachConfig, ReachMap, compute_reach_map
 from ..world.table import TableSpec
-from .config import JobConfig, job_sampler_version, load_job_config
+from .config import JobConfig, load_job_header
 from .files import Scene, SceneObject, near_to_far, random_order, save_scenes
 from .grasp_pool import ensure_grasp_sets
 from .rows import parse_planned_row, parse_progress_row, parse_survivor_row
@@ -173,11 +173,10 @@ def open_job_dir(out: Path, cfg: JobConfig, header: dict, resume: bool, outputs)
     job_path = out / "job.json"
     left = [Path(p).name for p in outputs if Path(p).is_file()]
     if resume and job_path.is_file():
-        old = load_job_config(out)
+        old, sampler = load_job_header(out)
         if old != cfg:
             diff = {k: (getattr(old, k), getattr(cfg, k)) for k in asdict(cfg) if getattr(old, k) != getattr(cfg, k)}
             raise SrMjxError(f"--resume with other settings than the run in {str(out)!r} (recorded, asked): {diff}")
-        sampler = job_sampler_version(out)
         if sampler != SAMPLER_VERSION:
             raise SrMjxError(f"the job in {str(out)!r} sampled its candidates with sampler version {sampler}, this sr_mjx samples with "
                              f"{SAMPLER_VERSION}: resuming would mix two candidate distributions; start a new job in another --out")
