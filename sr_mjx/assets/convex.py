@@ -7,16 +7,21 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from ..common.errors import MeshError
+from ..common.errors import MeshError, SrMjxError
 
 
 def farthest_point_indices(points: np.ndarray, count: int, start: int | None = None) -> np.ndarray:
     """Indices of ``count`` points chosen by farthest point sampling (greedy max-min distance).
 
     Starts at ``start`` or, by default, at the point farthest from the centroid (deterministic).
+    ``count`` 0 gives no index; a negative ``count`` is an error.
     """
     points = np.asarray(points, dtype=np.float64)
     n = len(points)
+    if int(count) != count or count < 0:
+        raise SrMjxError(f"farthest point sampling needs a count of 0 or more points, got {count!r}")
+    if count == 0:
+        return np.zeros(0, dtype=np.int64)
     if count >= n:
         return np.arange(n)
     if start is None:

@@ -13,6 +13,7 @@ Sources:
 """
 from __future__ import annotations
 
+import io
 import os
 import warnings
 from dataclasses import dataclass
@@ -23,6 +24,7 @@ import numpy as np
 import trimesh
 
 from ..common import cache
+from ..common.files import atomic_write_bytes
 from ..common.errors import MeshError, SrMjxError, YcbRootError
 from . import convex
 from .catalogue import CATALOGUE, catalogue_entry
@@ -159,10 +161,11 @@ FIDELITY_KEYS = ("p50_mm", "p95_mm", "max_mm")
 def _save_geometry(path: Path, parts: list[trimesh.Trimesh], poses: StablePoses, fidelity: dict) -> None:
     arrays = {f"v{i}": p.vertices for i, p in enumerate(parts)}
     arrays.update({f"f{i}": p.faces for i, p in enumerate(parts)})
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez(tmp, n_parts=len(parts), pose_T=poses.transforms, pose_p=poses.probabilities, pose_tilt=poses.tilt_deg,
+    buffer = io.BytesIO()  # one write through atomic_write_bytes: a per-process temporary name,
+    # so two workers computing the same entry on a cold cache never truncate each other's file
+    np.savez(buffer, n_parts=len(parts), pose_T=poses.transforms, pose_p=poses.probabilities, pose_tilt=poses.tilt_deg,
              fidelity=np.array([fidelity[k] for k in FIDELITY_KEYS]), **arrays)
-    tmp.replace(path)
+    atomic_write_bytes(path, buffer.getvalue())
 
 
 def _load_geometry(path: Path) -> tuple[list[trimesh.Trimesh], StablePoses, dict]:
@@ -247,8 +250,6 @@ def box_model(object_id: str, half_extents, mass: float = 0.2) -> ObjectModel:
 
     half = np.asarray(half_extents, float)
     if half.shape != (3,) or not np.all(np.isfinite(half)) or np.any(half <= 0):
-        from ..common.errors import MeshError
-
         raise MeshError(f"box half extents of {object_id} must be 3 positive numbers, got {half_extents!r}")
     box = trimesh.creation.box(extents=2 * half)
     T = np.eye(4)

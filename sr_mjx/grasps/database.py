@@ -2,8 +2,8 @@
 once, reused by the scene job, and tied to the geometry it was made from.
 
 Files are ``<gripper>_gripper-<object>.json`` (``grasps.GraspSet``). A set is reused only if its
-``meta["geometry_digest"]`` matches the object as loaded now (mesh, collision parts and stable
-poses) and its scores come from the current trial protocol (``trials.PROTOCOL``), so a user's own
+``meta["geometry_digest"]`` matches the object as loaded now (mesh, collision parts, stable
+poses and their probabilities, mass) and its scores come from the current trial protocol (``trials.PROTOCOL``), so a user's own
 YCB scans, edited proxies or a changed trial never pick up stale scores. Built-in sets for
 the proxies and for the YCB google_16k scans live in ``assets/grasps/<source>/``
 (``scripts/make_grasp_db.py``); anything else is generated into the job's output directory.
@@ -35,10 +35,17 @@ __all__ = ["BUILTIN_DIR", "build_scored_set", "geometry_digest", "graspable_pose
            "set_filename"]
 
 
+DIGEST_VERSION = 2  # 2: the mass and the stable-pose probabilities are hashed too (1: geometry only)
+
+
 def geometry_digest(model: ObjectModel) -> str:
-    """A short hash of what the scores depend on: visual mesh, collision parts, stable poses."""
-    h = hashlib.sha256(model.object_id.encode())
-    for a in [model.visual.vertices, model.visual.faces, *[p.vertices for p in model.collision_parts], model.stable_poses.transforms]:
+    """A short hash of what the scores depend on: visual mesh, collision parts, stable poses (their
+    transforms and probabilities: ``success_rate`` is weighted by them) and the mass (kg: the
+    trials simulate it). Version 1 digests (geometry only) no longer match: re-stamp a set whose
+    mass and probabilities are unchanged with ``scripts/restamp_grasp_digests.py``."""
+    h = hashlib.sha256(f"{model.object_id}\0digest{DIGEST_VERSION}".encode())
+    for a in [model.visual.vertices, model.visual.faces, *[p.vertices for p in model.collision_parts], model.stable_poses.transforms,
+              model.stable_poses.probabilities, [model.mass]]:
         h.update(np.ascontiguousarray(np.round(np.asarray(a, float), 6)).tobytes())
     return h.hexdigest()[:16]
 
@@ -86,7 +93,9 @@ def matches(gs: GraspSet, model: ObjectModel, gripper: str, digest: str | None =
 def load_or_build(model: ObjectModel, gripper: str, out_dir: str | Path, count: int = 100, n_perturb: int = 10, seed: int = 0,
                   search=(BUILTIN_DIR,)) -> tuple[GraspSet, Path]:
     """The scored set of ``model`` for ``gripper``: from ``out_dir`` or a built-in directory
-    (``<dir>/<source>/``) when it ``matches``, else built and saved to ``out_dir``."""
+    (``<dir>/<source>/``) when it ``matches``, else built and saved to ``out_dir``. ``count``,
+    ``n_perturb`` and ``seed`` apply only to a set that has to be built: a matching stored set is
+    reused whatever they are (its own seed and counts are in its file)."""
     name = set_filename(gripper, model.object_id)
     candidates = [Path(out_dir) / name] + [Path(d) / model.source / name for d in search]
     digest = geometry_digest(model)

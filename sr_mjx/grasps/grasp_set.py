@@ -83,6 +83,44 @@ COUNT_SCORE = re.compile(r"n_(success|slipped|missed|table_collision|unstable)$"
 MAX_GRASPS = 100_000
 
 
+GRASPABILITY_KEYS = ("min_success", "confidence", "poses")
+GRASPABILITY_OPTIONAL = ("trials_per_candidate", "max_trials_per_candidate", "candidates_per_pose", "seed", "backend")
+POSE_VERDICT_KEYS = ("graspable", "successes", "trials", "lower_bound")
+POSE_VERDICT_OPTIONAL = ("undecided", "candidate", "upper_bound", "rounds")
+
+
+def _check_graspability(gr: Field) -> None:
+    """The stage-2 record (``graspability.confirm_graspable``): known keys only, and every pose's
+    verdict consistent with its own counts: the Wilson bounds recomputed from successes / trials
+    at the record's confidence (to the file's 4 decimals; a pose with no candidate has no trials),
+    graspable exactly when the lower bound clears ``min_success``."""
+    from .graspability import wilson_interval
+
+    if not isinstance(gr.value, dict):
+        gr.fail("expected an object")
+    gd = gr.dict(required=GRASPABILITY_KEYS, optional=GRASPABILITY_OPTIONAL)
+    min_success, confidence = gd["min_success"].float(0.0, 1.0), gd["confidence"].float(0.5, 0.999999)
+    for k in ("trials_per_candidate", "max_trials_per_candidate", "candidates_per_pose", "seed"):
+        if k in gd:
+            gd[k].int(0, 2**63 - 1)
+    for p in gd["poses"].list(max_len=64):
+        pd = p.dict(required=POSE_VERDICT_KEYS, optional=POSE_VERDICT_OPTIONAL)
+        graspable = pd["graspable"].bool()
+        n = pd["trials"].int(0, 10**6)
+        k = pd["successes"].int(0, n)
+        lo, hi = (float(b) for b in wilson_interval(k, n, confidence))
+        for name, bound in (("lower_bound", lo), ("upper_bound", hi)):
+            if name in pd and abs(pd[name].float(0.0, 1.0) - bound) > 1e-4 and n > 0:  # no trials: no candidate, bounds 0
+                pd[name].fail(f"is not the Wilson bound of {k} / {n} at {confidence} ({bound:.4f})")
+        if graspable != (n > 0 and lo >= min_success):
+            pd["graspable"].fail(f"contradicts its counts: {k} / {n} has a lower bound {lo:.4f} against min_success {min_success}")
+        for name in ("undecided",):
+            if name in pd:
+                pd[name].bool()
+        if "rounds" in pd:
+            pd["rounds"].int(0, 10**6)
+
+
 def parse_grasp_set(f: Field) -> GraspSet:
     """A ``GraspSet`` from its JSON form (``GraspSet.to_dict``), strictly checked."""
     from ..assets.catalogue import CATALOGUE
@@ -104,24 +142,18 @@ def parse_grasp_set(f: Field) -> GraspSet:
     if "topdown_success_pose" in m:
         [r.float(0.0, 1.0) for r in m["topdown_success_pose"].list(max_len=64)]
     if "graspability" in m:
-        gr = m["graspability"]
-        if not isinstance(gr.value, dict):
-            gr.fail("expected an object")
-        gd = gr.mapping(required=("min_success", "confidence", "poses"))
-        gd["min_success"].float(0.0, 1.0)
-        gd["confidence"].float(0.5, 1.0)
-        for p in gd["poses"].list(max_len=64):
-            pd = p.mapping(required=("graspable", "successes", "trials", "lower_bound"))
-            pd["graspable"].bool()
-            n = pd["trials"].int(0, 10**6)
-            pd["successes"].int(0, n)
-            pd["lower_bound"].float(0.0, 1.0)
+        _check_graspability(m["graspability"])
     if "scoring" in m:
         sc = m["scoring"]
         if not isinstance(sc.value, dict):
             sc.fail("expected an object")
         sd = sc.mapping(required=("protocol",))
         sd["protocol"].int(0, 10**6)
+        for k in ("n_perturb", "exact_trials", "trials", "trials_simulated", "seed"):
+            if k in sd:
+                sd[k].int(1 if k == "n_perturb" else 0, 2**63 - 1)
+        if "trials" in sd and "trials_simulated" in sd and sd["trials_simulated"].value > sd["trials"].value:
+            sd["trials_simulated"].fail("more trials simulated than run")
     grasps = d["grasps"].list(max_len=MAX_GRASPS)
     keys = sorted(grasps[0].value) if grasps and isinstance(grasps[0].value, dict) else ["pose", "width"]
     score_keys = [k for k in keys if k not in ("pose", "width", "contact", "depth")]

@@ -5,8 +5,10 @@ to rank grasps, too few to decide anything (3 successes in 10 has a 95 % interva
 Stage 2 here takes, per stable pose, the ``CANDIDATES_PER_POSE`` best grasps of stage 1 and
 SceneReplica's top-down grasp, and runs ``CONFIRM_TRIALS`` fresh perturbed trials of each (new
 seeds, the same perception noise). A pose is *graspable* when some candidate's Wilson score lower
-bound at ``CONFIDENCE`` clears ``MIN_SUCCESS``: with 95 % confidence that grasp succeeds at least
-30 % of the time. A candidate whose interval still straddles ``MIN_SUCCESS`` gets another
+bound at ``CONFIDENCE`` (two-sided, so 97.5 % one-sided per check) clears ``MIN_SUCCESS``. The
+procedure takes the best of its candidates and looks again after every round, so as a whole it
+is looser than one check: ``graspable_probability`` gives its exact error, e.g. 0.27 for a pose
+whose four candidates all succeed 30 % of the time, 0.016 at 25 %, 0.0004 at 20 % (README). A candidate whose interval still straddles ``MIN_SUCCESS`` gets another
 ``CONFIRM_TRIALS`` fresh trials, up to ``MAX_CONFIRM_TRIALS`` in all, until one candidate clears
 the bound or none straddles it any more; a pose where no candidate clears it is not graspable,
 flagged ``undecided`` when some candidate's upper bound still reaches ``MIN_SUCCESS`` after the
@@ -66,6 +68,36 @@ def wilson_interval(successes, trials, confidence: float = CONFIDENCE) -> tuple[
     lo = np.where(n > 0, np.clip(centre - half, 0.0, 1.0), 0.0)
     hi = np.where(n > 0, np.clip(centre + half, 0.0, 1.0), 1.0)
     return lo, hi
+
+
+def candidate_clear_probability(true_rate: float, trials: int = CONFIRM_TRIALS, max_trials: int = MAX_CONFIRM_TRIALS,
+                                min_success: float = MIN_SUCCESS, confidence: float = CONFIDENCE) -> float:
+    """Exact probability that one candidate whose trials succeed with ``true_rate`` clears the
+    Wilson lower bound in ``confirm_graspable``'s rounds (``trials`` per round while its interval
+    straddles ``min_success``, at most ``max_trials`` in all): a sum over the binomial paths."""
+    from scipy.stats import binom
+
+    dist, n, cleared = np.array([1.0]), 0, 0.0  # dist[k]: P(k successes so far, still undecided)
+    step = binom.pmf(np.arange(trials + 1), trials, true_rate)
+    while dist.size and n + trials <= max_trials:
+        dist, n = np.convolve(dist, step), n + trials
+        lo, hi = wilson_interval(np.arange(dist.size), n, confidence)
+        cleared += float(dist[lo >= min_success].sum())
+        dist = np.where((lo < min_success) & (min_success <= hi), dist, 0.0)
+        if not dist.any():
+            break
+    return cleared
+
+
+def graspable_probability(true_rates, **kwargs) -> float:
+    """Exact probability that ``confirm_graspable`` calls a pose graspable whose candidates succeed
+    with ``true_rates`` (one per candidate, independent trials; ``kwargs`` as
+    ``candidate_clear_probability``). The loop stops early only once a candidate has cleared, so
+    the pose is graspable exactly when some candidate would clear its bound on its own rounds."""
+    never = 1.0
+    for r in np.atleast_1d(true_rates):
+        never *= 1.0 - candidate_clear_probability(float(r), **kwargs)
+    return 1.0 - never
 
 
 def _topdown_in_object_frame(obj: ObjectModel, gripper: GripperSpec, tw) -> np.ndarray | None:

@@ -283,11 +283,9 @@ def score_grasp_set(grasp_set, obj: ObjectModel, gripper: GripperSpec, n_perturb
     ``grasp_set.meta["scoring"]``. Returns the outcome array (n_poses, N, n_perturb)."""
     if grasp_set.object_id != obj.object_id:
         raise SrMjxError(f"grasp set is for {grasp_set.object_id}, the object is {obj.object_id}")
-    n_poses = len(obj.stable_poses)
-    poses = list(range(n_poses)) if stable_poses is None else [int(k) for k in np.atleast_1d(stable_poses)]
-    bad = [k for k in poses if not 0 <= k < n_poses]
-    if bad:
-        raise SrMjxError(f"{obj.object_id} has {n_poses} stable poses; cannot score in pose(s) {bad}")
+    if grasp_set.gripper != gripper.name:
+        raise SrMjxError(f"grasp set of {grasp_set.object_id} is for the {grasp_set.gripper} gripper, scored with the {gripper.name}'s")
+    poses = _pose_indices(obj, stable_poses)
     geometry = "parts"  # the simulated geometry on both backends
     outcomes = np.zeros((len(poses), len(grasp_set), n_perturb), np.int32)
     for j, k in enumerate(poses):
@@ -311,14 +309,25 @@ def score_grasp_set(grasp_set, obj: ObjectModel, gripper: GripperSpec, n_perturb
     return outcomes
 
 
+def _pose_indices(obj: ObjectModel, stable_poses) -> list[int]:
+    """The stable-pose indices to score (default: all), each once and each the object's."""
+    n_poses = len(obj.stable_poses)
+    poses = list(range(n_poses)) if stable_poses is None else [int(k) for k in np.atleast_1d(stable_poses)]
+    bad = [k for k in poses if not 0 <= k < n_poses]
+    if bad:
+        raise SrMjxError(f"{obj.object_id} has {n_poses} stable poses; cannot score in pose(s) {bad}")
+    if len(set(poses)) != len(poses):
+        raise SrMjxError(f"stable poses to score repeat an index: {poses}")
+    return poses
+
+
 def score_exact(grasp_set, obj: ObjectModel, gripper: GripperSpec, stable_poses=None, backend: str = DEFAULT_BACKEND,
                 threads: int | None = None) -> np.ndarray:
     """One unperturbed trial of every grasp in each of ``stable_poses`` (default: all): the
     outcome with a perfect pose estimate, the prediction an oracle pipeline is judged against.
     Stored as ``exact_success_pose<k>`` (1.0 held, 0.0 not; the physics is deterministic) and
     counted in ``grasp_set.meta["scoring"]["exact_trials"]``. Returns the (n_poses, N) outcomes."""
-    n_poses = len(obj.stable_poses)
-    poses = list(range(n_poses)) if stable_poses is None else [int(k) for k in np.atleast_1d(stable_poses)]
+    poses = _pose_indices(obj, stable_poses)
     out = np.zeros((len(poses), len(grasp_set)), np.int32)
     for j, k in enumerate(poses):
         tw = trial_world(gripper, obj, k, "parts")

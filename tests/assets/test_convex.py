@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from sr_mjx.assets.convex import bounded_hull, farthest_point_indices
-from sr_mjx.common.errors import MeshError
+from sr_mjx.common.errors import MeshError, SrMjxError
 
 
 def test_bounded_hull_respects_vertex_limit():
@@ -33,3 +33,11 @@ def test_fps_spreads_more_than_random():
     fps = pts[farthest_point_indices(pts, 20)]
     rand = pts[rng.choice(500, 20, replace=False)]
     assert min_dist(fps) > 2 * min_dist(rand)
+
+
+def test_farthest_point_sampling_of_no_point_is_empty_and_a_negative_count_an_error():
+    """count 0 gives no index (not an IndexError); a negative count names the problem."""
+    pts = np.random.default_rng(0).random((10, 3))
+    assert farthest_point_indices(pts, 0).shape == (0,)
+    with pytest.raises(SrMjxError, match="count"):
+        farthest_point_indices(pts, -1)

@@ -27,7 +27,7 @@ def _fake_set(model, rates_per_pose, topdown=None):
     if topdown is not None:
         meta["topdown_success_pose"] = topdown
     meta["graspability"] = {"min_success": 0.3, "confidence": 0.95,
-                            "poses": [{"graspable": True, "successes": 60, "trials": 60, "lower_bound": 0.94} for _ in model.stable_poses.probabilities]}
+                            "poses": [{"graspable": True, "successes": 60, "trials": 60, "lower_bound": 0.9398} for _ in model.stable_poses.probabilities]}
     return GraspSet(model.object_id, "fetch", model.source, np.tile(np.eye(4), (n, 1, 1)), np.full(n, 0.05), 0, scores, meta)
 
 
@@ -41,6 +41,19 @@ def test_digest_changes_with_the_geometry(sugar):
     moved = StablePoses(sp.transforms + 1e-3, sp.probabilities, sp.tilt_deg)
     assert geometry_digest(sugar) == geometry_digest(sugar)
     assert geometry_digest(dataclasses.replace(sugar, stable_poses=moved)) != geometry_digest(sugar)
+
+
+def test_digest_changes_with_the_mass_and_the_stable_pose_probabilities(sugar):
+    """The trials simulate the mass and ``success_rate`` is weighted by the probabilities: a set
+    scored with other values must not match."""
+    import dataclasses
+
+    from sr_mjx.assets.stable_poses import StablePoses
+
+    sp = sugar.stable_poses
+    reweighted = StablePoses(sp.transforms, sp.probabilities[::-1].copy(), sp.tilt_deg)
+    assert geometry_digest(dataclasses.replace(sugar, mass=sugar.mass * 2)) != geometry_digest(sugar)
+    assert geometry_digest(dataclasses.replace(sugar, stable_poses=reweighted)) != geometry_digest(sugar)
 
 
 def test_load_or_build_reuses_a_matching_builtin_and_rebuilds_a_stale_one(sugar, tmp_path, monkeypatch):

@@ -100,3 +100,22 @@ def test_a_candidate_whose_interval_straddles_the_threshold_gets_more_rounds(sug
     assert calls == [60] * 7
     assert [(p["graspable"], p["undecided"], p["successes"], p["trials"], p["rounds"]) for p in poses] == [
         (True, False, 50, 120, 2), (False, True, 72, 240, 4), (False, False, 0, 60, 1)]
+
+
+def test_the_verdicts_exact_error_rate_is_the_rounds_own_frequency(sugar_grasps, monkeypatch):
+    """``graspable_probability`` (a sum over binomial paths) against ``confirm_graspable`` itself
+    run 300 times on two candidates whose every trial succeeds with probability 0.32 (drawn at
+    random): the loop's share of graspable poses is the exact value within 4 standard errors, and
+    both show the rounds and the best-of-candidates choice call such poses graspable far more often
+    than one 95 % check of one candidate would (``candidate_clear_probability(..., max_trials=60)``)."""
+    import sr_mjx.grasps.graspability as G
+
+    model = load_object("004_sugar_box", "proxy")
+    gs = _set_with(model, sugar_grasps.poses[:2], [[0.9, 0.8]] * 3)
+    monkeypatch.setattr(G, "_topdown_in_object_frame", lambda *a: None)
+    rng = np.random.default_rng(0)
+    monkeypatch.setattr(G, "run_trials", lambda tw, batch, backend, threads: np.where(rng.random(len(batch.qpos0)) < 0.32, 0, 1))
+    verdicts = [p["graspable"] for _ in range(100) for p in G.confirm_graspable(gs, model, FETCH_GRIPPER)["poses"]]
+    exact = G.graspable_probability([0.32, 0.32])
+    assert abs(np.mean(verdicts) - exact) < 4 * np.sqrt(exact * (1 - exact) / len(verdicts))
+    assert exact > 3 * G.candidate_clear_probability(0.32, max_trials=60)

@@ -11,8 +11,9 @@ from sr_mjx.grasps.trials import OUTCOMES, make_trials, run_trials, score_grasp_
 
 
 def _standing_pose(obj):
-    ext = [np.ptp((obj.visual.vertices @ T[:3, :3].T)[:, :2], axis=0).min() for T in obj.stable_poses.transforms]
-    return int(np.argmin(ext))
+    """The stable pose that holds the object's centre highest above the table: standing upright
+    (the narrowest footprint ties between the sugar box's standing and side poses)."""
+    return int(np.argmax(obj.stable_poses.transforms[:, 2, 3]))
 
 
 @pytest.fixture(scope="module")
@@ -89,10 +90,22 @@ def test_scores_are_stored_per_stable_pose(sugar):
     out = score_grasp_set(gs, obj, FETCH_GRIPPER, n_perturb=3, stable_poses=[k, 0])
     assert out.shape == (2, 6, 3)
     rates = np.stack([gs.scores[f"success_rate_pose{j}"] for j in (k, 0)])
-    w = np.asarray(gs.meta["scoring"]["stable_pose_weights"])
-    assert np.allclose(gs.scores["success_rate"], w @ rates, atol=1e-4)
+    p = np.asarray(obj.stable_poses.probabilities)[[k, 0]]  # the model's, renormalised over the scored poses
+    assert np.allclose(gs.scores["success_rate"], (p / p.sum()) @ rates)
     assert np.all((gs.scores["success_rate"] >= 0) & (gs.scores["success_rate"] <= 1))
     assert gs.meta["scoring"]["n_perturb"] == 3 and gs.meta["scoring"]["stable_poses"] == [k, 0]
+
+
+def test_scoring_refuses_another_grippers_set_and_a_repeated_pose(sugar):
+    """A Panda set is not scored with the Fetch gripper (it would keep its label), and a repeated
+    pose index is refused instead of doubling that pose's trials."""
+    obj, k, tw = sugar
+    gs = generate_grasp_set(obj, FETCH_GRIPPER, count=2, seed=0)
+    panda = type(gs)(gs.object_id, "panda", gs.source, gs.poses, gs.widths, gs.seed, {}, {})
+    with pytest.raises(SrMjxError, match="panda gripper"):
+        score_grasp_set(panda, obj, FETCH_GRIPPER, n_perturb=1, stable_poses=[k])
+    with pytest.raises(SrMjxError, match="repeat"):
+        score_grasp_set(gs, obj, FETCH_GRIPPER, n_perturb=1, stable_poses=[k, k])
 
 
 def test_table_collision_trials_are_not_simulated(sugar, monkeypatch):
