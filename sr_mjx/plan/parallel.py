@@ -14,7 +14,6 @@ import numpy as np
 from ..common.errors import PlanningError
 from .description import WorldDescription
 from .grasp_choice import first_feasible_grasp
-from .ompl_space import seed_ompl
 from .planner import WorldPlanner
 
 
@@ -43,8 +42,12 @@ class QueryOutcome:
     planning_time: float = 0.0
 
 
-def run_query(planner: WorldPlanner, query: PlanQuery) -> QueryOutcome:
-    """Answer one ``PlanQuery`` with ``planner`` (serial building block of ``plan_many``)."""
+def run_query(planner: WorldPlanner, query: PlanQuery, seed: int | None = None) -> QueryOutcome:
+    """Answer one ``PlanQuery`` with ``planner`` (serial building block of ``plan_many``), after
+    ``planner.reseed(seed)`` when a seed is given (IK seeds and OMPL: the answer then does not
+    depend on what the planner answered before)."""
+    if seed is not None:
+        planner.reseed(seed)
     t0 = time.perf_counter()
     c0 = planner.checker.n_checks
     if query.kind in ("joint", "pose"):
@@ -64,29 +67,30 @@ def _worker_init(description: WorldDescription, options: dict) -> None:
     global _WORKER
     # One XLA thread per worker: the workers already use every core.
     os.environ.setdefault("XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1")
-    identity = mp.current_process()._identity
-    seed_ompl(int(options.get("seed", 0)) + (identity[0] if identity else 0), force=True)
     _WORKER = WorldPlanner.from_description(description, **options)
 
 
-def _worker_run(query: PlanQuery) -> QueryOutcome:
-    return run_query(_WORKER, query)
+def _worker_run(seeded: tuple[int, PlanQuery]) -> QueryOutcome:
+    return run_query(_WORKER, seeded[1], seeded[0])
 
 
 def plan_many(description: WorldDescription, queries: Sequence[PlanQuery], workers: int | None = None,
               planner_options: dict | None = None, start_method: str = "spawn") -> list[QueryOutcome]:
     """Answer ``queries`` in order on ``workers`` processes (default: one per core); each worker
     builds the world and planner once. ``workers=1`` runs serially in this process. Processes,
-    not threads: OMPL's Python callbacks hold the GIL. ``start_method``: "spawn" or "forkserver"."""
+    not threads: OMPL's Python callbacks hold the GIL. ``start_method``: "spawn" or "forkserver".
+    Query i is answered after reseeding with ``planner_options["seed"]`` (default 0) + i, so its
+    answer is the same on any number of workers and whichever worker takes it."""
     options = dict(planner_options or {})
     queries = list(queries)
+    seeds = [int(options.get("seed", 0)) + i for i in range(len(queries))]
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
     workers = max(1, min(workers, len(queries)))
     if workers == 1:
         planner = WorldPlanner.from_description(description, **options)
-        return [run_query(planner, q) for q in queries]
+        return [run_query(planner, q, s) for s, q in zip(seeds, queries)]
     if start_method not in ("spawn", "forkserver"):
         raise PlanningError(f"start_method must be 'spawn' or 'forkserver' (JAX and OMPL are not fork-safe), got {start_method!r}")
     ctx = mp.get_context(start_method)
     with ctx.Pool(workers, initializer=_worker_init, initargs=(description, options)) as pool:
-        return pool.map(_worker_run, queries, chunksize=1)
+        return pool.map(_worker_run, list(zip(seeds, queries)), chunksize=1)

@@ -96,7 +96,7 @@ class WorldPlanner:
         self.max_velocity, self.max_acceleration, self.dt = max_velocity, max_acceleration, dt
         self.ik_seeds, self.ik_iterations = int(ik_seeds), int(ik_iterations)
         self.rng = np.random.default_rng(seed)
-        seed_ompl(seed)
+        seed_ompl(seed, force=True)  # ``seed`` holds for OMPL too, not only the first planner's in the process
         self.space = JointSpace(self.limits, self.checker.valid_state, self.resolution)
 
     def reseed(self, seed: int) -> None:

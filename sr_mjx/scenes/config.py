@@ -50,15 +50,18 @@ def load_job_config(out) -> JobConfig:
     return load_job_header(out)[0]
 
 
-def load_job_header(out) -> tuple[JobConfig, int]:
-    """The job's settings and the candidate sampler's version it was started with
-    (``sampler.SAMPLER_VERSION``; 1 for a job.json from before the version was recorded), from
-    one read of ``out``'s ``job.json``."""
+JOB_MODES = ("set", "screening")
+
+
+def load_job_header(out) -> tuple[JobConfig, int, str]:
+    """The job's settings, the candidate sampler's version it was started with
+    (``sampler.SAMPLER_VERSION``; 1 for a job.json from before the version was recorded) and its
+    mode (``"set"`` or ``"screening"``; a job.json without one is a screening job's, which
+    recorded none before 2026-12-24), from one read of ``out``'s ``job.json``."""
     path = Path(out) / "job.json"
     if not path.is_file():
         raise FileFormatError(f"no job in {str(out)!r} ({path.name} is missing): run `sr-mjx scenes generate --out {out}` first")
     top = Field(read_json(path, "job file"), str(path)).dict(required=("job", "sr_mjx"), optional=("mode", "sampler"))
-    if "mode" in top:
-        top["mode"].str(choices=("set", "screening"))
+    mode = top["mode"].str(choices=JOB_MODES) if "mode" in top else "screening"
     top["sr_mjx"].str(max_len=100)
-    return parse_job_config(top["job"]), top["sampler"].int(1, 1000) if "sampler" in top else 1
+    return parse_job_config(top["job"]), top["sampler"].int(1, 1000) if "sampler" in top else 1, mode

@@ -173,7 +173,13 @@ def open_job_dir(out: Path, cfg: JobConfig, header: dict, resume: bool, outputs)
     job_path = out / "job.json"
     left = [Path(p).name for p in outputs if Path(p).is_file()]
     if resume and job_path.is_file():
-        old, sampler = load_job_header(out)
+        old, sampler, old_mode = load_job_header(out)
+        mode = header.get("mode", "screening")
+        if old_mode != mode:
+            # the two modes keep their finished work in different files: a screening resume of a
+            # set-mode job would take every chunk as unfinished and empty survivors.jsonl
+            raise SrMjxError(f"--resume of the {old_mode}-mode job in {str(out)!r} as a {mode}-mode run: the modes keep different files; "
+                             f"resume it in {old_mode} mode ({'sr-mjx scenes run' if old_mode == 'set' else '--mode screening'}) or choose another --out")
         if old != cfg:
             diff = {k: (getattr(old, k), getattr(cfg, k)) for k in asdict(cfg) if getattr(old, k) != getattr(cfg, k)}
             raise SrMjxError(f"--resume with other settings than the run in {str(out)!r} (recorded, asked): {diff}")
@@ -195,7 +201,7 @@ def generate(cfg: JobConfig, out: str | Path, resume: bool = False, progress: bo
     survivors to ``survivors.jsonl``. Returns the summed filter counts."""
     out = check_writable_dir(out, "job directory")
     prog_path, surv_path = out / "progress.jsonl", out / "survivors.jsonl"
-    open_job_dir(out, cfg, {"job": asdict(cfg), "sr_mjx": __version__}, resume, (prog_path, surv_path, out / "planned.jsonl"))
+    open_job_dir(out, cfg, {"job": asdict(cfg), "sr_mjx": __version__, "mode": "screening"}, resume, (prog_path, surv_path, out / "planned.jsonl"))
     done = {r["chunk"] for r in read_jsonl(prog_path, parse_progress_row, repair=True)}
     # drop survivors of a chunk that stopped before its progress line was written
     rows = read_jsonl(surv_path, parse_survivor_row, repair=True)

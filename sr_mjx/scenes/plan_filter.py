@@ -76,10 +76,17 @@ def plan_stage(cfg: JobConfig, out: str | Path, progress: bool = True) -> dict:
                 append_jsonl(path, [res])
                 if bar is not None:
                     bar.update(1)
-        finally:
+        except BaseException:
+            # an interrupt (or a worker's error) leaves queued or killed tasks whose results never
+            # come: close() + join() would wait for them forever; every finished verdict is already
+            # appended, so the resume loses nothing
             if pool is not None:
-                pool.close()
+                pool.terminate()
                 pool.join()
+            raise
+        if pool is not None:
+            pool.close()
+            pool.join()
     if bar is not None:
         bar.close()
     verdicts = read_jsonl(path, parse_planned_row)

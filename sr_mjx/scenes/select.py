@@ -248,26 +248,51 @@ def best_swaps(pool: PoolIndex, chosen: list[int], out: int, banned: set[int], c
     return [int(b) for b in order[: min(k, int(ok.sum()))]]
 
 
+def widened_ranges(count_range: tuple[int, int], n: int):
+    """Count ranges from ``count_range`` outwards, by the total widening (lower bound lowered plus
+    upper bound raised, 0 first: the range itself), at each total the lower bound lowered most
+    first; never below 0 or above ``n``. Either bound moves only as far as needed: a pool that
+    forces one object above the upper bound keeps the lower bound."""
+    lo, hi = count_range
+    for total in range(lo + max(n - hi, 0) + 1):
+        for down in range(min(total, lo), -1, -1):
+            if hi + total - down <= max(n, hi):
+                yield lo - down, hi + total - down
+
+
 def select_relaxed(object_ids: list[list[str]], pose_ids: list[list[int]], universe: list[str], n: int, count_range: tuple[int, int],
                    seed: int = 0) -> tuple[Selection, tuple[int, int], str | None]:
-    """``select_scenes`` with the count range relaxed only as far as the pool forces (the lower
-    bound first, then the upper): (selection, range used, a note saying why, or None)."""
+    """``select_scenes`` in the count range relaxed only as far as needed: the range itself, else
+    one bound moved, the least first (the lower bound at a tie, as before), else both
+    (``widened_ranges``). Returns (selection, range used, a note saying why, or None)."""
     from collections import Counter
 
     lo, hi = count_range
-    used = (lo, hi)
-    while True:
+
+    def attempt(r):
         try:
-            sel = select_scenes(object_ids, pose_ids, universe, n, used, seed)
-            break
+            return select_scenes(object_ids, pose_ids, universe, n, r, seed)
         except SrMjxError:
-            if used[0] == 0 and used[1] >= n:
-                raise
-            used = (used[0] - 1, used[1]) if used[0] > 0 else (0, used[1] + 1)
+            return None
+
+    sel = attempt((lo, hi))
+    if sel is not None:
+        return sel, (lo, hi), None
+    used = None  # one bound alone first, by how far it moves (the lower first at a tie), both only when neither suffices
+    one_sided = [r for d in range(1, max(lo, n - hi) + 1) for r in ((lo - d, hi), (lo, hi + d)) if r[0] >= 0 and r[1] <= max(n, hi)]
+    two_sided = [r for r in widened_ranges(count_range, n) if r[0] < lo and r[1] > hi]
+    for r in one_sided + two_sided:
+        if (sel := attempt(r)) is not None:
+            used = r
+            break
+    if used is None:  # nothing at any range: the widest one's own error names the problem
+        used = (0, max(n, hi))
+        sel = select_scenes(object_ids, pose_ids, universe, n, used, seed)
     note = None
     if used != (lo, hi):
         avail = Counter(o for r in object_ids for o in r)
         scarce = {o: avail.get(o, 0) for o in universe if avail.get(o, 0) < lo}
-        note = (f"count range {tuple(count_range)} is infeasible for this pool; used {used}. Objects in fewer than {lo} passing scenes: "
-                f"{scarce}" if scarce else f"count range {tuple(count_range)} is infeasible for this pool; used {used}")
+        note = f"no selection found within count range {tuple(count_range)} for this pool; used {used}"
+        if scarce:
+            note += f". Objects in fewer than {lo} passing scenes: {scarce}"
     return sel, used, note

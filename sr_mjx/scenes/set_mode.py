@@ -37,7 +37,7 @@ from .rows import (
     parse_settled_row,
     parse_survivor_row,
 )
-from .select import PoolIndex, Selection, best_swaps, select_relaxed
+from .select import PoolIndex, Selection, best_swaps, select_relaxed, widened_ranges
 
 
 def build_pool(screener, cfg: JobConfig, out: Path, progress: bool = True) -> tuple[list[dict], dict]:
@@ -217,11 +217,14 @@ class _SetSearch:
         for i in [i for i in self.chosen if self.checks.failed(self.keys[i])]:
             self.banned.add(i)
             b = self._verified_swap(i, None)
-            while b is None:  # no passing swap keeps the counts: widen the range as the pool forces
-                if self.used[0] == 0 and self.used[1] >= self.n:
+            # no passing swap keeps the counts: widen the range only as far as needed (ranges that
+            # still hold the current set's counts, the least widened first)
+            wider = (r for r in widened_ranges(self.count_range, self.n) if r[0] <= self.used[0] and r[1] >= self.used[1] and r != self.used)
+            while b is None:
+                self.used = next(wider, None)
+                if self.used is None:
                     raise SrMjxError(f"set mode: the pool has no passing scene left to replace a failing one (pool {len(self.pool)}, "
                                      f"{len(self.banned)} failed); generate more candidates")
-                self.used = (self.used[0] - 1, self.used[1]) if self.used[0] > 0 else (0, self.used[1] + 1)
                 self.note = f"count range {self.count_range} could not be kept while replacing failing scenes; used {self.used}"
                 b = self._verified_swap(i, None)
             self.chosen = [b if x == i else x for x in self.chosen]

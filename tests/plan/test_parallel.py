@@ -10,7 +10,8 @@ from .helpers import BOX, TABLE, box_grasp, random_valid_goals
 
 
 def test_parallel_runner_matches_serial(description, planner):
-    """Two spawned workers return the same outcomes, in order, as the serial runner."""
+    """Two spawned workers return the same outcomes, in order, as the serial runner, down to the
+    paths: every query is reseeded, so its answer does not depend on which worker took it."""
     goals = random_valid_goals(planner, 2, seed=7)
     queries = [PlanQuery("joint", goals[0]), PlanQuery("pose", top_down_pose([0.7, 0.0, TABLE.top_z - 0.05], 0.0)),
                PlanQuery("grasp", box_grasp()[None], object_name=BOX), PlanQuery("joint", goals[1])]
@@ -22,3 +23,7 @@ def test_parallel_runner_matches_serial(description, planner):
     for o, q in zip(parallel, queries):
         if q.kind == "joint":
             np.testing.assert_allclose(o.path[-1], q.target, atol=1e-9)
+    for o, s in zip(parallel, serial):
+        assert (o.path is None) == (s.path is None)
+        if s.path is not None:
+            np.testing.assert_array_equal(o.path, s.path)

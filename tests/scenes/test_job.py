@@ -110,3 +110,21 @@ def test_resuming_a_job_of_another_sampler_version_is_refused(full_run, tmp_path
     (old / "job.json").write_text(json.dumps(header))
     with pytest.raises(SrMjxError, match="sampler version 1"):
         generate(CFG, old, resume=True, progress=False)
+
+
+def test_resuming_a_set_mode_job_as_a_screening_run_is_refused_and_keeps_its_work(full_run, tmp_path):
+    """A set-mode job writes no progress.jsonl: a screening resume would take every chunk as
+    unfinished and empty survivors.jsonl. It is refused, naming the mode, and nothing changes."""
+    import json
+    import shutil
+
+    d, _ = full_run
+    set_job = shutil.copytree(d, tmp_path / "set_job")
+    header = json.loads((set_job / "job.json").read_text())
+    assert header["mode"] == "screening"
+    (set_job / "job.json").write_text(json.dumps({**header, "mode": "set"}))
+    (set_job / "progress.jsonl").unlink()
+    before = (set_job / "survivors.jsonl").read_text()
+    with pytest.raises(SrMjxError, match="set-mode job .* screening-mode run"):
+        generate(CFG, set_job, resume=True, progress=False)
+    assert (set_job / "survivors.jsonl").read_text() == before

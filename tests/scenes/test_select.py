@@ -108,3 +108,27 @@ def test_a_selection_without_random_valid_draws_writes_no_baseline(tmp_path):
     s = Selection([0, 1], 1.5, {"a": 1}, [], 10).summary()
     assert s["random_valid_draws"] == 0 and s["random_valid_mean"] is None and s["random_valid_max"] is None
     assert read_json(atomic_write_json(tmp_path / "s.json", s)) == s
+
+
+def test_widened_ranges_move_each_bound_only_as_far_as_needed():
+    """From (5, 7) for 20 scenes: the range itself, then one step down or up, the lower bound
+    lowered first at each total widening; never below 0 or above 20."""
+    from sr_mjx.scenes.select import widened_ranges
+
+    ranges = list(widened_ranges((5, 7), 20))
+    assert ranges[:4] == [(5, 7), (4, 7), (5, 8), (3, 7)]
+    assert ranges[-1] == (0, 20) and len(ranges) == len(set(ranges)) == 6 * 14
+    assert all(0 <= lo <= 5 and 7 <= hi <= 20 for lo, hi in ranges)
+
+
+def test_a_pool_that_forces_one_object_above_the_range_keeps_the_lower_bound():
+    """Every scene holds o0, so 20 scenes hold it 20 times: the upper bound must give way, the
+    lower one need not (the relaxation used to lower it to 0 before raising the upper)."""
+    from sr_mjx.scenes.select import select_relaxed
+
+    rng = np.random.default_rng(0)
+    universe = [f"o{i}" for i in range(16)]
+    objs = [["o0", *rng.choice(universe[1:], 4, replace=False).tolist()] for _ in range(400)]
+    sel, used, note = select_relaxed(objs, [[0] * 5 for _ in objs], universe, 20, (5, 7))
+    assert used[0] == 5 and used[1] == 20 and "no selection found" in note
+    assert min(sel.counts.values()) >= 5 and sel.counts["o0"] == 20
