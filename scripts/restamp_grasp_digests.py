@@ -20,7 +20,6 @@ import argparse
 import hashlib
 import re
 import sys
-from pathlib import Path
 
 import numpy as np
 

@@ -40,6 +40,8 @@ def _select_args(p) -> None:
     p.add_argument("--min-count", type=integer(0, 10_000), default=5, help="fewest scenes each object appears in")
     p.add_argument("--max-count", type=integer(1, 10_000), default=7, help="most scenes each object appears in")
     p.add_argument("--no-plan", action="store_true", help="select among settled survivors without the OMPL filter")
+    p.add_argument("--select-seed", type=SEED, default=0,
+                   help="seed of the selection's random starts and random-baseline draws (recorded in selection_summary.json)")
 
 
 def _camera_args(p) -> None:
@@ -175,7 +177,8 @@ def cmd_plan(args) -> dict:
 def _select(cfg, args) -> dict:
     from ..scenes.job import select_stage
 
-    return select_stage(cfg, Path(args.out), n=args.n, count_range=(args.min_count, args.max_count), require_plan=not args.no_plan)
+    return select_stage(cfg, Path(args.out), n=args.n, count_range=(args.min_count, args.max_count), seed=args.select_seed,
+                        require_plan=not args.no_plan)
 
 
 def cmd_select(args) -> dict:
@@ -241,7 +244,8 @@ def cmd_run(args) -> dict:
     if set_mode:
         from ..scenes.set_mode import set_mode as run_set_mode
 
-        result = {"set": run_set_mode(cfg, out, args.n, (args.min_count, args.max_count), resume=args.resume, progress=not args.json)}
+        result = {"set": run_set_mode(cfg, out, args.n, (args.min_count, args.max_count), seed=args.select_seed, resume=args.resume,
+                                      progress=not args.json)}
     else:
         result = {"generate": generate(cfg, out, resume=args.resume, progress=not args.json)}
         result["plan"] = plan_stage(cfg, out, progress=not args.json)

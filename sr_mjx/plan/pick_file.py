@@ -20,8 +20,9 @@ def _rigid(f: Field) -> np.ndarray | None:
     if f.value is None:
         return None
     T = f.matrix(4, 4, 4)
-    if not np.allclose(T[3], [0, 0, 0, 1]) or not np.allclose(T[:3, :3].T @ T[:3, :3], np.eye(3), atol=1e-4) or np.abs(T[:3, 3]).max() > 10.0:
-        f.fail("expected a rigid transform (orthonormal rotation, last row [0 0 0 1], position within 10 m)")
+    if (not np.allclose(T[3], [0, 0, 0, 1]) or not np.allclose(T[:3, :3].T @ T[:3, :3], np.eye(3), atol=1e-4)
+            or np.linalg.det(T[:3, :3]) <= 0 or np.abs(T[:3, 3]).max() > 10.0):
+        f.fail("expected a rigid transform (a rotation: orthonormal with determinant +1, not a mirror; last row [0 0 0 1], position within 10 m)")
     return T
 
 

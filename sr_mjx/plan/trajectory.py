@@ -60,8 +60,8 @@ TRAJECTORY_KEYS = ("format", "format_version", "units", "joint_names", "gripper_
 
 def parse_trajectory(f: Field, extra_keys=()) -> Trajectory:
     """A ``Trajectory`` from ``f`` (exactly ``TRAJECTORY_KEYS`` and ``extra_keys``): times from 0 s,
-    non-decreasing and finite; q finite with one column per joint name; gripper_q null or within
-    +-0.1 m."""
+    non-decreasing and finite, q equal wherever two times are (no jump in zero time); q finite with
+    one column per joint name; gripper_q null or within +-0.1 m."""
     f.expect_format("sr_mjx.trajectory", "trajectory")
     d = f.dict(required=TRAJECTORY_KEYS + tuple(extra_keys))
     d["format"].str(choices=("sr_mjx.trajectory",))
@@ -76,6 +76,10 @@ def parse_trajectory(f: Field, extra_keys=()) -> Trajectory:
     q = d["q"].matrix(len(names) if names else len(rows[0].list(min_len=1, max_len=64)), min_rows=len(times), max_rows=len(times))
     if np.abs(q).max(initial=0.0) > 100.0:
         d["q"].fail("joint values beyond 100 rad")
+    still = np.flatnonzero(np.diff(times) == 0)  # a repeated instant: a hold of no duration, not a jump
+    moved = still[np.abs(q[still + 1] - q[still]).max(axis=1, initial=0.0) > 1e-9] if len(still) else still
+    if len(moved):
+        d["q"].fail(f"q changes in zero time at t = {times[moved[0]]} s (samples {moved[0]} and {moved[0] + 1}): a joint jump")
     return Trajectory(times, q, names, d["gripper_q"].optional("float", -0.1, 0.1, unit="m"))
 
 

@@ -290,7 +290,7 @@ def select_stage(cfg: JobConfig, out: str | Path, n: int = 20, count_range=(5, 7
     sel, used, note = select_relaxed(objs, poses, object_ids(), n, count_range, seed)
     scenes = [survivor_scene(rows[i], k, cfg, table, filters) for k, i in enumerate(sel.chosen)]
     summary = {"filters": summed_counts(out), "planned": len(read_jsonl(out / "planned.jsonl", parse_planned_row)), "pool": len(rows),
-               "count_range_requested": list(count_range), "count_range_used": list(used), "note": note, **sel.summary()}
+               "count_range_requested": list(count_range), "count_range_used": list(used), "note": note, "selection_seed": seed, **sel.summary()}
     save_scenes(out / "scenes_selected.json", scenes, {"job": asdict(cfg), "selection": sel.summary()})
     atomic_write_json(out / "selection_summary.json", summary)
     return summary

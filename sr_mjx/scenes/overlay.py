@@ -4,7 +4,7 @@ the real objects until their silhouettes fill the outlines.
 
 The photo must come from a camera at the render's pose with the render's intrinsics (the camera
 JSON the render wrote, or the real camera's calibration given as one); its size must be the
-render's.
+render's (without a camera: the render stage's default view, 640 x 480 at 60 deg).
 """
 from __future__ import annotations
 
@@ -82,7 +82,10 @@ def overlay_stage(scene_file: str | Path, scene_id: int, live_image: str | Path,
         live = np.asarray(Image.open(live_image).convert("RGB"))
     except OSError as exc:
         raise RenderError(f"cannot read the live image {str(live_image)!r}: {exc}") from None
-    view = scene_view(chosen[0], camera, width=live.shape[1], height=live.shape[0], ycb_root=ycb_root)  # a given camera keeps its own size
+    # without a camera the render stage's own view at its own size (640 x 480, 60 deg): a photo of
+    # another size cannot come from that camera, and blend_overlay refuses it rather than
+    # re-rendering at the photo's size with intrinsics the photo was not taken with
+    view = scene_view(chosen[0], camera, ycb_root=ycb_root)
     res = render(view.world, view.data, view.camera, what=("rgb", "segmentation"))
     names = [o.object_id for o in chosen[0].objects]
     image = blend_overlay(res.rgb, live, res.segmentation, names, alpha)

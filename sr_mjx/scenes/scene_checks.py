@@ -53,6 +53,10 @@ def parse_scene(f: Field, scene_cls, object_cls):
     meta = d["meta"]
     if not isinstance(meta.value, dict):
         meta.fail("expected an object")
+    md = meta.mapping()
+    for k in ("chunk", "index"):  # the candidate's key: seeds the planner (scenes.pick_plan), so it must be an integer
+        if k in md:
+            md[k].int(-(2**31), 2**63 - 1)
     return scene_cls(d["scene_id"].int(0, 10**9), d["robot"].str(choices=ROBOTS), table, objects, orders[0], orders[1],
                      d["seed"].int(0, 2**63 - 1), d["source"].str(choices=("proxy", "ycb")),
                      [e.str(choices=FILTERS) for e in d["filters_passed"].list(max_len=len(FILTERS))], dict(meta.value))
@@ -119,12 +123,28 @@ def _check_physics(scene, ids, where, ycb_root, grid_resolution) -> None:
         if not table.contains_xy(hull).all():
             _fail(where, f"{o.object_id}: its footprint leaves the table top")
         hulls.append(hull)
+        if "reach" in scene.filters_passed:
+            _check_within_reach(scene.robot, o, model, where)
     for i in range(len(hulls)):
         for j in range(i + 1, len(hulls)):
             if polygons_overlap_np(hulls[i], hulls[j], clearance=-OVERLAP_TOLERANCE):
                 _fail(where, f"the footprints of {ids[i]} and {ids[j]} overlap by more than {OVERLAP_TOLERANCE * 1000:.0f} mm")
     for o in scene.objects:
         _check_cell(o, table, grid_resolution, where)
+
+
+def _check_within_reach(robot: str, o, model, where: str) -> None:
+    """A scene that claims the reach filter must hold its objects where the arm can get a hand on
+    them: the object's centre within the end effector's reach sphere (``reach.solve``) widened by
+    half the object's largest extent (a grasp point lies on the object). A necessary condition
+    only (the reach map decides more finely); it catches a table and objects moved off the robot."""
+    from ..reach.solve import robot_reach_sphere
+
+    centre, radius = robot_reach_sphere(robot)
+    d = float(np.linalg.norm(np.asarray(o.pose[:3]) - np.asarray(centre, float)))
+    if d > float(radius) + float(np.max(model.extents)) / 2:
+        _fail(where, f"{o.object_id} is {d:.2f} m from the {robot} arm's reach-sphere centre, beyond its radius {float(radius):.2f} m "
+                     f"(+ half the object): the scene claims the reach filter, but no grasp on it can be reached")
 
 
 def _check_cell(o, table: TableSpec, resolution: float, where: str) -> None:

@@ -180,7 +180,7 @@ def set_mode(cfg: JobConfig, out: str | Path, n: int = 20, count_range=(5, 7), s
                "checked": {"settle": len(checks.settled), "settle_rejected": settled_fail, "ompl": len(checks.planned),
                            "ompl_rejected": planned_fail, "this_run": dict(checks.checked)},
                "swaps": search.swaps, "polishing_swaps": search.polished, "initial_score_nats": round(search.initial_score, 4),
-               "count_range_requested": list(count_range), "count_range_used": list(search.used), "note": search.note,
+               "count_range_requested": list(count_range), "count_range_used": list(search.used), "note": search.note, "selection_seed": seed,
                "seconds": {k: round(v, 2) for k, v in seconds.items()}, **final.summary()}
     save_scenes(out / "scenes_selected.json", scenes, {"job": asdict(cfg), "selection": final.summary()})
     atomic_write_json(out / "selection_summary.json", summary)

@@ -59,10 +59,14 @@ def _limits_hold(traj) -> bool:
     return np.abs(vel).max() <= MAX_VELOCITY + 1e-6 and np.abs(acc).max() <= MAX_ACCELERATION * 1.001
 
 
-def test_plan_pick_of_the_standing_box(planner, dense, tmp_path):
+def test_plan_pick_of_the_standing_box(planner, dense, world, tmp_path):
     """The whole pick succeeds: every stage collision-free under its rules and within the
-    velocity and acceleration limits at every sample; the gripper closes at the grasp it reports;
-    the lift ends about 25 cm higher; the wrist turns 30 deg; the file round-trips."""
+    velocity and acceleration limits at every sample, and the independent audit (native MuJoCo,
+    the carried box moved with the hand from the close on) finds no contact it forbids; the
+    gripper closes at the grasp it reports; the lift ends about 25 cm higher; the wrist turns
+    30 deg; the file round-trips."""
+    from sr_mjx.plan.audit import audit_pick
+
     grasp = box_grasp()
     low = top_down_pose([0.6, 0.1, TABLE.top_z + 0.01], 0.0)
     result = plan_pick(planner, BOX, np.stack([low, grasp]))
@@ -71,6 +75,8 @@ def test_plan_pick_of_the_standing_box(planner, dense, tmp_path):
     for name, traj in result.stages.items():
         assert_path_ok(planner, dense, traj.q, ignore=(BOX,) if name != "standoff" else ())
         assert _limits_hold(traj), name
+    audit = audit_pick(world, result, BOX)
+    assert audit.states > 100 and not audit.violations, audit.violations[:3]
     for a, b in zip(list(result.stages.values())[:-1], list(result.stages.values())[1:]):
         np.testing.assert_allclose(a.q[-1], b.q[0], atol=1e-9)  # stages join up
     at_grasp = planner.ee_pose(result.stages["approach"].q[-1])

@@ -56,3 +56,20 @@ def test_bad_paths_are_planning_errors(bad):
 
     with pytest.raises(PlanningError):
         time_parameterize(bad)
+
+
+def test_a_trajectory_file_that_jumps_in_zero_time_is_refused(tmp_path):
+    """A repeated time stamp is a hold; the same instant with another q is a jump no robot makes
+    and is refused, naming the instant (a hold of no duration still loads)."""
+    import json
+
+    from sr_mjx.common.errors import SrMjxError
+
+    traj = Trajectory(np.array([0.0, 0.0, 1.0]), np.array([[0.0] * 7, [0.0] * 7, [0.5] * 7]), FETCH.arm_joints, None)
+    path = traj.save(tmp_path / "hold.json")
+    assert len(Trajectory.load(path).times) == 3
+    d = json.loads(path.read_text())
+    d["q"][1] = [3.0] * 7
+    path.write_text(json.dumps(d))
+    with pytest.raises(SrMjxError, match="zero time at t = 0.0 s"):
+        Trajectory.load(path)

@@ -88,7 +88,18 @@ INVALID = {
     "non-string order entry": (lambda d: d["scenes"][0]["order_random"].append(3), "order_random"),
     "string table field": (_set(("scenes", 0, "table", "height"), "tall"), "height"),
     "unknown object": (_set(OBJ0 + ("object_id",), "999_x"), "object_id"),
+    "meta chunk not an integer": (_set(("scenes", 0, "meta"), {"chunk": "seven", "index": 0}), "chunk"),
+    "table and objects 4 m off the robot, claiming reach": (lambda d: _moved_off_the_robot(d["scenes"][0], 4.0), "reach-sphere"),
 }
+
+
+def _moved_off_the_robot(scene: dict, dx: float) -> None:
+    """The whole table with its objects moved ``dx`` m along x: valid on its own table, out of
+    the arm's reach; the file claims the reach filter."""
+    scene["table"]["centre_x"] += dx
+    for o in scene["objects"]:
+        o["pose"][0] += dx
+    scene["filters_passed"] = ["footprint", "reach"]
 
 
 @pytest.mark.parametrize("case", sorted(INVALID))

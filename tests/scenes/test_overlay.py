@@ -61,3 +61,13 @@ def test_live_image_of_another_size_is_refused():
     ref = np.zeros((48, 64, 3), np.uint8)
     with pytest.raises(RenderError, match="64x48"):
         blend_overlay(ref, np.zeros((40, 64, 3), np.uint8), np.full((48, 64), -1), ["a"])
+
+
+def test_without_a_camera_a_photo_of_another_size_than_the_default_render_is_refused(tmp_path):
+    """No camera given: the overlay renders the render stage's default 640x480 view, so a 320x240
+    photo is refused (it used to be re-rendered at the photo's size with a 60 deg guess)."""
+    scene = valid_scene()
+    save_scenes(tmp_path / "scenes.json", [scene])
+    Image.fromarray(np.zeros((240, 320, 3), np.uint8)).save(tmp_path / "live.png")
+    with pytest.raises(RenderError, match="320x240 but the reference render is 640x480"):
+        overlay_stage(tmp_path / "scenes.json", scene.scene_id, tmp_path / "live.png", tmp_path / "overlay.png")

@@ -20,6 +20,23 @@ def test_separated_objects_pass_and_overlapping_fail():
     assert not ok[1]
 
 
+def test_objects_left_inside_each_other_fail_by_their_penetration_depth():
+    """Two objects dropped 3 cm into each other, settled for one step with the shift, turn and
+    rest limits opened wide: only the contact-depth rule can reject them, and it does (the reason
+    names it); with that rule's limit opened as well the same state passes."""
+    from sr_mjx.scenes.settle import SettleConfig
+
+    models = [load_object(o, "proxy") for o in object_ids()]
+    sw = SettleWorld(models, TableSpec())
+    objs, poses, yaws = np.array([[0, 4]]), np.zeros((1, 2), int), np.zeros((1, 2))
+    xy = np.array([[[0.55, -0.3], [0.58, -0.3]]])
+    wide = dict(seconds=0.002, max_shift=1.0, max_turn_deg=180.0, max_rest_speed=1e3, max_rest_spin=1e3, rest_fraction=0.0)
+    ok, _, reasons = settle_candidates(sw, objs, poses, yaws, xy, SettleConfig(**wide))
+    assert not ok[0] and reasons[0].startswith("objects interpenetrate by"), reasons[0]
+    ok, _, reasons = settle_candidates(sw, objs, poses, yaws, xy, SettleConfig(**wide, max_penetration=10.0))
+    assert ok[0], reasons[0]
+
+
 def test_rest_check_rejects_objects_still_moving():
     """With a rest-speed limit below any residual motion, a scene that settles otherwise is
     rejected as 'not at rest' (the check reads the objects' free-joint velocities)."""
