@@ -108,7 +108,8 @@ def export_run(run_dir, out, ycb_root=None, progress: bool = True) -> dict:
                            "poses_camera": {o: pose_to_xyzquat(world_from_cam_inv @ xyzquat_to_pose(p)) for o, p in truth.items()},
                            "visible_fraction": {o: round(f, 4) for o, f in fractions.items()}, "labels": rel(labels),
                            "label_objects": on_table})
-        common = {**key.to_dict(), "camera_to_world": cam.tolist(), "state_digest": digest}
+        common = {**key.to_dict(), "camera_to_world": cam.tolist(), "state_digest": digest,
+                  "state_poses": {o: [float(v) for v in p] for o, p in truth.items()}}  # compared within a tolerance
         pose_steps.append({**common, "objects": {o: None for o in on_table}})
         grasp_steps.append({**common, "grasps": {target: []}})
     head = {"format_version": EXPORT_VERSION, "run": settings, "robot": scenes[0].robot if scenes else None,

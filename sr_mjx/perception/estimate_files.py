@@ -23,17 +23,21 @@ An object on the table that a step does not list, or lists as null, was not dete
 objects a step lists that are not on the table are ignored.
 
 Grasp estimates (``--grasp-file``): the same step keys, and per object a list of grasps, each the
-pose of the ``sr_mjx:ee`` site (the README's grasp frame: origin between the fingertips' inner
-faces, +x the approach out of the palm, +y the closing direction) and a score::
+pose of the ``sr_mjx:ee`` site (the README's grasp frame: origin midway between the fingers'
+inner faces, at the middle of the Fetch's pads along the approach, 42 mm behind the Panda's
+fingertips; +x the approach out of the palm, +y the closing direction) and a score::
 
     {"format": "sr_mjx.grasp_estimates", "format_version": 1, "frame": "world" | "camera",
      "steps": [{"scene_id": 0, "order": "nearest_first", "seed": 0, "step": 0,
                 "camera_to_world": [[4 x 4]], "state_digest": "...",
                 "grasps": {"005_tomato_soup_can": [{"pose": [x, y, z, qx, qy, qz, qw], "score": 0.93}, ...]}}]}
 
-``state_digest`` ties a step to the scene state that was exported (``state_digest``: the objects on
-the table and their poses rounded to 1 mm and 1e-3): a run whose scene has come out differently at
-that step (an earlier pick went otherwise) marks the pick ``diverged`` in its record. Malformed
+``state_poses`` (optional; the export writes it: id -> world pose of each object on the table) ties
+a step to the scene state that was exported: a run whose scene has come out differently at that
+step (an earlier pick went otherwise: an object missing or moved by more than 1 mm or 2 mrad)
+marks the pick ``diverged`` in its record. A step without it falls back to ``state_digest`` (the
+same poses rounded to 1 mm and 1e-3: a rounding, so a state at a rounding boundary can differ by
+0.1 um and still count as diverged). Malformed
 files raise ``EstimateFileError`` naming the file, the field and the problem.
 """
 from __future__ import annotations
@@ -77,9 +81,15 @@ class StepKey:
         return {"scene_id": self.scene_id, "order": self.order, "seed": self.seed, "step": self.step}
 
 
+STATE_POSITION_TOL_M = 1e-3  # a step's scene is the exported one when every object lies within these
+STATE_ROTATION_TOL_RAD = 2e-3
+
+
 def state_digest(poses: dict) -> str:
     """A short digest of a scene state: the ids of the objects on the table with their poses
-    (``[x y z qx qy qz qw]``, world frame) rounded to 1 mm and 1e-3 (quaternion sign fixed)."""
+    (``[x y z qx qy qz qw]``, world frame) rounded to 1 mm and 1e-3 (quaternion sign fixed). A
+    rounding, not a tolerance: two states 0.1 um apart across a rounding boundary differ, so a step
+    that carries ``state_poses`` is compared by ``same_state`` instead."""
     parts = []
     for oid in sorted(poses):
         p = np.asarray(poses[oid], float)
@@ -88,11 +98,26 @@ def state_digest(poses: dict) -> str:
     return hashlib.sha256("".join(parts).encode()).hexdigest()[:16]
 
 
+def same_state(exported: dict, truth: dict) -> bool:
+    """Whether two scene states (id -> ``[x y z qx qy qz qw]``, world frame) hold the same objects,
+    each within ``STATE_POSITION_TOL_M`` and ``STATE_ROTATION_TOL_RAD`` (either quaternion sign)."""
+    if set(exported) != set(truth):
+        return False
+    for oid, p in exported.items():
+        a, b = np.asarray(p, float), np.asarray(truth[oid], float)
+        qa, qb = a[3:] / np.linalg.norm(a[3:]), b[3:] / np.linalg.norm(b[3:])
+        angle = 2.0 * np.arccos(np.clip(abs(float(qa @ qb)), 0.0, 1.0))
+        if np.linalg.norm(a[:3] - b[:3]) > STATE_POSITION_TOL_M or angle > STATE_ROTATION_TOL_RAD:
+            return False
+    return True
+
+
 @dataclass
 class _Step:
     camera_to_world: np.ndarray | None
     digest: str | None
     entries: dict = field(default_factory=dict)  # object id -> world-frame value
+    state_poses: dict | None = None  # object id -> exported world pose (7,), when the file has them
 
 
 @dataclass
@@ -113,9 +138,12 @@ class EstimateFile:
 
     def diverged(self, key: StepKey, truth: dict) -> bool | None:
         """Whether the run's scene at ``key`` (``truth``: id -> pose of the objects on the table)
-        differs from the exported one; None when the file carries no digest for the step."""
-        d = self.step(key).digest
-        return None if d is None else d != state_digest(truth)
+        differs from the exported one: by ``same_state`` when the step carries the exported poses
+        (``state_poses``), else by its digest; None when it carries neither."""
+        step = self.step(key)
+        if step.state_poses is not None:
+            return not same_state(step.state_poses, truth)
+        return None if step.digest is None else step.digest != state_digest(truth)
 
     def poses(self, key: StepKey, on_table: list[str]) -> dict:
         """World-frame pose estimates (id -> (7,) or None) of the ``on_table`` objects."""
@@ -151,7 +179,7 @@ def load_estimates(path: str | os.PathLike, kind: str) -> EstimateFile:
     known = set(object_ids())
     steps = {}
     for s in top["steps"].list(max_len=1_000_000):
-        d = s.dict(required=("scene_id", "order", "seed", "step", entry_key), optional=("camera_to_world", "state_digest"))
+        d = s.dict(required=("scene_id", "order", "seed", "step", entry_key), optional=("camera_to_world", "state_digest", "state_poses"))
         key = StepKey(d["scene_id"].int(0, MAX_ID), d["order"].str(choices=ORDERS), d["seed"].int(0, MAX_ID), d["step"].int(0, 63))
         if key in steps:
             s.fail(f"{key} is listed twice")
@@ -165,6 +193,12 @@ def load_estimates(path: str | os.PathLike, kind: str) -> EstimateFile:
             if np.linalg.det(cam[:3, :3]) < 0.0:
                 d["camera_to_world"].fail("is a reflection (its 3 x 3 part has determinant -1), not a rotation")
         digest = d["state_digest"].str(max_len=64) if "state_digest" in d else None
+        state_poses = None
+        if "state_poses" in d:
+            sp = d["state_poses"]
+            if not isinstance(sp.value, dict):
+                sp.fail("expected an object mapping object ids to world poses [x y z qx qy qz qw]")
+            state_poses = {oid: v.vector(7, -1e3, 1e3) for oid, v in sp.mapping().items()}
         objects = d[entry_key]
         if not isinstance(objects.value, dict):
             objects.fail("expected an object mapping object ids to " + ("poses" if kind == "poses" else "grasp lists"))
@@ -183,5 +217,5 @@ def load_estimates(path: str | os.PathLike, kind: str) -> EstimateFile:
                     poses.append(_world_pose(gd["pose"].pose(), cam))
                     scores.append(gd["score"].float(-1e6, 1e6))
                 entries[oid] = (np.stack(poses) if poses else np.zeros((0, 4, 4)), np.asarray(scores, float))
-        steps[key] = _Step(cam, digest, entries)
+        steps[key] = _Step(cam, digest, entries, state_poses)
     return EstimateFile(str(path), kind, file_sha256(path), steps)

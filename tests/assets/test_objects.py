@@ -168,8 +168,10 @@ def test_cavities_stay_open(object_id, ycb_root):
 
 def test_shipped_proxy_geometry_matches_the_current_proxies_and_parameters(tmp_path, monkeypatch):
     """Every proxy's derived geometry ships under the key of today's mesh and parameters (else
-    a first run recomputes it: rerun scripts/make_builtin_caches.py), and loading from it gives
-    the same stable poses as computing afresh would store."""
+    a first run recomputes it: rerun scripts/make_builtin_caches.py): loading every proxy with an
+    empty user cache computes nothing. (Not checked: that a recomputation would store the same
+    stable-pose transforms; for the boxes it may store an equivalent one turned 180 deg about the
+    vertical, which is why the shipped entry wins over the user cache, ``assets.objects``.)"""
     import sr_mjx.assets.objects as objects
     from sr_mjx.assets.catalogue import object_ids
 

@@ -99,8 +99,8 @@ def test_exported_truth_through_poses_gives_the_oracle_results(open_file, oracle
 def test_a_pose_file_step_whose_scene_came_out_differently_is_marked_diverged(open_file, exported, tmp_path):
     path = _poses_file(exported, tmp_path / "p.json")
     data = _json(path)
-    for s in data["steps"]:
-        s["state_digest"] = "0" * 16
+    for s in data["steps"]:  # the exported scene, as the file says it was, 5 cm off what the run has
+        s["state_poses"] = {o: [p[0] + 0.05, *p[1:]] for o, p in s["state_poses"].items()}
     path.write_text(json.dumps(data))
     rows = rows_of(run_bench(open_file, tmp_path / "run", orders="random", pose_file=path).out)
     assert all(r["estimate_file"]["diverged"] is True for r in rows)

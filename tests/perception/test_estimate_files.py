@@ -70,6 +70,22 @@ def test_digest_mismatch_marks_the_step_diverged(tmp_path):
     assert f.diverged(key, {CAN: np.asarray(POSE) + [0.05, 0, 0, 0, 0, 0, 0]}) is True
 
 
+def test_exported_poses_are_compared_within_a_tolerance_not_by_rounding(tmp_path):
+    """A step with the exported ``state_poses``: a state 0.1 um across the digest's rounding
+    boundary (x 0.60049995 against 0.60050005) and the same rotation with the other quaternion
+    sign are the same scene; 2 mm or a missing object is a diverged one. The digest alone calls
+    the first pair different."""
+    at = [0.60049995, -0.1, 0.8, 0.0, 0.0, 0.3826834, 0.9238795]
+    across = [0.60050005, *at[1:]]
+    assert state_digest({CAN: np.asarray(at)}) != state_digest({CAN: np.asarray(across)})
+    f = load_estimates(_write(tmp_path, _poses(state_poses={CAN: at}, state_digest=state_digest({CAN: np.asarray(at)}))), "poses")
+    key = StepKey(0, "random", 0, 1)
+    assert f.diverged(key, {CAN: np.asarray(across)}) is False
+    assert f.diverged(key, {CAN: np.r_[across[:3], -np.asarray(across[3:])]}) is False
+    assert f.diverged(key, {CAN: np.asarray(at) + [2e-3, 0, 0, 0, 0, 0, 0]}) is True
+    assert f.diverged(key, {}) is True
+
+
 @pytest.mark.parametrize("mutate, message", [
     (lambda d: d.update(format="sr_mjx.grasp_estimates"), "not an sr_mjx pose estimate file"),
     (lambda d: d.update(frame="base"), "'base' is not one of"),
