@@ -109,7 +109,7 @@ def json_mutation(draw, doc, free=(), optional=(), nullable=()):
         elif kind == "nonfinite":
             _set(bad, path, draw(st.sampled_from([math.nan, math.inf, -math.inf])))
         else:
-            _set(bad, path, draw(st.sampled_from([1e300, -1e300, 1e19, -1e19, 10**40])))
+            _set(bad, path, draw(st.sampled_from([1e300, -1e300, 1e19, -1e19, 10**40, 10**400, -(10**400)])))
         return json.dumps(bad).encode()  # NaN / Infinity are written as the literals JSON forbids
     if kind == "missing":
         keys = [p for p, _, opt in paths if not opt and not isinstance(p[-1], int)]

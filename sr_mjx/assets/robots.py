@@ -3,7 +3,9 @@
 
 Adaptations made in code (MjSpec): fixed base at ``base_pos`` (Fetch's mocap weld and base slide
 joints removed), position actuators for every joint, gravity compensation on the arm, and an
-end-effector site ``sr_mjx:ee`` at the grasp centre between the fingertips with
+end-effector site ``sr_mjx:ee`` midway between the fingers' inner faces (for the Fetch at
+the middle of its pads along the approach, for the Panda 12 mm ahead of the finger roots, 42 mm
+behind the fingertips: ``gripper.GripperSpec.finger_offset``), with
 
     x = approach direction (out of the palm), y = closing direction of the fingers,
     z = x cross y.

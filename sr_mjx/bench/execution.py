@@ -221,9 +221,12 @@ def _rollout_group(runs: list[PickRun], model: mujoco.MjModel | None = None) -> 
     state layout)."""
     from mujoco import rollout
 
+    from ..world.sim import blow_ups_as_nan
+
     model = runs[0].world.world.model if model is None else model
     state0, ctrl = _group_inputs(runs, model)
     states, _ = rollout.rollout(model, mujoco.MjData(model), state0, ctrl)
+    states = blow_ups_as_nan(model, state0, states)  # MuJoCo resets a blown-up row instead of passing NaN on
     return [_trace(r, states[i]) for i, r in enumerate(runs)]
 
 

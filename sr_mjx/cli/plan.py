@@ -16,7 +16,7 @@ def register(sub) -> None:
     p.add_argument("--ycb-root", default=None, metavar="DIR", help="YCB meshes, for scenes of source ycb (or set SR_MJX_YCB_ROOT)")
     p.add_argument("--planner", default="RRTConnect", help="OMPL geometric planner (RRTConnect, RRTstar, PRM, KPIECE1, BITstar, ...)")
     p.add_argument("--time-limit", type=number(0.0, 3600.0, "s"), default=0.5, help="time limit of each OMPL solve, s (the job's)")
-    p.add_argument("--seed", type=SEED, default=0, help="seed of the planner's random restarts before the per-object reseed")
+    p.add_argument("--seed", type=SEED, default=0, help="moves the per-(scene, object) planning seed; 0 plans exactly as the scene job did")
     p.add_argument("--out", default=None, metavar="FILE", help="pick-plan JSON (unset: out/plan_<scene>_<object>.json)")
     add_json(p)
     p.set_defaults(func=cmd_plan)

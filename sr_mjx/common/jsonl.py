@@ -2,10 +2,11 @@
 read back strictly.
 
 Reading rules:
-- a torn last line (a crash in the middle of an append: no final newline, or not JSON) is dropped
+- a torn last line (a crash in the middle of an append: text after the final newline) is dropped
   with a warning, and ``repair=True`` cuts it off the file before more rows are appended;
-- a bad line anywhere else is an error naming the file and the line: it cannot come from a crash,
-  so the file was damaged or written by something else;
+- a bad line that ends in a newline, the last one included, is an error naming the file and the
+  line: an append writes whole lines, so a cut never ends at a newline inside a bad line; the
+  file was damaged or written by something else, and a finished row must not be cut off;
 - each row is checked by the caller's ``parse_row(Field)`` (its error names file and line too).
 """
 from __future__ import annotations
@@ -43,13 +44,7 @@ def read_jsonl(path: Path, parse_row: Callable[[Field], object] | None = None, r
     rows = []
     for i, line in enumerate(complete):
         where = f"{str(path)!r} line {i + 1}"
-        try:
-            value = parse_json(line, where)
-        except FileFormatError:
-            if i == len(complete) - 1 and not tail:
-                _torn(path, i + 1, "\n".join(complete[:-1]) + ("\n" if len(complete) > 1 else ""), repair)
-                break
-            raise
+        value = parse_json(line, where)
         rows.append(parse_row(Field(value, where)) if parse_row else value)
     if tail:
         _torn(path, len(complete) + 1, text[: len(text) - len(tail)], repair)

@@ -92,7 +92,10 @@ class Field:
         v = self.value
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             self.fail(f"expected a number, got {_kind(v)}")
-        v = float(v)
+        try:
+            v = float(v)
+        except OverflowError:  # an integer literal beyond float range (JSON allows any length)
+            self.fail(f"expected a finite number, got an integer of {len(str(abs(v)))} digits")
         if not math.isfinite(v):
             self.fail(f"expected a finite number, got {v}")
         if (lo is not None and v < lo) or (hi is not None and v > hi):
@@ -112,7 +115,8 @@ class Field:
     def matrix(self, cols: int, min_rows: int = 0, max_rows: int | None = None) -> np.ndarray:
         """A list of rows of ``cols`` finite numbers as a (rows, cols) float array."""
         rows = self.list(min_len=min_rows, max_len=max_rows)
-        ok = all(isinstance(r, list) and len(r) == cols and all(type(x) in (int, float) for x in r) for r in self.value)
+        ok = all(isinstance(r, list) and len(r) == cols and all(type(x) is float or (type(x) is int and abs(x) < 2**1023) for x in r)
+                 for r in self.value)
         arr = np.array(self.value, dtype=np.float64) if ok and rows else np.zeros((0, cols))
         if not ok or not np.all(np.isfinite(arr)):
             for r in rows:  # the slow path names the bad entry

@@ -19,13 +19,14 @@ PLAN_OPTIONS = {"time_limit": 0.5}  # the filter's OMPL time limit per solve, s
 PICK = PickConfig(max_grasps=24)  # grasps tried per object
 
 
-def object_seed(scene_key: tuple[int, int], object_id: str) -> int:
+def object_seed(scene_key: tuple[int, int], object_id: str, seed: int = 0) -> int:
     """A planning seed of its own for each (scene, object): ``scene_key`` is the survivor's
-    (chunk, index)."""
+    (chunk, index); ``seed`` (``sr-mjx plan --seed``) moves every one of them, 0 keeping the scene
+    job's own."""
     h = 0
     for ch in object_id:
         h = (h * 131 + ord(ch)) % (2**31 - 1)
-    return (int(scene_key[0]) * 1_000_003 + int(scene_key[1]) * 7919 + h) % (2**31 - 1)
+    return (int(scene_key[0]) * 1_000_003 + int(scene_key[1]) * 7919 + h + int(seed) * 104_729) % (2**31 - 1)
 
 
 def scene_world(robot: str, table: dict, objects, source: str, ycb_root=None) -> WorldDescription:
@@ -34,9 +35,10 @@ def scene_world(robot: str, table: dict, objects, source: str, ycb_root=None) ->
 
 
 def plan_scene_object(planner: WorldPlanner, scene_key: tuple[int, int], object_id: str, pose, stable_pose: int, gdir,
-                      pick: PickConfig = PICK) -> PickResult:
-    """The whole pick of ``object_id`` in ``planner``'s world (see the module docstring)."""
-    planner.reseed(object_seed(scene_key, object_id))
+                      pick: PickConfig = PICK, seed: int = 0) -> PickResult:
+    """The whole pick of ``object_id`` in ``planner``'s world (see the module docstring), after
+    reseeding the planner with ``object_seed(scene_key, object_id, seed)``."""
+    planner.reseed(object_seed(scene_key, object_id, seed))
     grasps = candidate_grasps(planner.world, object_id, pose, stable_pose, gdir)
     if len(grasps) == 0:
         return PickResult(False, "no grasp approaches from above or the side", "standoff", object_name=object_id)
@@ -70,10 +72,11 @@ def plan_scene_file(scene_file: str | Path, scene_id: int, object_id: str, out_p
     desc = scene_world(scene.robot, scene.table.to_dict(), [(o.object_id, o.pose) for o in scene.objects], scene.source, ycb_root)
     planner = WorldPlanner.from_description(desc, **{**PLAN_OPTIONS, **planner_options})
     key = (scene.meta.get("chunk", scene.scene_id), scene.meta.get("index", 0))
-    result = plan_scene_object(planner, key, object_id, obj.pose, obj.stable_pose, gdir)
+    seed = int(planner_options.get("seed", 0))
+    result = plan_scene_object(planner, key, object_id, obj.pose, obj.stable_pose, gdir, seed=seed)
     path = result.save(out_path, planner.robot)
     return {"scene": str(scene_file), "scene_id": scene_id, "object": object_id, "robot": planner.robot.name,
             "success": result.success, "failed_stage": result.failed_stage, "reason": result.reason,
             "grasps_tried": len(result.attempts), "grasp_index": result.grasp_index, "stages": list(result.stages),
             "duration_s": round(sum(t.duration for t in result.stages.values()), 3), "lift_height_m": round(result.lift_height, 4),
-            "planning_s": round(time.perf_counter() - t0, 3), "out": str(path)}
+            "planning_s": round(time.perf_counter() - t0, 3), "seed": seed, "out": str(path)}

@@ -209,6 +209,10 @@ class _Offscreen:
         visual = (0, _FALLBACK_GROUP, 2)
         want_depth, want_seg = "depth" in what, "segmentation" in what
         self.gl.make_current()
+        # worlds of one image size share a GL context but each has its own offscreen buffer: select
+        # this world's, or the first pass after another world rendered draws into that world's
+        # buffer and reads back this one's previous image
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self.ctx)
         if "rgb" in what:
             t0 = time.perf_counter()
             rgb = np.empty((H, W, 3), dtype=np.uint8)

@@ -59,12 +59,33 @@ def split_state(model: mujoco.MjModel, states: np.ndarray) -> tuple[np.ndarray, 
 
 def native_rollout_states(models, state: np.ndarray, controls: np.ndarray, threads: int | None = None) -> np.ndarray:
     """``mujoco.rollout`` on ``threads`` threads (default: all cores); ``models`` is one model or
-    one per batch row. Returns (B, T, nstate): row k holds the state after step k."""
+    one per batch row. Returns (B, T, nstate): row k holds the state after step k.
+
+    A state that blows up (NaN, infinite or huge) MuJoCo does not pass on: it warns, resets that
+    row's data to the model's rest state and steps on, so the row would come back finite and
+    plausible. Such a row is found by its clock (a reset sets the time back) and returned as NaN
+    from the step where it was reset, so every caller sees it as the blow-up it was (MJX gives
+    NaN itself)."""
     from mujoco import rollout
 
     model0 = models[0] if isinstance(models, (list, tuple)) else models
     datas = [mujoco.MjData(model0) for _ in range(threads or os.cpu_count() or 1)]
+    if not np.all(np.isfinite(controls)):
+        rows = np.flatnonzero(~np.all(np.isfinite(controls.reshape(len(controls), -1)), axis=1))
+        raise SimulationError(f"non-finite control in batch rows {rows[:10].tolist()} ({len(rows)} of {len(controls)})")
     states, _ = rollout.rollout(models, datas, state, controls, persistent_pool=True)
+    return blow_ups_as_nan(models, state, states)
+
+
+def blow_ups_as_nan(models, state: np.ndarray, states: np.ndarray) -> np.ndarray:
+    """``states`` with every row that MuJoCo reset mid-rollout set to NaN from its reset step on
+    (its clock, element 0 of a full-physics state, is not start + (k + 1) timesteps)."""
+    B, T = states.shape[:2]
+    dt = np.array([m.opt.timestep for m in models] if isinstance(models, (list, tuple)) else [models.opt.timestep] * B)
+    expected = np.atleast_2d(state)[:, :1] + dt[:, None] * np.arange(1, T + 1)[None]
+    off = np.abs(states[:, :, 0] - expected) > 0.5 * dt[:, None]
+    for b in np.flatnonzero(off.any(axis=1)):
+        states[b, int(np.argmax(off[b])):] = np.nan
     return states
 
 
@@ -314,10 +335,13 @@ def rollout(world: World, qpos, qvel, ctrl, nstep: int, backend: str = DEFAULT_B
     ``mjx_settings`` (MJX only, a ``common.mjx_settings.MjxSettings``): the MJX copy's
     solver caps and edge-contact rules (default: the model's own caps, ``matmul``).
 
-    Non-finite input states are rejected up front (MuJoCo would silently reset such a row).
+    Non-finite input states and controls are rejected up front (MuJoCo would silently reset such
+    a row, or run on with another control); a row that blows up on the way raises
+    ``SimulationError`` on either backend.
     """
     check_finite(np.atleast_2d(qpos), "initial qpos")
     check_finite(np.atleast_2d(qvel), "initial qvel")
+    check_finite(np.atleast_2d(ctrl), "control")
     if backend == "native":
         return rollout_native(world, qpos, qvel, ctrl, nstep)
     if backend == "mjx":

@@ -40,3 +40,15 @@ def test_the_cli_reads_the_scene_source_not_the_environment(planned_selection, t
     assert main(["plan", "--scene", str(d / "scenes_selected.json"), "--scene-id", str(s.scene_id), "--object", o.object_id,
                  "--out", str(out), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["success"]
+
+
+def test_the_plan_commands_seed_moves_every_objects_planning_seed_and_zero_keeps_the_jobs():
+    """``sr-mjx plan --seed`` used to be overridden by the per-object reseed: now seed 0 gives the
+    scene job's own seed and any other seed another one, for every (scene, object)."""
+    from sr_mjx.scenes.pick_plan import object_seed
+
+    keys = [((0, 3), "003_cracker_box"), ((7, 0), "011_banana"), ((2, 9), "025_mug")]
+    job = [(k[0] * 1_000_003 + k[1] * 7919 + sum(ord(c) * 131 ** (len(o) - 1 - i) for i, c in enumerate(o))) % (2**31 - 1)
+           for k, o in keys]
+    assert [object_seed(k, o) for k, o in keys] == [object_seed(k, o, 0) for k, o in keys] == job
+    assert all(object_seed(k, o, 5) != j for (k, o), j in zip(keys, job))

@@ -160,3 +160,31 @@ def test_textured_render_differs_inside_the_object_mask_only(table, ycb_root):
     diff = np.abs(flat.rgb.astype(int) - tex.rgb.astype(int)).sum(axis=2)
     assert np.mean(diff[inside] > 30) > 0.8
     assert np.all(diff[outside] == 0)
+
+
+def test_two_worlds_of_one_image_size_rendered_in_turn_each_get_their_own_image(table):
+    """Worlds of one image size share a GL context: after world B rendered, world A's next render
+    shows A's current state (its box moved 15 cm), not A's previous image from A's buffer."""
+    import mujoco
+
+    from sr_mjx.assets.objects import load_object
+    from sr_mjx.world.compose import PlacedObject, resting_pose
+
+    box = load_object("003_cracker_box", "proxy")
+    a = compose_world(None, [PlacedObject(box, resting_pose(box, 0, 0.7, 0.0, 0.0, table))], table)
+    b = compose_world(None, [PlacedObject(box, resting_pose(box, 0, 0.9, 0.3, 0.5, table))], table)
+    cam = CameraSpec.look_at([0.7, 0.0, 1.6], [0.7, 0.0, 0.75], up=(1, 0, 0), width=160, height=120)
+    da, db = a.initial_data(), b.initial_data()
+
+    def centre_u(world, data):
+        v, u = np.nonzero(render(world, data, cam, what=("depth", "segmentation")).segmentation == 0)
+        return float(u.mean())
+
+    before = centre_u(a, da)
+    centre_u(b, db)
+    s = a.object_qpos_slices()[0]
+    da.qpos[s.start + 1] += 0.15
+    mujoco.mj_forward(a.model, da)
+    after = centre_u(a, da)
+    assert abs(after - before) > 10  # the box moved in the image; a stale buffer gives the old one
+    assert after == pytest.approx(centre_u(a, da), abs=1e-9)

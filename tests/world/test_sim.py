@@ -35,6 +35,37 @@ def test_nan_state_raises_simulation_error(small_mjx_world, batch_states):
         check_finite(np.array([[0.0, np.inf]]))
 
 
+def test_a_native_row_that_blows_up_is_reported_not_reset(small_mjx_world, batch_states):
+    """A finite but absurd spin (1e11 rad/s) makes MuJoCo reset that row to its rest state and
+    step on: the rollout reports the row (it used to come back finite, at the model's qpos0), and
+    its states are NaN from the reset on while the other rows are untouched."""
+    from sr_mjx.world.sim import full_physics_states, native_rollout_states
+
+    qpos, qvel, ctrl = batch_states
+    qvel = qvel.copy()
+    qvel[1, 5] = 1e11
+    with pytest.raises(SimulationError, match=r"rows \[1\]"):
+        rollout(small_mjx_world, qpos, qvel, ctrl, 20, backend="native")
+    m = small_mjx_world.model
+    states = native_rollout_states(m, full_physics_states(m, qpos, qvel), np.zeros((len(qpos), 20, m.nu)))
+    assert np.isnan(states[1, -1]).all() and np.isfinite(states[[0, 2, 3]]).all()
+
+
+def test_a_non_finite_control_is_refused():
+    """MuJoCo would only warn about a NaN control and run on with another one (a one-slider
+    model: the table worlds of these tests have no actuator)."""
+    import mujoco
+
+    from sr_mjx.world.sim import full_physics_states, native_rollout_states
+
+    m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><body><joint name="s" type="slide"/><geom size="0.1"/></body></worldbody>'
+                                       '<actuator><position joint="s" kp="10"/></actuator></mujoco>')
+    controls = np.zeros((4, 5, 1))
+    controls[3, 2, 0] = np.nan
+    with pytest.raises(SimulationError, match=r"control in batch rows \[3\]"):
+        native_rollout_states(m, full_physics_states(m, np.zeros((4, 1))), controls)
+
+
 def test_unknown_backend(small_mjx_world, batch_states):
     """An unknown backend name is an SrMjxError naming the choices."""
     with pytest.raises(SrMjxError, match="native"):
