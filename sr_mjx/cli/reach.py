@@ -19,7 +19,7 @@ def register(sub) -> None:
     p.add_argument("--backend", choices=("jax", "mjx"), default=d.backend,
                    help="IK forward kinematics and Jacobians: the pure-JAX chain (jax, faster) or MJX on the robot model (mjx); same collision verdicts")
     p.add_argument("--seed", type=SEED, default=d.seed, help="seed of the random IK restarts")
-    p.add_argument("--out", default="out/reach_fetch", help="output path stem (writes STEM.npz and STEM.json)")
+    p.add_argument("--out", default=None, help="output path stem (writes STEM.npz and STEM.json; default out/reach_<robot>)")
     p.add_argument("--plot", default=None, metavar="PNG", help="also draw the map as a PNG heat map at this path")
     add_json(p)
     p.set_defaults(func=cmd_reach)
@@ -29,6 +29,8 @@ def cmd_reach(args) -> dict:
     from ..common.files import check_writable_file
     from ..reach.map import ReachConfig, compute_reach_map
 
+    if args.out is None:
+        args.out = f"out/reach_{args.robot}"  # a Panda map must not land under the Fetch's name
     check_writable_file(Path(args.out).with_suffix(".npz"), "reach-map file (--out)")
     if args.plot:
         check_writable_file(args.plot, "plot (--plot)")

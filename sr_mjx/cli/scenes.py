@@ -9,7 +9,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..common.errors import SrMjxError
-from .common import SEED, add_json, add_parser, add_robot, integer
+from .common import SEED, add_json, add_parser, add_robot, integer, number
 
 REFERENCE = Path(__file__).resolve().parents[3] / "shared" / "reference" / "scenereplica_20_scenes.json"
 
@@ -120,7 +120,7 @@ def register(sub) -> None:
     p.add_argument("--scene-id", required=True, type=integer(0, 10**9), help="the scene to set up")
     p.add_argument("--live", required=True, metavar="IMAGE", help="photo from the real camera (same size and pose as the render's camera)")
     p.add_argument("--out-image", default=None, metavar="FILE", help="where the overlay PNG goes (unset: beside the photo, *_overlay.png)")
-    p.add_argument("--alpha", type=float, default=0.5, help="weight of the reference render in the blend (0..1)")
+    p.add_argument("--alpha", type=number(0.0, 1.0), default=0.5, help="weight of the reference render in the blend, in (0, 1]")
     p.add_argument("--ycb-root", default=None, metavar="DIR", help="YCB meshes for scenes of source ycb (or SR_MJX_YCB_ROOT)")
     _camera_args(p), add_json(p)
     p.set_defaults(func=cmd_overlay)

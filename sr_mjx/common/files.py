@@ -67,10 +67,14 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+    except BaseException:  # a full disk or an interrupt: leave no temporary behind
+        tmp.unlink(missing_ok=True)
+        raise
     if _kill_point():
         _die()
     os.replace(tmp, path)
@@ -102,8 +106,10 @@ def atomic_write_json(path: str | os.PathLike, obj, indent: int | None = 1) -> P
 
 
 def append_text(path: str | os.PathLike, text: str) -> None:
-    """Append ``text`` (whole lines) to ``path``, flushed and fsynced before returning."""
+    """Append ``text`` (whole lines) to ``path``, flushed and fsynced before returning (and the
+    directory fsynced when the append created the file)."""
     data = text.encode("utf-8")
+    created = not os.path.exists(path)
     with open(path, "ab") as f:
         if _kill_point():
             f.write(data[: max(1, len(data) // 2)])
@@ -113,6 +119,8 @@ def append_text(path: str | os.PathLike, text: str) -> None:
         f.write(data)
         f.flush()
         os.fsync(f.fileno())
+    if created:  # the new file's directory entry must survive a power loss too
+        _fsync_dir(Path(path).parent)
 
 
 def _reject_constant(name: str):

@@ -33,6 +33,8 @@ class TableSpec:
             v = getattr(self, name)
             if not np.isfinite(v) or v <= 0:
                 raise WorldError(f"table {name} must be a positive number of metres, got {v!r}")
+        if self.thickness >= self.height:
+            raise WorldError(f"table thickness {self.thickness!r} m must be less than its height {self.height!r} m (the top would reach the floor)")
 
     @property
     def top_z(self) -> float:
@@ -55,9 +57,13 @@ TABLE_LIMITS = {"centre_x": (-5.0, 5.0), "centre_y": (-5.0, 5.0), "height": (0.0
 
 def parse_table(f) -> TableSpec:
     """A ``TableSpec`` from a file's table object (``common.validate.Field``): exactly its six
-    fields, in metres, within ``TABLE_LIMITS`` (no defaults for missing fields)."""
+    fields, in metres, within ``TABLE_LIMITS`` (no defaults for missing fields), the top thinner
+    than the table is high."""
     t = f.dict(required=tuple(TABLE_LIMITS))
-    return TableSpec(**{k: t[k].float(*TABLE_LIMITS[k], unit="m") for k in TABLE_LIMITS})
+    values = {k: t[k].float(*TABLE_LIMITS[k], unit="m") for k in TABLE_LIMITS}
+    if values["thickness"] >= values["height"]:
+        t["thickness"].fail(f"{values['thickness']:g} m is not less than the table's height {values['height']:g} m")
+    return TableSpec(**values)
 
 
 def add_table(spec: mujoco.MjSpec, table: TableSpec, legs: bool = True) -> None:

@@ -192,3 +192,14 @@ def test_the_command_asks_for_a_device_per_core_only_for_mjx_physics(argv, asked
     monkeypatch.setattr("sys.argv", ["sr-mjx"] + argv)
     assert cli.entry() == 0
     assert events == (["asked", argv[0]] if asked else [argv[0]])
+
+
+def test_a_panda_reach_map_defaults_to_the_pandas_own_file(capsys, tmp_path, monkeypatch):
+    """Without --out the map goes to out/reach_<robot> (it used to be out/reach_fetch for either
+    robot): with a directory in the way of that file, the refusal names the Panda's path, before
+    any work."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "out" / "reach_panda.npz").mkdir(parents=True)
+    assert main(["reach", "--robot", "panda"]) == 2
+    err = capsys.readouterr().err
+    assert "reach_panda" in err and "reach_fetch" not in err

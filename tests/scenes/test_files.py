@@ -88,6 +88,7 @@ INVALID = {
     "non-string order entry": (lambda d: d["scenes"][0]["order_random"].append(3), "order_random"),
     "string table field": (_set(("scenes", 0, "table", "height"), "tall"), "height"),
     "unknown object": (_set(OBJ0 + ("object_id",), "999_x"), "object_id"),
+    "table thicker than it is high": (_set(("scenes", 0, "table", "thickness"), 0.9), "thickness"),
     "meta chunk not an integer": (_set(("scenes", 0, "meta"), {"chunk": "seven", "index": 0}), "chunk"),
     "table and objects 4 m off the robot, claiming reach": (lambda d: _moved_off_the_robot(d["scenes"][0], 4.0), "reach-sphere"),
 }
