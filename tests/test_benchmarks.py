@@ -1,5 +1,6 @@
-"""The benchmark scripts that tests can afford: the GPU benchmark at a tiny batch on the CPU (so it
-cannot rot), the trial tracer and the MJX agreement's pooling of samples."""
+"""The benchmark and maintenance scripts that tests can afford: the GPU benchmark at a tiny batch
+on the CPU (so it cannot rot), the trial tracer, the MJX agreement's pooling of samples and the
+grasp-digest re-stamp's check."""
 from __future__ import annotations
 
 import json
@@ -117,3 +118,29 @@ def test_outcome_rules_redecide_only_slipped_and_missed_trials(monkeypatch):
     assert names(reclassify(out, opening, gap, "touch")) == names(out)
     assert names(reclassify(out, opening, gap, "within_3mm")) == ["success", "missed", "slipped", "slipped", "unstable"]
     assert names(reclassify(out, opening, gap, "opening_1mm")) == ["success", "missed", "missed", "slipped", "unstable"]
+
+
+def test_the_digest_restamp_accepts_only_sets_true_to_the_object(monkeypatch):
+    """``scripts/restamp_grasp_digests.py``'s check: a shipped set is current; the same set with
+    its version-1 digest may be re-stamped; one whose geometry digest is another object's, or whose
+    stored weights are not the object's probabilities, is refused with the reason."""
+    import importlib.util
+
+    from sr_mjx.assets.objects import load_object
+    from sr_mjx.grasps.database import BUILTIN_DIR, set_filename
+    from sr_mjx.grasps.grasp_set import GraspSet
+
+    spec = importlib.util.spec_from_file_location("restamp", REPO / "scripts" / "restamp_grasp_digests.py")
+    restamp = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(restamp)
+    model = load_object("004_sugar_box", "proxy")
+    path = BUILTIN_DIR / "proxy" / set_filename("fetch", model.object_id)
+    assert restamp.check(GraspSet.load(path), model, verify=False) == "already current"
+    gs = GraspSet.load(path)
+    gs.meta["geometry_digest"] = restamp.digest_v1(model)
+    assert restamp.check(gs, model, verify=False) is None
+    gs.meta["geometry_digest"] = restamp.digest_v1(load_object("003_cracker_box", "proxy"))
+    assert "geometry differs" in restamp.check(gs, model, verify=False)
+    gs.meta["geometry_digest"] = restamp.digest_v1(model)
+    gs.meta["scoring"]["stable_pose_weights"] = gs.meta["scoring"]["stable_pose_weights"][::-1]
+    assert "weights" in restamp.check(gs, model, verify=False)
