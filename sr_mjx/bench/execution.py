@@ -44,7 +44,7 @@ TIMESTEP = 0.002  # s
 IMPRATIO = 10.0  # as the grasp-trial world (``grasps.trial_world.TrialPhysics``)
 SETTLE = 0.5  # s held at home after the last stage, so a released object comes to rest
 PARK_X, PARK_SPACING = -1.2, 0.45  # m: where removed objects wait on the floor, behind the robot
-FLOOR = TableSpec(height=0.001)  # the floor as a "table" for resting poses
+FLOOR = TableSpec(height=0.001, thickness=0.0005)  # the floor as a "table" for resting poses (a top thinner than its height)
 
 
 def _compose(desc, variant: str, grip_force_scale: float) -> World:
@@ -221,12 +221,11 @@ def _rollout_group(runs: list[PickRun], model: mujoco.MjModel | None = None) -> 
     state layout)."""
     from mujoco import rollout
 
-    from ..world.sim import blow_ups_as_nan
+    from ..world.sim import clocked_rollout
 
     model = runs[0].world.world.model if model is None else model
     state0, ctrl = _group_inputs(runs, model)
-    states, _ = rollout.rollout(model, mujoco.MjData(model), state0, ctrl)
-    states = blow_ups_as_nan(model, state0, states)  # MuJoCo resets a blown-up row instead of passing NaN on
+    states = clocked_rollout(rollout.rollout, model, mujoco.MjData(model), state0, ctrl)  # MuJoCo resets a blown-up row: made NaN
     return [_trace(r, states[i]) for i, r in enumerate(runs)]
 
 

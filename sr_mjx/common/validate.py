@@ -118,9 +118,8 @@ class Field:
         ok = all(isinstance(r, list) and len(r) == cols and all(type(x) is float or (type(x) is int and abs(x) < 2**1023) for x in r)
                  for r in self.value)
         arr = np.array(self.value, dtype=np.float64) if ok and rows else np.zeros((0, cols))
-        if not ok or not np.all(np.isfinite(arr)):
-            for r in rows:  # the slow path names the bad entry
-                r.vector(cols)
+        if not ok or not np.all(np.isfinite(arr)):  # the slow path names the bad entry, or reads what the fast one could not
+            arr = np.stack([r.vector(cols) for r in rows]) if rows else np.zeros((0, cols))
         return arr
 
     def pose(self) -> np.ndarray:

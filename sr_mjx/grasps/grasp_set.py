@@ -92,14 +92,17 @@ POSE_VERDICT_OPTIONAL = ("undecided", "candidate", "upper_bound", "rounds")
 def _check_graspability(gr: Field) -> None:
     """The stage-2 record (``graspability.confirm_graspable``): known keys only, and every pose's
     verdict consistent with its own counts: the Wilson bounds recomputed from successes / trials
-    at the record's confidence (to the file's 4 decimals; a pose with no candidate has no trials),
-    graspable exactly when the lower bound clears ``min_success``."""
+    at the record's confidence (to the file's 4 decimals; a pose with no candidate has no trials
+    and bounds 0), graspable exactly when the lower bound clears ``min_success``. ``undecided`` is
+    only type-checked: it depends on the other candidates' bounds, which the record does not keep."""
     from .graspability import wilson_interval
 
     if not isinstance(gr.value, dict):
         gr.fail("expected an object")
     gd = gr.dict(required=GRASPABILITY_KEYS, optional=GRASPABILITY_OPTIONAL)
     min_success, confidence = gd["min_success"].float(0.0, 1.0), gd["confidence"].float(0.5, 0.999999)
+    if confidence <= 0.5:
+        gd["confidence"].fail(f"{confidence} must lie in (0.5, 1)")
     for k in ("trials_per_candidate", "max_trials_per_candidate", "candidates_per_pose", "seed"):
         if k in gd:
             gd[k].int(0, 2**63 - 1)
@@ -108,9 +111,9 @@ def _check_graspability(gr: Field) -> None:
         graspable = pd["graspable"].bool()
         n = pd["trials"].int(0, 10**6)
         k = pd["successes"].int(0, n)
-        lo, hi = (float(b) for b in wilson_interval(k, n, confidence))
+        lo, hi = (float(b) for b in wilson_interval(k, n, confidence)) if n > 0 else (0.0, 0.0)  # no trials: no candidate, bounds 0
         for name, bound in (("lower_bound", lo), ("upper_bound", hi)):
-            if name in pd and abs(pd[name].float(0.0, 1.0) - bound) > 1e-4 and n > 0:  # no trials: no candidate, bounds 0
+            if name in pd and abs(pd[name].float(0.0, 1.0) - bound) > 1e-4:
                 pd[name].fail(f"is not the Wilson bound of {k} / {n} at {confidence} ({bound:.4f})")
         if graspable != (n > 0 and lo >= min_success):
             pd["graspable"].fail(f"contradicts its counts: {k} / {n} has a lower bound {lo:.4f} against min_success {min_success}")

@@ -107,7 +107,7 @@ def same_state(exported: dict, truth: dict) -> bool:
         a, b = np.asarray(p, float), np.asarray(truth[oid], float)
         qa, qb = a[3:] / np.linalg.norm(a[3:]), b[3:] / np.linalg.norm(b[3:])
         angle = 2.0 * np.arccos(np.clip(abs(float(qa @ qb)), 0.0, 1.0))
-        if np.linalg.norm(a[:3] - b[:3]) > STATE_POSITION_TOL_M or angle > STATE_ROTATION_TOL_RAD:
+        if not (np.linalg.norm(a[:3] - b[:3]) <= STATE_POSITION_TOL_M and angle <= STATE_ROTATION_TOL_RAD):  # NaN: not the same
             return False
     return True
 
@@ -198,7 +198,7 @@ def load_estimates(path: str | os.PathLike, kind: str) -> EstimateFile:
             sp = d["state_poses"]
             if not isinstance(sp.value, dict):
                 sp.fail("expected an object mapping object ids to world poses [x y z qx qy qz qw]")
-            state_poses = {oid: v.vector(7, -1e3, 1e3) for oid, v in sp.mapping().items()}
+            state_poses = {oid: np.asarray(v.pose(), float) for oid, v in sp.mapping().items()}  # a unit quaternion each
         objects = d[entry_key]
         if not isinstance(objects.value, dict):
             objects.fail("expected an object mapping object ids to " + ("poses" if kind == "poses" else "grasp lists"))

@@ -60,6 +60,12 @@ def run_query(planner: WorldPlanner, query: PlanQuery, seed: int | None = None) 
     raise PlanningError(f"query kind must be 'joint', 'pose' or 'grasp', got {query.kind!r}")
 
 
+def query_seed(seed: int, index: int) -> int:
+    """The planning seed of query ``index`` of a ``plan_many`` run seeded ``seed``: independent
+    draws for every (seed, index) pair (``numpy.random.SeedSequence``)."""
+    return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1)[0] % (2**31 - 1))
+
+
 _WORKER: WorldPlanner | None = None
 
 
@@ -79,11 +85,12 @@ def plan_many(description: WorldDescription, queries: Sequence[PlanQuery], worke
     """Answer ``queries`` in order on ``workers`` processes (default: one per core); each worker
     builds the world and planner once. ``workers=1`` runs serially in this process. Processes,
     not threads: OMPL's Python callbacks hold the GIL. ``start_method``: "spawn" or "forkserver".
-    Query i is answered after reseeding with ``planner_options["seed"]`` (default 0) + i, so its
-    answer is the same on any number of workers and whichever worker takes it."""
+    Query i is answered after reseeding with a seed drawn from (``planner_options["seed"]``
+    (default 0), i) (``query_seed``), so its answer is the same on any number of workers and
+    whichever worker takes it, and runs of adjacent seeds are not shifted copies of each other."""
     options = dict(planner_options or {})
     queries = list(queries)
-    seeds = [int(options.get("seed", 0)) + i for i in range(len(queries))]
+    seeds = [query_seed(int(options.get("seed", 0)), i) for i in range(len(queries))]
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
     workers = max(1, min(workers, len(queries)))
     if workers == 1:

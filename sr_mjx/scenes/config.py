@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 from ..common.errors import FileFormatError, SrMjxError
 from ..common.files import read_json
@@ -53,15 +54,26 @@ def load_job_config(out) -> JobConfig:
 JOB_MODES = ("set", "screening")
 
 
-def load_job_header(out) -> tuple[JobConfig, int, str]:
+class JobHeader(NamedTuple):
+    """What ``job.json`` records besides the settings (``load_job_header``)."""
+
+    config: JobConfig
+    sampler: int
+    mode: str
+    selection_seed: int | None  # set mode's, None when not recorded
+
+
+def load_job_header(out) -> JobHeader:
     """The job's settings, the candidate sampler's version it was started with
-    (``sampler.SAMPLER_VERSION``; 1 for a job.json from before the version was recorded) and its
+    (``sampler.SAMPLER_VERSION``; 1 for a job.json from before the version was recorded), its
     mode (``"set"`` or ``"screening"``; a job.json without one is a screening job's, which
-    recorded none before 2026-12-24), from one read of ``out``'s ``job.json``."""
+    recorded none before 2026-12-24) and set mode's selection seed, from one read of ``out``'s
+    ``job.json``."""
     path = Path(out) / "job.json"
     if not path.is_file():
         raise FileFormatError(f"no job in {str(out)!r} ({path.name} is missing): run `sr-mjx scenes generate --out {out}` first")
-    top = Field(read_json(path, "job file"), str(path)).dict(required=("job", "sr_mjx"), optional=("mode", "sampler"))
+    top = Field(read_json(path, "job file"), str(path)).dict(required=("job", "sr_mjx"), optional=("mode", "sampler", "selection_seed"))
     mode = top["mode"].str(choices=JOB_MODES) if "mode" in top else "screening"
     top["sr_mjx"].str(max_len=100)
-    return parse_job_config(top["job"]), top["sampler"].int(1, 1000) if "sampler" in top else 1, mode
+    return JobHeader(parse_job_config(top["job"]), top["sampler"].int(1, 1000) if "sampler" in top else 1, mode,
+                     top["selection_seed"].int(0, 2**63 - 1) if "selection_seed" in top else None)

@@ -173,7 +173,7 @@ def open_job_dir(out: Path, cfg: JobConfig, header: dict, resume: bool, outputs)
     job_path = out / "job.json"
     left = [Path(p).name for p in outputs if Path(p).is_file()]
     if resume and job_path.is_file():
-        old, sampler, old_mode = load_job_header(out)
+        old, sampler, old_mode, old_selection_seed = load_job_header(out)
         mode = header.get("mode", "screening")
         if old_mode != mode:
             # the two modes keep their finished work in different files: a screening resume of a
@@ -183,6 +183,9 @@ def open_job_dir(out: Path, cfg: JobConfig, header: dict, resume: bool, outputs)
         if old != cfg:
             diff = {k: (getattr(old, k), getattr(cfg, k)) for k in asdict(cfg) if getattr(old, k) != getattr(cfg, k)}
             raise SrMjxError(f"--resume with other settings than the run in {str(out)!r} (recorded, asked): {diff}")
+        if old_selection_seed is not None and header.get("selection_seed", old_selection_seed) != old_selection_seed:
+            raise SrMjxError(f"--resume of the job in {str(out)!r} with --select-seed {header['selection_seed']}: it selects with "
+                             f"{old_selection_seed}, and its recorded checks belong to that search; resume with that seed or choose another --out")
         if sampler != SAMPLER_VERSION:
             raise SrMjxError(f"the job in {str(out)!r} sampled its candidates with sampler version {sampler}, this sr_mjx samples with "
                              f"{SAMPLER_VERSION}: resuming would mix two candidate distributions; start a new job in another --out")

@@ -260,6 +260,12 @@ def widened_ranges(count_range: tuple[int, int], n: int):
                 yield lo - down, hi + total - down
 
 
+def ranges_around(count_range: tuple[int, int], n: int, current: tuple[int, int]):
+    """``widened_ranges`` of ``count_range`` that hold ``current`` (a range already in use) and are
+    wider than it, the least widened first: what a search that must widen ``current`` tries next."""
+    return (r for r in widened_ranges(count_range, n) if r[0] <= current[0] and r[1] >= current[1] and r != tuple(current))
+
+
 def select_relaxed(object_ids: list[list[str]], pose_ids: list[list[int]], universe: list[str], n: int, count_range: tuple[int, int],
                    seed: int = 0) -> tuple[Selection, tuple[int, int], str | None]:
     """``select_scenes`` in the count range relaxed only as far as needed: the range itself, else

@@ -37,7 +37,7 @@ from .rows import (
     parse_settled_row,
     parse_survivor_row,
 )
-from .select import PoolIndex, Selection, best_swaps, select_relaxed, widened_ranges
+from .select import PoolIndex, Selection, best_swaps, ranges_around, select_relaxed
 
 
 def build_pool(screener, cfg: JobConfig, out: Path, progress: bool = True) -> tuple[list[dict], dict]:
@@ -152,7 +152,7 @@ def set_mode(cfg: JobConfig, out: str | Path, n: int = 20, count_range=(5, 7), s
     if n < 1 or count_range[0] > count_range[1] or count_range[0] < 0:
         raise SrMjxError(f"select {n} scenes with object counts in {list(count_range)}: need n >= 1 and 0 <= min <= max")
     out = check_writable_dir(out, "job directory")
-    open_job_dir(out, cfg, {"job": asdict(cfg), "sr_mjx": __version__, "mode": "set"}, resume,
+    open_job_dir(out, cfg, {"job": asdict(cfg), "sr_mjx": __version__, "mode": "set", "selection_seed": seed}, resume,
                  [out / name for name in ("pool_progress.jsonl", "pool.jsonl", "settled.jsonl", "survivors.jsonl", "planned.jsonl",
                                           "progress.jsonl")])
     t0 = time.perf_counter()
@@ -219,7 +219,7 @@ class _SetSearch:
             b = self._verified_swap(i, None)
             # no passing swap keeps the counts: widen the range only as far as needed (ranges that
             # still hold the current set's counts, the least widened first)
-            wider = (r for r in widened_ranges(self.count_range, self.n) if r[0] <= self.used[0] and r[1] >= self.used[1] and r != self.used)
+            wider = ranges_around(self.count_range, self.n, self.used)
             while b is None:
                 self.used = next(wider, None)
                 if self.used is None:

@@ -130,7 +130,7 @@ def _settle_native(sw: SettleWorld, objects: np.ndarray, qpos: np.ndarray, nstep
             turn = quat_angle_deg(quat, tg[..., [6, 3, 4, 5]]).max(axis=1)
             rest &= (shift < 0.5 * cfg.max_shift) & (turn < 0.5 * cfg.max_turn_deg)
         calm[active] = np.where(rest, calm[active] + 1, 0)
-        done = (calm[active] >= 2) & (steps[active] >= min_steps)
+        done = ((calm[active] >= 2) & (steps[active] >= min_steps)) | ~np.all(np.isfinite(state[active]), axis=1)  # a blow-up leaves too
         active = active[~done]
     q_end, v_end = split_state(m, state)
     return q_end.copy(), v_end.copy(), steps
@@ -164,7 +164,9 @@ def settle_candidates(sw: SettleWorld, objects, poses, yaws, xy, cfg: SettleConf
         on_table = top.contains_xy(final[b, :, :2]) & (final[b, :, 2] > top.top_z)
         vel = np.array([v_end[b, sw.vel_slices[o]] for o in objects[b]])  # (N, 6): linear then angular
         speed, spin = np.linalg.norm(vel[:, :3], axis=1).max(), np.linalg.norm(vel[:, 3:], axis=1).max()
-        if not np.all(on_table):
+        if not (np.all(np.isfinite(final[b])) and np.all(np.isfinite(v_end[b]))):
+            passed[b], reasons[b] = False, "blew up (non-finite state)"
+        elif not np.all(on_table):
             passed[b], reasons[b] = False, "fell off the table"
         elif np.any(shift > cfg.max_shift):
             passed[b], reasons[b] = False, f"moved {shift.max() * 100:.1f} cm"

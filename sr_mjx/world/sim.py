@@ -73,19 +73,29 @@ def native_rollout_states(models, state: np.ndarray, controls: np.ndarray, threa
     if not np.all(np.isfinite(controls)):
         rows = np.flatnonzero(~np.all(np.isfinite(controls.reshape(len(controls), -1)), axis=1))
         raise SimulationError(f"non-finite control in batch rows {rows[:10].tolist()} ({len(rows)} of {len(controls)})")
-    states, _ = rollout.rollout(models, datas, state, controls, persistent_pool=True)
-    return blow_ups_as_nan(models, state, states)
+    return clocked_rollout(rollout.rollout, models, datas, state, controls, persistent_pool=True)
 
 
-def blow_ups_as_nan(models, state: np.ndarray, states: np.ndarray) -> np.ndarray:
-    """``states`` with every row that MuJoCo reset mid-rollout set to NaN from its reset step on
-    (its clock, element 0 of a full-physics state, is not start + (k + 1) timesteps)."""
+CLOCK_OFFSET_S = 1.0  # s added to the clock during a native rollout: a reset (time back to 0) shows even at step 0
+
+
+def clocked_rollout(rollout_fn, models, datas, state: np.ndarray, controls: np.ndarray, **options) -> np.ndarray:
+    """``rollout_fn`` (``mujoco.rollout.rollout``) with blow-ups made visible: a row whose input
+    state is not finite, or that MuJoCo reset on the way (found by its clock, started
+    ``CLOCK_OFFSET_S`` ahead so that a reset at the first step shows too), is NaN from then on.
+    Returns (B, T, nstate) with the clock as the caller's ``state`` started it."""
+    state = np.array(np.atleast_2d(state), dtype=np.float64)
+    bad_input = ~np.all(np.isfinite(state), axis=1)
+    state[:, 0] += CLOCK_OFFSET_S
+    states, _ = rollout_fn(models, datas, state, controls, **options)
     B, T = states.shape[:2]
     dt = np.array([m.opt.timestep for m in models] if isinstance(models, (list, tuple)) else [models.opt.timestep] * B)
-    expected = np.atleast_2d(state)[:, :1] + dt[:, None] * np.arange(1, T + 1)[None]
+    expected = state[:, :1] + dt[:, None] * np.arange(1, T + 1)[None]
     off = np.abs(states[:, :, 0] - expected) > 0.5 * dt[:, None]
+    off[bad_input] = True
     for b in np.flatnonzero(off.any(axis=1)):
         states[b, int(np.argmax(off[b])):] = np.nan
+    states[:, :, 0] -= CLOCK_OFFSET_S
     return states
 
 

@@ -43,7 +43,10 @@ def test_a_shipped_set_loads_with_its_graspability_verdicts():
     (lambda m: m["graspability"].update(extra=1), "unknown key"),
     (lambda m: m["scoring"].update(exact_trials="lots"), "exact_trials"),
     (lambda m: m["scoring"].update(n_perturb=-5), "n_perturb"),
-], ids=["graspable_with_no_success", "wrong_lower_bound", "unknown_pose_key", "unknown_record_key", "exact_trials_text", "negative_n_perturb"])
+    (lambda m: m["graspability"]["poses"][0].update(lower_bound=0.7), "Wilson bound"),
+    (lambda m: m["graspability"].update(confidence=0.5), "confidence"),
+], ids=["graspable_with_no_success", "wrong_lower_bound", "unknown_pose_key", "unknown_record_key", "exact_trials_text", "negative_n_perturb",
+        "bound_without_trials", "confidence_one_half"])
 def test_a_self_contradictory_graspability_record_is_refused(tmp_path, edit, problem):
     """A verdict that its own counts contradict, a bound that is not the counts' Wilson bound, an
     unknown key or a malformed scoring count is a clear error, not a changed set of poses."""

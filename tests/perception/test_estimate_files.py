@@ -86,6 +86,13 @@ def test_exported_poses_are_compared_within_a_tolerance_not_by_rounding(tmp_path
     assert f.diverged(key, {}) is True
 
 
+def test_a_state_pose_without_a_rotation_is_refused_not_matched_to_any():
+    """A zero quaternion in ``state_poses`` would normalise to NaN and match every rotation."""
+    from sr_mjx.perception.estimate_files import same_state
+
+    assert not same_state({CAN: [0.6, -0.1, 0.8, 0.0, 0.0, 0.0, 0.0]}, {CAN: POSE})
+
+
 @pytest.mark.parametrize("mutate, message", [
     (lambda d: d.update(format="sr_mjx.grasp_estimates"), "not an sr_mjx pose estimate file"),
     (lambda d: d.update(frame="base"), "'base' is not one of"),
@@ -99,6 +106,7 @@ def test_exported_poses_are_compared_within_a_tolerance_not_by_rounding(tmp_path
     (lambda d: (d.update(frame="camera"), d["steps"][0].update(camera_to_world=[[1, 0, 0, 0.5], [0, 1, 0, 0], [0, 0, -1, 1.5], [0, 0, 0, 1]])),
      "reflection"),
     (lambda d: d["steps"][0].pop("step"), "missing key"),
+    (lambda d: d["steps"][0].update(state_poses={CAN: [0.6, 0, 0.8, 0, 0, 0, 0]}), "state_poses.*unit length"),
 ])
 def test_malformed_pose_file_gets_the_projects_error(tmp_path, mutate, message):
     doc = _poses()

@@ -27,3 +27,12 @@ def test_parallel_runner_matches_serial(description, planner):
         assert (o.path is None) == (s.path is None)
         if s.path is not None:
             np.testing.assert_array_equal(o.path, s.path)
+
+
+def test_query_seeds_of_adjacent_run_seeds_are_not_shifted_copies():
+    """Query i of a run seeded s + 1 must not plan with the seed of query i + 1 of a run seeded s."""
+    from sr_mjx.plan.parallel import query_seed
+
+    a = [query_seed(0, i) for i in range(50)]
+    b = [query_seed(1, i) for i in range(50)]
+    assert len(set(a)) == 50 and not set(a) & set(b)

@@ -132,3 +132,14 @@ def test_a_pool_that_forces_one_object_above_the_range_keeps_the_lower_bound():
     sel, used, note = select_relaxed(objs, [[0] * 5 for _ in objs], universe, 20, (5, 7))
     assert used[0] == 5 and used[1] == 20 and "no selection found" in note
     assert min(sel.counts.values()) >= 5 and sel.counts["o0"] == 20
+
+
+def test_a_range_in_use_widens_by_either_bound_first_not_the_lower_to_zero():
+    """Set mode's replacement search widens the range it uses: from (5, 7) for 20 scenes it tries
+    (4, 7) and then (5, 8), not (3, 7), (2, 7) ... first (it compared each range against the one it
+    had just tried, and so never raised the upper bound before the lower reached 0)."""
+    from sr_mjx.scenes.select import ranges_around
+
+    tried = list(ranges_around((5, 7), 20, (5, 7)))
+    assert tried[:3] == [(4, 7), (5, 8), (3, 7)] and (0, 20) in tried
+    assert list(ranges_around((5, 7), 20, (4, 8)))[:2] == [(3, 8), (4, 9)]

@@ -72,6 +72,18 @@ def test_rerun_checks_nothing_again_and_writes_the_same_file(set_run):
     assert (d / "scenes_selected.json").read_bytes() == before
 
 
+def test_a_resume_with_another_selection_seed_is_refused(set_run):
+    """The recorded checks belong to the selection search of the job's own seed: a resume with
+    another --select-seed is refused, naming both, before any work."""
+    from sr_mjx.common.errors import SrMjxError
+
+    d, _ = set_run
+    before = (d / "scenes_selected.json").read_bytes()
+    with pytest.raises(SrMjxError, match="select-seed 3: it selects with 0"):
+        set_mode(SMALL, d, N, COUNTS, seed=3, resume=True, progress=False)
+    assert (d / "scenes_selected.json").read_bytes() == before
+
+
 def test_same_seed_gives_identical_files(set_run, tmp_path, coarse_reach_dir):
     d, _ = set_run
     other = job_dir(tmp_path, coarse_reach_dir, "other")

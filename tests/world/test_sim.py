@@ -49,6 +49,10 @@ def test_a_native_row_that_blows_up_is_reported_not_reset(small_mjx_world, batch
     m = small_mjx_world.model
     states = native_rollout_states(m, full_physics_states(m, qpos, qvel), np.zeros((len(qpos), 20, m.nu)))
     assert np.isnan(states[1, -1]).all() and np.isfinite(states[[0, 2, 3]]).all()
+    one_step = native_rollout_states(m, full_physics_states(m, qpos, qvel), np.zeros((len(qpos), 1, m.nu)))
+    assert np.isnan(one_step[1]).all()  # a reset at the very first step shows too (the clock runs ahead during the rollout)
+    again = native_rollout_states(m, states[:, -1], np.zeros((len(qpos), 3, m.nu)))
+    assert np.isnan(again[1]).all() and np.isfinite(again[[0, 2, 3]]).all()  # a NaN state fed on stays NaN, not reset to rest
 
 
 def test_a_non_finite_control_is_refused():
