@@ -15,7 +15,11 @@ collision geometry the simulation uses), world frame, metres:
   settle filter's 1 cm shift;
 - the near-to-far order is the order of XY distance from the robot base (for the replica's
   published orders: as far from it as the file records, at most 2 swapped pairs); the random
-  order lists the same objects.
+  order lists the same objects;
+- a robot standing on the floor (its base below the table top: the Fetch) stands clear of the
+  table: its base's footprint, a circle of ``FLOOR_BASE_RADIUS_M``, does not reach under the top
+  (the Panda is mounted on the table and exempt);
+- a scene that claims the reach filter holds every object within the arm's reach sphere.
 """
 from __future__ import annotations
 
@@ -74,10 +78,27 @@ def _kendall(order: list[str], reference: list[str]) -> int:
     return sum(ref[i] > ref[j] for i in range(len(ref)) for j in range(i + 1, len(ref)))
 
 
+FLOOR_BASE_RADIUS_M = 0.28  # the Fetch's round mobile base, 0.56 m across
+
+
+def _check_robot_clear_of_table(scene, where: str) -> None:
+    base = np.asarray(get_robot(scene.robot).base_pos, float)
+    t = scene.table
+    if base[2] >= t.top_z - t.thickness:  # mounted on (or above) the table: its own business
+        return
+    dx = max(abs(base[0] - t.centre_x) - t.size_x / 2, 0.0)
+    dy = max(abs(base[1] - t.centre_y) - t.size_y / 2, 0.0)
+    if np.hypot(dx, dy) < FLOOR_BASE_RADIUS_M:
+        _fail(where, f"the table reaches within {np.hypot(dx, dy):.2f} m of the {scene.robot}'s base at {base[:2].round(3).tolist()}: "
+                     f"its {FLOOR_BASE_RADIUS_M} m base would stand under the table top")
+
+
 def check_scene(scene, where: str, physics: bool = True, ycb_root=None, grid_resolution: float = 0.01) -> None:
     """Raise ``SceneFileError`` (naming ``where``) unless ``scene`` obeys the rules of the module
     docstring; ``physics=False`` checks only what needs no object model."""
     from .files import near_to_far
+
+    _check_robot_clear_of_table(scene, where)
 
     ids = [o.object_id for o in scene.objects]
     if len(set(ids)) != len(ids):

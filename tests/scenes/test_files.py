@@ -88,10 +88,20 @@ INVALID = {
     "non-string order entry": (lambda d: d["scenes"][0]["order_random"].append(3), "order_random"),
     "string table field": (_set(("scenes", 0, "table", "height"), "tall"), "height"),
     "unknown object": (_set(OBJ0 + ("object_id",), "999_x"), "object_id"),
+    "table over the Fetch's base": (lambda d: _table_over_the_base(d["scenes"][0]), "base would stand under the table"),
     "table thicker than it is high": (_set(("scenes", 0, "table", "thickness"), 0.9), "thickness"),
     "meta chunk not an integer": (_set(("scenes", 0, "meta"), {"chunk": "seven", "index": 0}), "chunk"),
     "table and objects 4 m off the robot, claiming reach": (lambda d: _moved_off_the_robot(d["scenes"][0], 4.0), "reach-sphere"),
 }
+
+
+def _table_over_the_base(scene: dict) -> None:
+    """A 1.8 m deep table centred 0.3 m ahead of the Fetch: its top reaches back over the base at
+    the origin, while the objects stay where they rest on it."""
+    scene["table"].update(centre_x=0.3, size_x=1.8)
+    x0 = 0.3 - 0.9 + 0.02
+    for o in scene["objects"]:
+        o["cell"][0] = int(round((o["pose"][0] - x0) / 0.01))
 
 
 def _moved_off_the_robot(scene: dict, dx: float) -> None:
