@@ -97,7 +97,8 @@ def test_mjx_rollout_states_follows_each_steps_control_as_native_does(small_mjx_
 def test_mjx_models_of_one_structure_share_one_compiled_step(small_mjx_world, batch_states):
     """With the model as a jit argument (the default), a second model that differs only in numbers
     (friction here; an object's stable poses in the trials) reuses the first one's compiled step,
-    and the states match the closed-over model's."""
+    the states match the closed-over model's, and a model with other numbers (half gravity) is
+    stepped with its own numbers by the same compiled step."""
     import copy
 
     from sr_mjx.world.sim import _mjx_control_step_with_model, full_physics_states, mjx_rollout_states, mjx_stepper_devices
@@ -115,6 +116,10 @@ def test_mjx_models_of_one_structure_share_one_compiled_step(small_mjx_world, ba
     assert compiled >= 1 and shared._cache_size() == compiled
     closed = mjx_rollout_states(m, state, controls, keep={4}, model_as_argument=False)[4]
     np.testing.assert_allclose(arg, closed, atol=1e-5)
+    m3 = copy.copy(m)  # the passed model's numbers are the ones stepped, not the first model's: half gravity
+    m3.opt.gravity[:] = 0.5 * m.opt.gravity
+    half = mjx_rollout_states(m3, state, controls, keep={4}, model_as_argument=True)[4]
+    assert shared._cache_size() == compiled and not np.allclose(half, arg, atol=1e-6)
 
 
 def test_each_workloads_mjx_step_is_traced_with_its_own_edge_rules():
