@@ -8,7 +8,9 @@ seeds, the same perception noise). A pose is *graspable* when some candidate's W
 bound at ``CONFIDENCE`` (two-sided, so 97.5 % one-sided per check) clears ``MIN_SUCCESS``. The
 procedure takes the best of its candidates and looks again after every round, so as a whole it
 is looser than one check: ``graspable_probability`` gives its exact error, e.g. 0.27 for a pose
-whose four candidates all succeed 30 % of the time, 0.016 at 25 %, 0.0004 at 20 % (README). A candidate whose interval still straddles ``MIN_SUCCESS`` gets another
+whose four candidates all succeed 30 % of the time, 0.016 at 25 %, 0.0004 at 20 % (README); at a
+two-sided ``confidence`` of 99.375 % (a one-sided 5 % split over 16 checks) it is 0.048 at 30 %
+(``benchmarks/study_graspability_confidence.py``). A candidate whose interval still straddles ``MIN_SUCCESS`` gets another
 ``CONFIRM_TRIALS`` fresh trials, up to ``MAX_CONFIRM_TRIALS`` in all, until one candidate clears
 the bound or none straddles it any more; a pose where no candidate clears it is not graspable,
 flagged ``undecided`` when some candidate's upper bound still reaches ``MIN_SUCCESS`` after the
