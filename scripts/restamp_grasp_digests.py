@@ -17,6 +17,7 @@ Anything else is reported and left alone (re-score it with ``scripts/make_grasp_
 from __future__ import annotations
 
 import argparse
+import copy
 import hashlib
 import re
 import sys
@@ -29,8 +30,7 @@ from sr_mjx.assets.objects import load_object
 from sr_mjx.common.files import atomic_write_text
 from sr_mjx.grasps.database import BUILTIN_DIR, geometry_digest, pose_exact_success, set_filename
 from sr_mjx.grasps.grasp_set import GraspSet
-from sr_mjx.grasps.trial_world import trial_world
-from sr_mjx.grasps.trials import make_trials, run_trials
+from sr_mjx.grasps.trials import score_exact
 
 
 def digest_v1(model) -> str:
@@ -42,14 +42,14 @@ def digest_v1(model) -> str:
 
 
 def exact_trials_reproduce(gs: GraspSet, model, gripper) -> bool:
-    for k in gs.meta.get("scoring", {}).get("stable_poses", []):
-        stored = pose_exact_success(gs, k)
-        if stored is None:
-            return False
-        tw = trial_world(gripper, model, k, "parts")
-        if not np.array_equal((run_trials(tw, make_trials(tw, gs.poses), "native") == 0).astype(float), stored):
-            return False
-    return True
+    """Whether ``score_exact`` (on a copy of the set, native backend) gives every stored
+    unperturbed outcome again."""
+    poses = gs.meta.get("scoring", {}).get("stable_poses", [])
+    stored = [pose_exact_success(gs, k) for k in poses]
+    if any(v is None for v in stored):
+        return False
+    rerun = score_exact(copy.deepcopy(gs), model, gripper, poses, "native")
+    return all(np.array_equal((out == 0).astype(float), v) for out, v in zip(rerun, stored))
 
 
 def check(gs: GraspSet, model, verify: bool) -> str | None:

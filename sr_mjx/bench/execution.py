@@ -219,13 +219,11 @@ def _rollout_group(runs: list[PickRun], model: mujoco.MjModel | None = None) -> 
     """One single-threaded ``mujoco.rollout`` over picks of the same scene, on ``model`` (default:
     the scene's own world; the MJX twin's model for a native run of the twin, which has the same
     state layout)."""
-    from mujoco import rollout
-
     from ..world.sim import clocked_rollout
 
     model = runs[0].world.world.model if model is None else model
     state0, ctrl = _group_inputs(runs, model)
-    states = clocked_rollout(rollout.rollout, model, mujoco.MjData(model), state0, ctrl)  # MuJoCo resets a blown-up row: made NaN
+    states = clocked_rollout(model, mujoco.MjData(model), state0, ctrl)  # MuJoCo resets a blown-up row: made NaN
     return [_trace(r, states[i]) for i, r in enumerate(runs)]
 
 

@@ -117,9 +117,8 @@ def _check_graspability(gr: Field) -> None:
                 pd[name].fail(f"is not the Wilson bound of {k} / {n} at {confidence} ({bound:.4f})")
         if graspable != (n > 0 and lo >= min_success):
             pd["graspable"].fail(f"contradicts its counts: {k} / {n} has a lower bound {lo:.4f} against min_success {min_success}")
-        for name in ("undecided",):
-            if name in pd:
-                pd[name].bool()
+        if "undecided" in pd:
+            pd["undecided"].bool()
         if "rounds" in pd:
             pd["rounds"].int(0, 10**6)
 

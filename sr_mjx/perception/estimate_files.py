@@ -51,7 +51,7 @@ import numpy as np
 from ..assets.catalogue import object_ids
 from ..common.errors import FileFormatError, SrMjxError
 from ..common.files import file_sha256, read_json
-from ..common.poses import pose_to_xyzquat, xyzquat_to_pose
+from ..common.poses import pose_to_xyzquat, quat_angle_deg, xyzquat_to_pose
 from ..common.validate import Field
 
 POSES_FORMAT, GRASPS_FORMAT, FORMAT_VERSION = "sr_mjx.pose_estimates", "sr_mjx.grasp_estimates", 1
@@ -105,8 +105,7 @@ def same_state(exported: dict, truth: dict) -> bool:
         return False
     for oid, p in exported.items():
         a, b = np.asarray(p, float), np.asarray(truth[oid], float)
-        qa, qb = a[3:] / np.linalg.norm(a[3:]), b[3:] / np.linalg.norm(b[3:])
-        angle = 2.0 * np.arccos(np.clip(abs(float(qa @ qb)), 0.0, 1.0))
+        angle = np.radians(quat_angle_deg(a[3:], b[3:]))
         if not (np.linalg.norm(a[:3] - b[:3]) <= STATE_POSITION_TOL_M and angle <= STATE_ROTATION_TOL_RAD):  # NaN: not the same
             return False
     return True

@@ -86,10 +86,9 @@ def _check_robot_clear_of_table(scene, where: str) -> None:
     t = scene.table
     if base[2] >= t.top_z - t.thickness:  # mounted on (or above) the table: its own business
         return
-    dx = max(abs(base[0] - t.centre_x) - t.size_x / 2, 0.0)
-    dy = max(abs(base[1] - t.centre_y) - t.size_y / 2, 0.0)
-    if np.hypot(dx, dy) < FLOOR_BASE_RADIUS_M:
-        _fail(where, f"the table reaches within {np.hypot(dx, dy):.2f} m of the {scene.robot}'s base at {base[:2].round(3).tolist()}: "
+    gap = float(np.hypot(max(abs(base[0] - t.centre_x) - t.size_x / 2, 0.0), max(abs(base[1] - t.centre_y) - t.size_y / 2, 0.0)))
+    if gap < FLOOR_BASE_RADIUS_M:
+        _fail(where, f"the table reaches within {gap:.2f} m of the {scene.robot}'s base at {base[:2].round(3).tolist()}: "
                      f"its {FLOOR_BASE_RADIUS_M} m base would stand under the table top")
 
 

@@ -66,28 +66,26 @@ def native_rollout_states(models, state: np.ndarray, controls: np.ndarray, threa
     plausible. Such a row is found by its clock (a reset sets the time back) and returned as NaN
     from the step where it was reset, so every caller sees it as the blow-up it was (MJX gives
     NaN itself)."""
-    from mujoco import rollout
-
     model0 = models[0] if isinstance(models, (list, tuple)) else models
     datas = [mujoco.MjData(model0) for _ in range(threads or os.cpu_count() or 1)]
-    if not np.all(np.isfinite(controls)):
-        rows = np.flatnonzero(~np.all(np.isfinite(controls.reshape(len(controls), -1)), axis=1))
-        raise SimulationError(f"non-finite control in batch rows {rows[:10].tolist()} ({len(rows)} of {len(controls)})")
-    return clocked_rollout(rollout.rollout, models, datas, state, controls, persistent_pool=True)
+    check_finite(np.reshape(controls, (len(controls), -1)), "control")
+    return clocked_rollout(models, datas, state, controls, persistent_pool=True)
 
 
 CLOCK_OFFSET_S = 1.0  # s added to the clock during a native rollout: a reset (time back to 0) shows even at step 0
 
 
-def clocked_rollout(rollout_fn, models, datas, state: np.ndarray, controls: np.ndarray, **options) -> np.ndarray:
-    """``rollout_fn`` (``mujoco.rollout.rollout``) with blow-ups made visible: a row whose input
+def clocked_rollout(models, datas, state: np.ndarray, controls: np.ndarray, **options) -> np.ndarray:
+    """``mujoco.rollout.rollout`` (``options`` passed on) with blow-ups made visible: a row whose input
     state is not finite, or that MuJoCo reset on the way (found by its clock, started
     ``CLOCK_OFFSET_S`` ahead so that a reset at the first step shows too), is NaN from then on.
     Returns (B, T, nstate) with the clock as the caller's ``state`` started it."""
+    from mujoco import rollout
+
     state = np.array(np.atleast_2d(state), dtype=np.float64)
     bad_input = ~np.all(np.isfinite(state), axis=1)
     state[:, 0] += CLOCK_OFFSET_S
-    states, _ = rollout_fn(models, datas, state, controls, **options)
+    states, _ = rollout.rollout(models, datas, state, controls, **options)
     B, T = states.shape[:2]
     dt = np.array([m.opt.timestep for m in models] if isinstance(models, (list, tuple)) else [models.opt.timestep] * B)
     expected = state[:, :1] + dt[:, None] * np.arange(1, T + 1)[None]

@@ -60,10 +60,10 @@ def parse_table(f) -> TableSpec:
     fields, in metres, within ``TABLE_LIMITS`` (no defaults for missing fields), the top thinner
     than the table is high."""
     t = f.dict(required=tuple(TABLE_LIMITS))
-    values = {k: t[k].float(*TABLE_LIMITS[k], unit="m") for k in TABLE_LIMITS}
-    if values["thickness"] >= values["height"]:
-        t["thickness"].fail(f"{values['thickness']:g} m is not less than the table's height {values['height']:g} m")
-    return TableSpec(**values)
+    try:
+        return TableSpec(**{k: t[k].float(*TABLE_LIMITS[k], unit="m") for k in TABLE_LIMITS})
+    except WorldError as exc:  # TableSpec's own rules between the fields (the top thinner than the table is high)
+        f.fail(str(exc))
 
 
 def add_table(spec: mujoco.MjSpec, table: TableSpec, legs: bool = True) -> None:
